@@ -1,0 +1,320 @@
+"""DOP853 (Dormand & Prince 8(5,3)) with dense output, compiled with numba.
+
+The algorithm, coefficients and step-size control are those of SciPy's
+``scipy.integrate.DOP853`` (Hairer, Nørsett & Wanner, "Solving ODEs I", §II.10; SciPy's
+``dop853_coefficients`` tables are used as they are), so a run here takes the same steps
+as ``solve_ivp(method="DOP853")`` with the same tolerances and first step; the test suite
+holds it to that.  Compiling the loop lets the right-hand sides (16×16 geopotential,
+GOST density, attitude) run without Python overhead.
+
+Every accepted step stores one *dense row*: [t_old, h, y_old (n), F (7 × n)], the
+7th-degree continuous extension of DOP853, so any instant of a finished run can be
+evaluated later (``DenseSolution``).
+
+Right-hand sides are selected by an integer model id (numba cannot cache a compiled
+function that takes another compiled function as an argument); each has the signature
+``rhs(t, y, p, a1, a2, a3, out)`` with ``p`` a float64 vector and ``a1..a3`` 2-D float64
+arrays whose meaning the model defines.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dc
+
+from .orbit import orbit_rhs_nb
+
+MODEL_ORBIT = 0
+
+N_STAGES = _dc.N_STAGES          # 12
+N_EXT = _dc.N_STAGES_EXTENDED    # 16: 12 stages, f_new, 3 extra stages for dense output
+N_POLY = _dc.INTERPOLATOR_POWER  # 7
+A = np.ascontiguousarray(_dc.A)
+B = np.ascontiguousarray(_dc.B)
+C = np.ascontiguousarray(_dc.C)
+E3 = np.ascontiguousarray(_dc.E3)
+E5 = np.ascontiguousarray(_dc.E5)
+D = np.ascontiguousarray(_dc.D)
+
+SAFETY = 0.9        # SciPy rk.py
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+ERROR_EXPONENT = -1.0 / 8.0  # error estimator order 7
+
+STATUS_OK = 0
+STATUS_STEP_TOO_SMALL = 1
+STATUS_NONFINITE = 2  # the right-hand side returned NaN/inf (e.g. below the atmosphere model)
+STATUS_MAX_STEPS = 3
+STATUS_TEXT = {
+    STATUS_OK: "ok",
+    STATUS_STEP_TOO_SMALL: "step size became too small",
+    STATUS_NONFINITE: "right-hand side not finite (state left the models' domain)",
+    STATUS_MAX_STEPS: "maximum number of steps reached",
+}
+
+
+@nb.njit(cache=True)
+def _rhs(model, t, y, p, a1, a2, a3, out):
+    if model == MODEL_ORBIT:
+        orbit_rhs_nb(t, y, p, a1, a2, a3, out)
+
+
+@nb.njit(cache=True)
+def _rms(x):
+    s = 0.0
+    for v in x:
+        s += v * v
+    return math.sqrt(s / x.size)
+
+
+@nb.njit(cache=True)
+def _initial_step(model, t0, y0, f0, t_bound, max_step, rtol, atol, p, a1, a2, a3):
+    # SciPy common.select_initial_step, order 7
+    n = y0.size
+    scale = atol + np.abs(y0) * rtol
+    d0 = _rms(y0 / scale)
+    d1 = _rms(f0 / scale)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, abs(t_bound - t0))
+    y1 = y0 + h0 * f0
+    f1 = np.empty(n)
+    _rhs(model, t0 + h0, y1, p, a1, a2, a3, f1)
+    d2 = _rms((f1 - f0) / scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    return min(100.0 * h0, h1, abs(t_bound - t0), max_step)
+
+
+@nb.njit(cache=True)
+def _dense_eval(row, n, t, out):
+    # SciPy Dop853DenseOutput: Horner-like in x and (1 - x)
+    h = row[1]
+    x = (t - row[0]) / h
+    for j in range(n):
+        out[j] = 0.0
+    for i in range(N_POLY):
+        base = 2 + n + (N_POLY - 1 - i) * n
+        for j in range(n):
+            out[j] += row[base + j]
+        if i % 2 == 0:
+            for j in range(n):
+                out[j] *= x
+        else:
+            for j in range(n):
+                out[j] *= 1.0 - x
+    for j in range(n):
+        out[j] += row[2 + j]
+
+
+@nb.njit(cache=True)
+def dense_eval_nb(rows, n, t, hint, out):
+    """State at time t from dense rows; ``hint`` is a starting row index (monotone sweeps).
+
+    Returns the row index used, to be passed back as the next hint.
+    """
+    m = rows.shape[0]
+    i = min(max(hint, 0), m - 1)
+    while i > 0 and t < rows[i, 0]:
+        i -= 1
+    while i < m - 1 and t > rows[i, 0] + rows[i, 1]:
+        i += 1
+    _dense_eval(rows[i], n, t, out)
+    return i
+
+
+@nb.njit(cache=True)
+def dop853_nb(model, t0, y0, t_bound, rtol, atol, max_step, first_step, t_out,
+              p, a1, a2, a3, max_steps):
+    """Integrate from t0 to t_bound; returns (status, t_reached, y_out, n_out, rows, n_rows, nfev).
+
+    ``t_out`` must be sorted within [t0, t_bound]; y_out[k] is the state at t_out[k] for
+    k < n_out (all of them when status == STATUS_OK).
+    """
+    n = y0.size
+    width = 2 + n + N_POLY * n
+    cap = 1024
+    rows = np.empty((cap, width))
+    y_out = np.full((t_out.size, n), np.nan)
+    K = np.empty((N_EXT, n))
+    y = y0.copy()
+    f = np.empty(n)
+    _rhs(model, t0, y, p, a1, a2, a3, f)
+    nfev = 1
+    t = t0
+    k_out = 0
+    while k_out < t_out.size and t_out[k_out] <= t0:
+        y_out[k_out] = y0
+        k_out += 1
+    if not np.all(np.isfinite(f)):
+        return STATUS_NONFINITE, t, y_out, k_out, rows[:0], 0, nfev
+    if first_step > 0.0:
+        h_abs = first_step
+    else:
+        h_abs = _initial_step(model, t0, y0, f, t_bound, max_step, rtol, atol, p, a1, a2, a3)
+        nfev += 1
+    n_rows = 0
+    y_new = np.empty(n)
+    ytmp = np.empty(n)
+    status = STATUS_OK
+    while t < t_bound:
+        if n_rows >= max_steps:
+            status = STATUS_MAX_STEPS
+            break
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        h_abs = min(h_abs, max_step)
+        h_abs = max(h_abs, min_step)
+        rejected = False
+        while True:
+            if h_abs < min_step:
+                status = STATUS_STEP_TOO_SMALL
+                break
+            t_new = t + h_abs
+            if t_new > t_bound:
+                t_new = t_bound
+            h = t_new - t
+            h_abs = abs(h)
+            K[0] = f
+            for s in range(1, N_STAGES):
+                for j in range(n):
+                    acc = 0.0
+                    for q in range(s):
+                        acc += A[s, q] * K[q, j]
+                    ytmp[j] = y[j] + h * acc
+                _rhs(model, t + C[s] * h, ytmp, p, a1, a2, a3, K[s])
+            for j in range(n):
+                acc = 0.0
+                for q in range(N_STAGES):
+                    acc += B[q] * K[q, j]
+                y_new[j] = y[j] + h * acc
+            _rhs(model, t + h, y_new, p, a1, a2, a3, K[N_STAGES])
+            nfev += N_STAGES
+            e5 = 0.0
+            e3 = 0.0
+            for j in range(n):
+                sc = atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol
+                a5 = 0.0
+                a3_ = 0.0
+                for q in range(N_STAGES + 1):
+                    a5 += K[q, j] * E5[q]
+                    a3_ += K[q, j] * E3[q]
+                e5 += (a5 / sc) ** 2
+                e3 += (a3_ / sc) ** 2
+            if e5 == 0.0 and e3 == 0.0:
+                err = 0.0
+            else:
+                err = h_abs * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+            if not math.isfinite(err):
+                status = STATUS_NONFINITE
+                break
+            if err < 1.0:
+                if err == 0.0:
+                    factor = MAX_FACTOR
+                else:
+                    factor = min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                break
+            h_abs *= max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+            rejected = True
+        if status != STATUS_OK:
+            break
+        # dense output: three extra stages, then SciPy's F coefficients
+        for s in range(N_STAGES + 1, N_EXT):
+            for j in range(n):
+                acc = 0.0
+                for q in range(s):
+                    acc += A[s, q] * K[q, j]
+                ytmp[j] = y[j] + h * acc
+            _rhs(model, t + C[s] * h, ytmp, p, a1, a2, a3, K[s])
+        nfev += N_EXT - N_STAGES - 1
+        if n_rows == cap:
+            cap *= 2
+            grown = np.empty((cap, width))
+            grown[:n_rows] = rows[:n_rows]
+            rows = grown
+        row = rows[n_rows]
+        row[0] = t
+        row[1] = h
+        for j in range(n):
+            dy = y_new[j] - y[j]
+            row[2 + j] = y[j]
+            row[2 + n + j] = dy
+            row[2 + 2 * n + j] = h * K[0, j] - dy
+            row[2 + 3 * n + j] = 2.0 * dy - h * (K[N_STAGES, j] + K[0, j])
+            for i in range(N_POLY - 3):
+                acc = 0.0
+                for q in range(N_EXT):
+                    acc += D[i, q] * K[q, j]
+                row[2 + (4 + i) * n + j] = h * acc
+        if not np.all(np.isfinite(row)):
+            status = STATUS_NONFINITE
+            break
+        n_rows += 1
+        while k_out < t_out.size and t_out[k_out] <= t_new:
+            _dense_eval(row, n, t_out[k_out], y_out[k_out])
+            k_out += 1
+        t = t_new
+        for j in range(n):
+            y[j] = y_new[j]
+            f[j] = K[N_STAGES, j]
+    return status, t, y_out, k_out, rows[:n_rows].copy(), n_rows, nfev
+
+
+@dataclass(frozen=True)
+class DenseSolution:
+    """Continuous extension of a finished run: ``sol(t)`` gives the state at any t in its span."""
+
+    rows: np.ndarray  # (n_steps, 2 + n + 7n)
+    n: int
+
+    @property
+    def t_min(self) -> float:
+        return float(self.rows[0, 0])
+
+    @property
+    def t_max(self) -> float:
+        return float(self.rows[-1, 0] + self.rows[-1, 1])
+
+    @property
+    def step_times(self) -> np.ndarray:
+        return np.append(self.rows[:, 0], self.t_max)
+
+    def __call__(self, t):
+        t_arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        lo, hi = self.t_min, self.t_max
+        if t_arr.size and (t_arr.min() < lo or t_arr.max() > hi):
+            bad = t_arr[(t_arr < lo) | (t_arr > hi)][0]
+            raise ValueError(f"t={bad!r} s is outside the solution's span {lo}..{hi} s")
+        out = np.empty((t_arr.size, self.n))
+        _dense_many(self.rows, self.n, t_arr, out)
+        return out[0] if np.ndim(t) == 0 else out
+
+
+@nb.njit(cache=True)
+def _dense_many(rows, n, t, out):
+    hint = 0
+    for k in range(t.size):
+        hint = dense_eval_nb(rows, n, t[k], hint, out[k])
+
+
+def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1e-9,
+          max_step=np.inf, first_step=0.0, max_steps=10_000_000):
+    """Run DOP853 for one model; returns (status, t_reached, y_out, n_out, DenseSolution, nfev)."""
+    y0 = np.ascontiguousarray(y0, dtype=np.float64)
+    t_out = np.ascontiguousarray(t_out, dtype=np.float64)
+    if t_end is None:
+        t_end = float(t_out[-1])
+    atol_v = np.broadcast_to(np.asarray(atol, dtype=np.float64), y0.shape).copy()
+    a1, a2, a3 = (np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
+    status, t_reached, y_out, n_out, rows, n_rows, nfev = dop853_nb(
+        model, float(t0), y0, float(t_end), float(rtol), atol_v, float(max_step),
+        float(first_step), t_out, np.ascontiguousarray(p, dtype=np.float64), a1, a2, a3,
+        int(max_steps))
+    dense = DenseSolution(rows, y0.size) if n_rows else None
+    return int(status), float(t_reached), y_out, int(n_out), dense, int(nfev)

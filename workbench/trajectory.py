@@ -1,0 +1,177 @@
+"""Propagation of the centre of mass: the orbit equations of ``orbit.py`` through DOP853.
+
+``propagate(...)`` returns an ``OrbitSolution``: the states at the requested output times
+and the continuous (dense) solution for any other instant, plus derived quantities
+(altitude, φ, ascending nodes, density along the orbit).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import atmosphere_gost as gost
+from . import integrator
+from .frames import OMEGA_E_RAD_S, sun_orbit_angle
+from .geodesy import geodetic_height_m
+from .geopotential import GravityModel, load_egm96
+from .orbit import ORBITS, P_LEN, InitialState
+from . import orbit as _orb
+from .sun import sun_unit_G
+from .timescales import datetime64_ns, day_of_year, julian_date_split, parse_utc
+
+# Satellite of the paper (§1): 2RL/m, the orbital-mode S_v/m (flow along x3), m²/kg.
+# The attitude layer passes its own mode-averaged value; this is only the orbit-only default.
+C0_DEFAULT_M2_KG = 2 * 1.05 * 7.3 / 7800.0
+
+ORBIT_RTOL = 1e-12
+ORBIT_ATOL = (1e-6, 1e-6, 1e-6, 1e-9, 1e-9, 1e-9)  # m, m/s: far below the 1 mm target
+
+
+class ReentryError(RuntimeError):
+    """The orbit left the atmosphere model's domain (below 120 km); ``partial`` holds what was computed."""
+
+    def __init__(self, message, partial):
+        super().__init__(message)
+        self.partial = partial
+
+
+@dataclass(frozen=True)
+class AtmosphereIndices:
+    """Constant solar and geomagnetic indices of the GOST model (paper §1: 150, 150, 12)."""
+
+    F107: float = 150.0
+    F81: float = 150.0
+    Ap: float = 12.0
+
+    def __post_init__(self):
+        for name in ("F107", "F81"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 0 < v <= 400):
+                raise ValueError(f"{name}={v} is outside the allowed range 0 < {name} <= 400 sfu")
+        if not (0 <= self.Ap <= 400):
+            raise ValueError(f"Ap={self.Ap} is outside the allowed range 0..400")
+
+
+@dataclass(frozen=True, eq=False)
+class OrbitSolution:
+    epoch_utc: str
+    t_s: np.ndarray          # output times since the epoch
+    r_G_m: np.ndarray        # (N, 3)
+    v_G_m_s: np.ndarray      # (N, 3), Earth-relative
+    dense: integrator.DenseSolution
+    gravity: GravityModel
+    params: np.ndarray = field(repr=False)  # kernel parameter vector
+    gost_table: np.ndarray = field(repr=False)
+    nfev: int = 0
+
+    def state(self, t_s):
+        """(r_G, v_G) at any t in the run's span, from the dense output."""
+        y = self.dense(t_s)
+        return y[..., :3], y[..., 3:]
+
+    @property
+    def utc(self) -> np.ndarray:
+        return datetime64_ns(self.epoch_utc) + np.round(self.t_s * 1e9).astype("timedelta64[ns]")
+
+    def altitude_km(self) -> np.ndarray:
+        return np.array([geodetic_height_m(r) for r in self.r_G_m]) * 1e-3
+
+    def sun_G(self) -> np.ndarray:
+        return sun_unit_G(self.epoch_utc, self.t_s)
+
+    def phi_rad(self) -> np.ndarray:
+        """Sun–orbit-plane angle φ at the output times (inertial orbit plane)."""
+        return sun_orbit_angle(self.sun_G(), self.r_G_m, self.v_G_m_s, self.params[_orb.P_OMEGA_E])
+
+    def density_kg_m3(self) -> np.ndarray:
+        p = self.params
+        jd0, sec0 = p[_orb.P_JD0], p[_orb.P_SEC0]
+        out = np.empty(len(self.t_s))
+        from .sun import sun_ra_dec_nb
+        from .timescales import gmst82_rad
+        for i, (t, r) in enumerate(zip(self.t_s, self.r_G_m)):
+            ra, dec = sun_ra_dec_nb(jd0 + (sec0 + t) / 86400.0)
+            out[i] = gost.density_at_position_nb(r, ra, dec, gmst82_rad(jd0, sec0 + t), p[_orb.P_DOY],
+                                                 p[_orb.P_F107], p[_orb.P_F81], p[_orb.P_KP],
+                                                 p[_orb.P_F0], self.gost_table)
+        return out
+
+    def ascending_nodes_s(self) -> np.ndarray:
+        """Times of the ascending nodes (z_G = 0, dz/dt > 0), refined on the dense output."""
+        steps = self.dense.step_times
+        z = self.dense(steps)[:, 2]
+        idx = np.nonzero((z[:-1] < 0) & (z[1:] >= 0))[0]
+        f = lambda t: float(self.dense(t)[2])
+        return np.array([brentq(f, steps[i], steps[i + 1], xtol=1e-9) for i in idx])
+
+
+def _kernel_params(epoch_utc, gravity, c0, indices, drag, omega_E):
+    jd0, sec0 = julian_date_split(epoch_utc)
+    col = gost.select_column(indices.F81)
+    table = gost.column_table(col)
+    p = np.zeros(P_LEN)
+    p[_orb.P_MU] = gravity.mu_m3_s2
+    p[_orb.P_RADIUS] = gravity.radius_m
+    p[_orb.P_NMAX] = gravity.n_max
+    p[_orb.P_OMEGA_E] = omega_E
+    p[_orb.P_C0] = c0
+    p[_orb.P_JD0] = jd0
+    p[_orb.P_SEC0] = sec0
+    p[_orb.P_DOY] = day_of_year(epoch_utc)
+    p[_orb.P_F107] = indices.F107
+    p[_orb.P_F81] = indices.F81
+    p[_orb.P_KP] = gost.kp_from_ap(indices.Ap)
+    p[_orb.P_F0] = table[gost.OFF_F0]
+    p[_orb.P_DRAG] = 1.0 if drag else 0.0
+    return p, table
+
+
+def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n_max=16,
+              c0_m2_kg=C0_DEFAULT_M2_KG, indices=AtmosphereIndices(), drag=True,
+              rtol=ORBIT_RTOL, atol=ORBIT_ATOL, omega_E=OMEGA_E_RAD_S) -> OrbitSolution:
+    """Propagate orbit 'I', 'II' or an ``InitialState`` over ``duration_s`` seconds.
+
+    Output every ``step_s`` seconds from t = 0 (or at the given ``t_out``); the dense output
+    covers the whole span.  Raises ``ReentryError`` (with the partial solution) if the orbit
+    falls below the GOST model's 120 km.
+    """
+    if isinstance(initial, str):
+        if initial not in ORBITS:
+            raise ValueError(f"orbit={initial!r} is not one of {sorted(ORBITS)}")
+        initial = ORBITS[initial]
+    if not isinstance(initial, InitialState):
+        raise ValueError(f"initial={initial!r} must be 'I', 'II' or an InitialState")
+    if not (np.isfinite(duration_s) and duration_s > 0):
+        raise ValueError(f"duration_s={duration_s} must be > 0")
+    if t_out is None:
+        if not (0 < step_s <= duration_s):
+            raise ValueError(f"step_s={step_s} must satisfy 0 < step_s <= duration_s={duration_s}")
+        n = int(np.floor(duration_s / step_s + 1e-9))
+        t_out = np.arange(n + 1) * float(step_s)
+        if t_out[-1] < duration_s:
+            t_out = np.append(t_out, duration_s)
+    t_out = np.asarray(t_out, dtype=np.float64)
+    if not (c0_m2_kg >= 0 and np.isfinite(c0_m2_kg)):
+        raise ValueError(f"c0_m2_kg={c0_m2_kg} must be >= 0")
+    parse_utc(initial.epoch_utc)
+    gravity = load_egm96(n_max)
+    p, table = _kernel_params(initial.epoch_utc, gravity, c0_m2_kg, indices, drag, omega_E)
+    y0 = np.concatenate([initial.r_G_m, initial.v_G_m_s])
+    status, t_reached, y, n_out, dense, nfev = integrator.solve(
+        integrator.MODEL_ORBIT, y0, t_out, p, (gravity.C, gravity.S, table[None, :]),
+        t_end=duration_s, rtol=rtol, atol=np.asarray(atol))
+    sol = OrbitSolution(initial.epoch_utc, t_out[:n_out], y[:n_out, :3], y[:n_out, 3:], dense,
+                        gravity, p, table, nfev)
+    if status != integrator.STATUS_OK:
+        if status == integrator.STATUS_NONFINITE and drag:
+            h_km = geodetic_height_m(dense(t_reached)[:3]) * 1e-3 if dense else float("nan")
+            when = datetime64_ns(initial.epoch_utc) + np.timedelta64(int(t_reached * 1e9), "ns")
+            raise ReentryError(
+                f"re-entry: orbit {initial.name} fell below the GOST model's 120 km after "
+                f"t = {t_reached:.1f} s ({when} UTC; last accepted altitude {h_km:.1f} km); "
+                f"the partial solution is in .partial", sol)
+        raise RuntimeError(f"orbit integration stopped at t = {t_reached} s: "
+                           f"{integrator.STATUS_TEXT[status]}")
+    return sol
