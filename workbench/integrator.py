@@ -25,13 +25,16 @@ import numba as nb
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dc
 
+from .attitude import attitude_rhs_nb
+from .dense import N_POLY, dense_eval_row_nb as _dense_eval, dense_many_nb
 from .orbit import orbit_rhs_nb
 
 MODEL_ORBIT = 0
+MODEL_ATTITUDE = 1
 
+assert N_POLY == _dc.INTERPOLATOR_POWER
 N_STAGES = _dc.N_STAGES          # 12
 N_EXT = _dc.N_STAGES_EXTENDED    # 16: 12 stages, f_new, 3 extra stages for dense output
-N_POLY = _dc.INTERPOLATOR_POWER  # 7
 A = np.ascontiguousarray(_dc.A)
 B = np.ascontiguousarray(_dc.B)
 C = np.ascontiguousarray(_dc.C)
@@ -60,6 +63,8 @@ STATUS_TEXT = {
 def _rhs(model, t, y, p, a1, a2, a3, out):
     if model == MODEL_ORBIT:
         orbit_rhs_nb(t, y, p, a1, a2, a3, out)
+    else:
+        attitude_rhs_nb(t, y, p, a1, a2, a3, out)
 
 
 @nb.njit(cache=True)
@@ -88,43 +93,6 @@ def _initial_step(model, t0, y0, f0, t_bound, max_step, rtol, atol, p, a1, a2, a
     else:
         h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
     return min(100.0 * h0, h1, abs(t_bound - t0), max_step)
-
-
-@nb.njit(cache=True)
-def _dense_eval(row, n, t, out):
-    # SciPy Dop853DenseOutput: Horner-like in x and (1 - x)
-    h = row[1]
-    x = (t - row[0]) / h
-    for j in range(n):
-        out[j] = 0.0
-    for i in range(N_POLY):
-        base = 2 + n + (N_POLY - 1 - i) * n
-        for j in range(n):
-            out[j] += row[base + j]
-        if i % 2 == 0:
-            for j in range(n):
-                out[j] *= x
-        else:
-            for j in range(n):
-                out[j] *= 1.0 - x
-    for j in range(n):
-        out[j] += row[2 + j]
-
-
-@nb.njit(cache=True)
-def dense_eval_nb(rows, n, t, hint, out):
-    """State at time t from dense rows; ``hint`` is a starting row index (monotone sweeps).
-
-    Returns the row index used, to be passed back as the next hint.
-    """
-    m = rows.shape[0]
-    i = min(max(hint, 0), m - 1)
-    while i > 0 and t < rows[i, 0]:
-        i -= 1
-    while i < m - 1 and t > rows[i, 0] + rows[i, 1]:
-        i += 1
-    _dense_eval(rows[i], n, t, out)
-    return i
 
 
 @nb.njit(cache=True)
@@ -292,15 +260,8 @@ class DenseSolution:
             bad = t_arr[(t_arr < lo) | (t_arr > hi)][0]
             raise ValueError(f"t={bad!r} s is outside the solution's span {lo}..{hi} s")
         out = np.empty((t_arr.size, self.n))
-        _dense_many(self.rows, self.n, t_arr, out)
+        dense_many_nb(self.rows, self.n, t_arr, out)
         return out[0] if np.ndim(t) == 0 else out
-
-
-@nb.njit(cache=True)
-def _dense_many(rows, n, t, out):
-    hint = 0
-    for k in range(t.size):
-        hint = dense_eval_nb(rows, n, t[k], hint, out[k])
 
 
 def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1e-9,

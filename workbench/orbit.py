@@ -25,7 +25,7 @@ from .frames import OMEGA_E_RAD_S
 from .geodesy import geodetic_height_m
 from .geopotential import accel_nb, potential_nb
 from .sun import sun_ra_dec_nb
-from .timescales import SECONDS_PER_DAY, gmst82_rad
+from .timescales import SECONDS_PER_DAY, gast_rad
 
 # Parameter-vector layout of the kernel (p)
 P_MU, P_RADIUS, P_NMAX, P_OMEGA_E, P_C0, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0, P_DRAG = range(13)
@@ -66,8 +66,8 @@ def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
     az = g[2]
     if p[P_DRAG] != 0.0:
         sec = p[P_SEC0] + t
-        ra, dec = sun_ra_dec_nb(p[P_JD0] + sec / SECONDS_PER_DAY)
-        gst = gmst82_rad(p[P_JD0], sec)
+        ra, dec = sun_ra_dec_nb(p[P_JD0], sec)
+        gst = gast_rad(p[P_JD0], sec)
         table = a3[0]
         cphi = cos_phi_apex_nb(r, ra, dec, gst, table[gost.OFF_PHI1])
         rho = density_nb(geodetic_height_m(r) * 1e-3, cphi, p[P_DOY], p[P_F107], p[P_F81],

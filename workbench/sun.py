@@ -26,11 +26,23 @@ DEG = math.pi / 180.0
 
 
 @nb.njit(cache=True)
-def sun_ra_dec_nb(jd):
-    """Apparent right ascension and declination of the Sun, rad, true equator and equinox of date."""
-    t = (jd - JD_1900) / 36525.0
-    l0 = 279.69668 + 36000.76892 * t + 0.0003025 * t * t             # mean longitude, deg
-    m = (358.47583 + 35999.04975 * t - 0.000150 * t * t - 0.0000033 * t * t * t) * DEG
+def sun_ra_dec_nb(jd0, sec):
+    """Apparent right ascension and declination of the Sun, rad, true equator and equinox of date,
+    at jd0 (a Julian date ending in .5 or .0) + sec seconds.
+
+    The split matters: a single float JD near 2.45e6 resolves only 40 µs, which makes the Sun
+    jump by 1e-11 rad between nearby instants, noise that the attitude integrator would chase.
+    """
+    # The fast angles are reduced at jd0 and then advanced by the (small) part from sec: near
+    # 37000° a float resolves only 1e-13 rad, enough to make the attitude integrator chase noise.
+    t0 = (jd0 - JD_1900) / 36525.0
+    dt = sec / SECONDS_PER_DAY / 36525.0
+    t = t0 + dt
+    l0 = ((279.69668 + 36000.76892 * t0 + 0.0003025 * t0 * t0) % 360.0
+          + 36000.76892 * dt + 0.0003025 * dt * (2.0 * t0 + dt))            # mean longitude, deg
+    m = ((358.47583 + 35999.04975 * t0 - 0.000150 * t0 * t0 - 0.0000033 * t0 * t0 * t0) % 360.0
+         + 35999.04975 * dt - 0.000150 * dt * (2.0 * t0 + dt)
+         - 0.0000033 * (t * t * t - t0 * t0 * t0)) * DEG                  # mean anomaly
     c = ((1.919460 - 0.004789 * t - 0.000014 * t * t) * math.sin(m)
          + (0.020094 - 0.000100 * t) * math.sin(2.0 * m)
          + 0.000293 * math.sin(3.0 * m))                              # equation of centre, deg
@@ -46,7 +58,7 @@ def sun_ra_dec_nb(jd):
 @nb.njit(cache=True)
 def sun_unit_G_nb(jd0, sec, out):
     """Earth→Sun unit vector s in the Greenwich frame at jd0 (0 h UTC) + sec seconds."""
-    ra, dec = sun_ra_dec_nb(jd0 + sec / SECONDS_PER_DAY)
+    ra, dec = sun_ra_dec_nb(jd0, sec)
     lon = ra - gast_rad(jd0, sec)  # Greenwich longitude of the Sun
     cd = math.cos(dec)
     out[0] = cd * math.cos(lon)
@@ -67,4 +79,4 @@ def sun_unit_G(epoch, t_s=0.0):
 def sun_ra_dec(epoch, t_s=0.0):
     """(right ascension, declination) of the apparent Sun of date, rad."""
     jd0, sec = julian_date_split(epoch)
-    return sun_ra_dec_nb(jd0 + (sec + float(t_s)) / SECONDS_PER_DAY)
+    return sun_ra_dec_nb(jd0, sec + float(t_s))

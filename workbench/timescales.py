@@ -97,10 +97,10 @@ def gmst82_rad(jd0_ut1, sec_ut1):
 
 
 @nb.njit(cache=True)
-def equation_of_equinoxes_rad(jd):
+def equation_of_equinoxes_rad(jd0, sec):
     """Δψ cos ε, rad: GAST − GMST from the low-accuracy nutation of Meeus, "Astronomical
     Algorithms" (1991) ch. 21 (Δψ to 0.5 arcsec; terms in Ω, 2L, 2L′, 2Ω)."""
-    t = (jd - JD_J2000) / 36525.0
+    t = ((jd0 - JD_J2000) + sec / SECONDS_PER_DAY) / 36525.0
     deg = math.pi / 180.0
     om = (125.04452 - 1934.136261 * t) * deg   # Moon's ascending node
     l_sun = (280.4665 + 36000.7698 * t) * deg
@@ -114,7 +114,7 @@ def equation_of_equinoxes_rad(jd):
 @nb.njit(cache=True)
 def gast_rad(jd0_ut1, sec_ut1):
     """Greenwich apparent sidereal time, rad: GMST (IAU 1982) + equation of the equinoxes."""
-    ee = equation_of_equinoxes_rad(jd0_ut1 + sec_ut1 / SECONDS_PER_DAY)
+    ee = equation_of_equinoxes_rad(jd0_ut1, sec_ut1)
     return (gmst82_rad(jd0_ut1, sec_ut1) + ee) % (2.0 * math.pi)
 
 

@@ -90,10 +90,10 @@ class OrbitSolution:
         jd0, sec0 = p[_orb.P_JD0], p[_orb.P_SEC0]
         out = np.empty(len(self.t_s))
         from .sun import sun_ra_dec_nb
-        from .timescales import gmst82_rad
+        from .timescales import gast_rad
         for i, (t, r) in enumerate(zip(self.t_s, self.r_G_m)):
-            ra, dec = sun_ra_dec_nb(jd0 + (sec0 + t) / 86400.0)
-            out[i] = gost.density_at_position_nb(r, ra, dec, gmst82_rad(jd0, sec0 + t), p[_orb.P_DOY],
+            ra, dec = sun_ra_dec_nb(jd0, sec0 + t)
+            out[i] = gost.density_at_position_nb(r, ra, dec, gast_rad(jd0, sec0 + t), p[_orb.P_DOY],
                                                  p[_orb.P_F107], p[_orb.P_F81], p[_orb.P_KP],
                                                  p[_orb.P_F0], self.gost_table)
         return out
@@ -130,13 +130,14 @@ def _kernel_params(epoch_utc, gravity, c0, indices, drag, omega_E):
 
 def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n_max=16,
               c0_m2_kg=C0_DEFAULT_M2_KG, indices=AtmosphereIndices(), drag=True,
-              rtol=ORBIT_RTOL, atol=ORBIT_ATOL, omega_E=OMEGA_E_RAD_S) -> OrbitSolution:
+              rtol=None, atol=ORBIT_ATOL, omega_E=OMEGA_E_RAD_S) -> OrbitSolution:
     """Propagate orbit 'I', 'II' or an ``InitialState`` over ``duration_s`` seconds.
 
     Output every ``step_s`` seconds from t = 0 (or at the given ``t_out``); the dense output
     covers the whole span.  Raises ``ReentryError`` (with the partial solution) if the orbit
     falls below the GOST model's 120 km.
     """
+    rtol = ORBIT_RTOL if rtol is None else rtol
     if isinstance(initial, str):
         if initial not in ORBITS:
             raise ValueError(f"orbit={initial!r} is not one of {sorted(ORBITS)}")
