@@ -48,122 +48,121 @@ W_LEN = 47
 
 
 @nb.njit(cache=True)
-def _cross(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-
-
-@nb.njit(cache=True)
 def attitude_terms_nb(t, y, p, orbit_rows, gost_table, w):
-    """Fill the work vector w (W_LEN) with torques, rates and frame quantities at (t, y)."""
+    """Fill the work vector w (W_LEN) with torques, rates and frame quantities at (t, y).
+
+    Written with scalars only: this is the hot path (≈ 3e5 calls per paper run) and small
+    temporary arrays would cost more than the arithmetic.
+    """
     I1, I2, I3 = p[P_I1], p[P_I2], p[P_I3]
     lam = I1 / I3
     mu_ = (I2 - I3) / I1
-    # body axes x_j in Greenwich components: column j of B = (b1_j, b2_j, b3_j)
-    Bm = np.empty((3, 3))
-    for j in range(3):
-        Bm[0, j] = y[j]
-        Bm[1, j] = y[3 + j]
-    Bm[2, 0] = y[1] * y[5] - y[2] * y[4]
-    Bm[2, 1] = y[2] * y[3] - y[0] * y[5]
-    Bm[2, 2] = y[0] * y[4] - y[1] * y[3]
-    om = y[6:9]
-    H = y[9:12] * I1
-    orb = np.empty(6)
-    dense_eval_nb(orbit_rows, 6, t, orb)
-    rG = orb[0:3]
-    vG = orb[3:6]
-    for k in range(6):
-        w[W_RG + k] = orb[k]
+    # rows of B: b1, b2 from the state, b3 = b1 × b2
+    b11, b12, b13, b21, b22, b23 = y[0], y[1], y[2], y[3], y[4], y[5]
+    b31 = b12 * b23 - b13 * b22
+    b32 = b13 * b21 - b11 * b23
+    b33 = b11 * b22 - b12 * b21
+    om1, om2, om3 = y[6], y[7], y[8]
+    H1, H2, H3 = y[9] * I1, y[10] * I1, y[11] * I1
+    # orbit at t from its dense output: r_G, v_G
+    dense_eval_nb(orbit_rows, 6, t, w[W_RG:W_RG + 6])
+    rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
+    vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
     sec = p[P_SEC0] + t
     ra, dec = sun_ra_dec_nb(p[P_JD0], sec)
     gst = gast_rad(p[P_JD0], sec)
     cd = math.cos(dec)
-    sG = np.array([cd * math.cos(ra - gst), cd * math.sin(ra - gst), math.sin(dec)])
-    for k in range(3):
-        w[W_RG + 6 + k] = sG[k]
-    # orbital frame: X3 = r̂, X2 = (r × v_abs)/|…|, X1 = X2 × X3
+    sx, sy, sz = cd * math.cos(ra - gst), cd * math.sin(ra - gst), math.sin(dec)
+    w[W_RG + 6], w[W_RG + 7], w[W_RG + 8] = sx, sy, sz
+    # orbital frame: X3 = r̂, X2 = (r × v_abs)/|…|, X1 = X2 × X3; v_abs = v + ω_E ŷ3 × r
     wE = p[P_OMEGA_E]
-    va = np.array([vG[0] - wE * rG[1], vG[1] + wE * rG[0], vG[2]])
-    r = math.sqrt(rG[0] ** 2 + rG[1] ** 2 + rG[2] ** 2)
-    X3 = rG / r
-    X2 = np.empty(3)
-    _cross(rG, va, X2)
-    X2 /= math.sqrt(X2[0] ** 2 + X2[1] ** 2 + X2[2] ** 2)
-    X1 = np.empty(3)
-    _cross(X2, X3, X1)
-    # body components: x = Bᵀ r, v = Bᵀ v_G, s, n = Bᵀ X2
-    x = Bm.T @ rG
-    vb = Bm.T @ vG
-    s = Bm.T @ sG
-    n = Bm.T @ X2
-    for k in range(3):
-        w[W_X + k] = x[k]
-        w[W_VB + k] = vb[k]
-        w[W_S + k] = s[k]
-        w[W_N + k] = n[k]
-    # target orbital frame of the sign variant: X3' = ±X3, X2' = ±X2, X1' = X2' × X3'
-    s1, s2 = p[P_SIGN1], p[P_SIGN2]
-    A = np.empty((3, 3))
-    for j in range(3):
-        A[0, j] = s1 * s2 * (X1[0] * Bm[0, j] + X1[1] * Bm[1, j] + X1[2] * Bm[2, j])
-        A[1, j] = s2 * (X2[0] * Bm[0, j] + X2[1] * Bm[1, j] + X2[2] * Bm[2, j])
-        A[2, j] = s1 * (X3[0] * Bm[0, j] + X3[1] * Bm[1, j] + X3[2] * Bm[2, j])
-    for i in range(3):
-        for j in range(3):
-            w[W_A + 3 * i + j] = A[i, j]
+    vax, vay, vaz = vx - wE * ry, vy + wE * rx, vz
+    r = math.sqrt(rx * rx + ry * ry + rz * rz)
+    X3x, X3y, X3z = rx / r, ry / r, rz / r
+    X2x, X2y, X2z = ry * vaz - rz * vay, rz * vax - rx * vaz, rx * vay - ry * vax
+    q = math.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
+    X2x, X2y, X2z = X2x / q, X2y / q, X2z / q
+    X1x, X1y, X1z = X2y * X3z - X2z * X3y, X2z * X3x - X2x * X3z, X2x * X3y - X2y * X3x
+    # body components (Bᵀ ·): x = Bᵀ r, v = Bᵀ v_G, s = Bᵀ s_G, n = Bᵀ X2
+    x1 = b11 * rx + b21 * ry + b31 * rz
+    x2 = b12 * rx + b22 * ry + b32 * rz
+    x3 = b13 * rx + b23 * ry + b33 * rz
+    v1 = b11 * vx + b21 * vy + b31 * vz
+    v2 = b12 * vx + b22 * vy + b32 * vz
+    v3 = b13 * vx + b23 * vy + b33 * vz
+    s1 = b11 * sx + b21 * sy + b31 * sz
+    s2 = b12 * sx + b22 * sy + b32 * sz
+    s3 = b13 * sx + b23 * sy + b33 * sz
+    # A = dcm_OB of the target frame X3' = ±X3, X2' = ±X2, X1' = X2' × X3' (a_ij = X'_i · x_j)
+    g1, g2 = p[P_SIGN1], p[P_SIGN2]
+    a11 = g1 * g2 * (X1x * b11 + X1y * b21 + X1z * b31)
+    a12 = g1 * g2 * (X1x * b12 + X1y * b22 + X1z * b32)
+    a13 = g1 * g2 * (X1x * b13 + X1y * b23 + X1z * b33)
+    n1 = X2x * b11 + X2y * b21 + X2z * b31
+    n2 = X2x * b12 + X2y * b22 + X2z * b32
+    n3 = X2x * b13 + X2y * b23 + X2z * b33
+    a21, a22, a23 = g2 * n1, g2 * n2, g2 * n3
+    a31 = g1 * (X3x * b11 + X3y * b21 + X3z * b31)
+    a32 = g1 * (X3x * b12 + X3y * b22 + X3z * b32)
+    a33 = g1 * (X3x * b13 + X3y * b23 + X3z * b33)
     # gravity-gradient torque (3 μ/r⁵) x × I x
-    Mg = np.zeros(3)
+    Mg1 = Mg2 = Mg3 = 0.0
     if p[P_GRAVITY] != 0.0:
         k = 3.0 * p[P_MU] / r**5
-        Ix = np.array([I1 * x[0], I2 * x[1], I3 * x[2]])
-        _cross(x, Ix, Mg)
-        Mg *= k
-    # aerodynamic torque ρ v × |v|P and the drag term of (1)
-    Ma = np.zeros(3)
-    v1a = abs(vb[0])
-    v2a = abs(vb[1])
-    v23 = math.sqrt(vb[1] ** 2 + vb[2] ** 2)
+        Mg1 = k * (I3 - I2) * x2 * x3
+        Mg2 = k * (I1 - I3) * x3 * x1
+        Mg3 = k * (I2 - I1) * x1 * x2
+    # aerodynamic torque ρ v × |v|P and the drag factor of (1), (3)
+    v1a = abs(v1)
+    v2a = abs(v2)
+    v23 = math.sqrt(v2 * v2 + v3 * v3)
     R, L, Sb = p[P_R], p[P_L], p[P_SB]
     rho = 0.0
+    Ma2 = Ma3 = 0.0
     if p[P_AERO] != 0.0:
         table = gost_table[0]
-        cphi = cos_phi_apex_nb(rG, ra, dec, gst, table[gost.OFF_PHI1])
-        rho = density_nb(geodetic_height_m(rG) * 1e-3, cphi, p[P_DOY], p[P_F107], p[P_F81],
-                         p[P_KP], p[P_F0], table)
+        cphi = cos_phi_apex_nb(w[W_RG:W_RG + 3], ra, dec, gst, table[gost.OFF_PHI1])
+        rho = density_nb(geodetic_height_m(w[W_RG:W_RG + 3]) * 1e-3, cphi, p[P_DOY], p[P_F107],
+                         p[P_F81], p[P_KP], p[P_F0], table)
         P1 = p[P_ZC] * (math.pi * R * R * v1a + 2.0 * R * L * v23) + p[P_ZB] * Sb * v2a
-        Ma[1] = rho * vb[2] * P1
-        Ma[2] = -rho * vb[1] * P1
+        Ma2 = rho * v3 * P1
+        Ma3 = -rho * v2 * P1
     w[W_RHO] = rho
     w[W_SV] = rho * (math.pi * R * R * v1a + Sb * v2a + 2.0 * R * L * v23) / p[P_MASS]
-    # control torque M_c = I1 m
-    m = np.zeros(3)
+    # control torque M_c = I1 m, laws (8) and (14) (see control.py)
+    m1 = m2 = m3 = 0.0
     if p[P_CONTROL] != 0.0:
+        xi = p[P_XI]
         if p[P_MODE] == MODE_SOLAR:
-            solar_control_nb(om, s, n, p[P_XI], lam, mu_, m)
+            m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_)
         else:
-            orbital_control_nb(om, A, s2 * p[P_OMEGA0], p[P_XI], lam, mu_, m)
-    Mc = I1 * m
+            m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, a32, a33,
+                                            g2 * p[P_OMEGA0], xi, lam, mu_)
+    Mc1, Mc2, Mc3 = I1 * m1, I1 * m2, I1 * m3
     # (7): I dω/dt = −ω × Iω + M_g + M_a + M_c;  (6): dH/dt = −ω × H − M_c
-    Iw = np.array([I1 * om[0], I2 * om[1], I3 * om[2]])
-    wxIw = np.empty(3)
-    _cross(om, Iw, wxIw)
-    wxH = np.empty(3)
-    _cross(om, H, wxH)
-    Iv = (I1, I2, I3)
-    for k in range(3):
-        w[W_DOMEGA + k] = (-wxIw[k] + Mg[k] + Ma[k] + Mc[k]) / Iv[k]
-        w[W_DH + k] = -wxH[k] - Mc[k]          # dH/dt, N·m
-        w[W_MC + k] = Mc[k]
-        w[W_MG + k] = Mg[k]
-        w[W_MA + k] = Ma[k]
+    w[W_DOMEGA] = (-(I3 - I2) * om2 * om3 + Mg1 + Mc1) / I1
+    w[W_DOMEGA + 1] = (-(I1 - I3) * om3 * om1 + Mg2 + Ma2 + Mc2) / I2
+    w[W_DOMEGA + 2] = (-(I2 - I1) * om1 * om2 + Mg3 + Ma3 + Mc3) / I3
+    w[W_DH] = -(om2 * H3 - om3 * H2) - Mc1
+    w[W_DH + 1] = -(om3 * H1 - om1 * H3) - Mc2
+    w[W_DH + 2] = -(om1 * H2 - om2 * H1) - Mc3
+    w[W_MC], w[W_MC + 1], w[W_MC + 2] = Mc1, Mc2, Mc3
+    w[W_MG], w[W_MG + 1], w[W_MG + 2] = Mg1, Mg2, Mg3
+    w[W_MA], w[W_MA + 1], w[W_MA + 2] = 0.0, Ma2, Ma3
+    w[W_X], w[W_X + 1], w[W_X + 2] = x1, x2, x3
+    w[W_VB], w[W_VB + 1], w[W_VB + 2] = v1, v2, v3
+    w[W_S], w[W_S + 1], w[W_S + 2] = s1, s2, s3
+    w[W_N], w[W_N + 1], w[W_N + 2] = n1, n2, n3
+    w[W_A], w[W_A + 1], w[W_A + 2] = a11, a12, a13
+    w[W_A + 3], w[W_A + 4], w[W_A + 5] = a21, a22, a23
+    w[W_A + 6], w[W_A + 7], w[W_A + 8] = a31, a32, a33
 
 
 @nb.njit(cache=True)
 def attitude_rhs_nb(t, y, p, a1, a2, a3, out):
-    """dy/dt for y = [b1, b2, ω, h = H/I1].  a1: orbit dense rows; a2[0]: packed GOST column."""
-    w = np.empty(W_LEN)
+    """dy/dt for y = [b1, b2, ω, h = H/I1].  a1: orbit dense rows; a2[0]: packed GOST column;
+    a3[0]: a work vector of W_LEN floats."""
+    w = a3[0]  # work vector supplied by the caller (no allocation per call)
     attitude_terms_nb(t, y, p, a1, a2, w)
     wE = p[P_OMEGA_E]
     om = y[6:9]

@@ -9,6 +9,7 @@ last term is (3), with the attitude-dependent ballistic coefficient c = S_v/m.
 b is affine in d: b(d) = G d + b_drag with G = −[ω̇]× + |ω|² I − ω ωᵀ + (μ/r³)(3 x̂x̂ᵀ − I),
 so a grid of points costs one 3×3 product per instant.
 """
+import numba as nb
 import numpy as np
 
 
@@ -37,12 +38,65 @@ def affine_terms(domega_B, omega_B, x_B, mu_m3_s2, c_rho_v_1_s, v_B):
     return G, b_drag
 
 
-def microaccel(d_B, G, b_drag):
-    """b at body point(s) d_B ((3,) or (P,3), m): shape (N,3) or (N,P,3), m/s²."""
+@nb.njit(cache=True)
+def _affine_many(G, b_drag, d, out):
+    for n in range(G.shape[0]):
+        g = G[n]
+        c0, c1, c2 = b_drag[n, 0], b_drag[n, 1], b_drag[n, 2]
+        for k in range(d.shape[0]):
+            x, y, z = d[k, 0], d[k, 1], d[k, 2]
+            out[n, k, 0] = g[0, 0] * x + g[0, 1] * y + g[0, 2] * z + c0
+            out[n, k, 1] = g[1, 0] * x + g[1, 1] * y + g[1, 2] * z + c1
+            out[n, k, 2] = g[2, 0] * x + g[2, 1] * y + g[2, 2] * z + c2
+
+
+@nb.njit(cache=True)
+def _norm_stats(G, b_drag, d, first, out_max, out_lo, out_hi):
+    # max|b| and the bounding box of b over rows >= first, per point, without storing b
+    for k in range(d.shape[0]):
+        x, y, z = d[k, 0], d[k, 1], d[k, 2]
+        mx = 0.0
+        for j in range(3):
+            out_lo[k, j] = np.inf
+            out_hi[k, j] = -np.inf
+        for n in range(first, G.shape[0]):
+            g = G[n]
+            b0 = g[0, 0] * x + g[0, 1] * y + g[0, 2] * z + b_drag[n, 0]
+            b1 = g[1, 0] * x + g[1, 1] * y + g[1, 2] * z + b_drag[n, 1]
+            b2 = g[2, 0] * x + g[2, 1] * y + g[2, 2] * z + b_drag[n, 2]
+            mx = max(mx, np.sqrt(b0 * b0 + b1 * b1 + b2 * b2))
+            out_lo[k, 0] = min(out_lo[k, 0], b0)
+            out_lo[k, 1] = min(out_lo[k, 1], b1)
+            out_lo[k, 2] = min(out_lo[k, 2], b2)
+            out_hi[k, 0] = max(out_hi[k, 0], b0)
+            out_hi[k, 1] = max(out_hi[k, 1], b1)
+            out_hi[k, 2] = max(out_hi[k, 2], b2)
+        out_max[k] = mx
+
+
+def microaccel(d_B, G, b_drag, out=None):
+    """b at body point(s) d_B ((3,) or (P,3), m): shape (N,3) or (N,P,3), m/s².
+
+    For a large grid most of the cost is the first touch of a fresh (N,P,3) array; pass a
+    reused ``out`` to avoid it, or use ``field_stats`` when only max|b| and extents are needed.
+    """
     d = np.asarray(d_B, dtype=np.float64)
     if d.ndim == 1:
         return np.einsum("nij,j->ni", G, d) + b_drag
-    return np.einsum("nij,pj->npi", G, d) + b_drag[:, None, :]
+    if out is None:
+        out = np.empty((G.shape[0], d.shape[0], 3))
+    _affine_many(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), np.ascontiguousarray(d), out)
+    return out
+
+
+def field_stats(d_B, G, b_drag, first=0):
+    """Per point (P,3): max|b| (P,) and the extent of b's box (P,3) over rows >= first, m/s²."""
+    d = np.ascontiguousarray(np.atleast_2d(np.asarray(d_B, dtype=np.float64)))
+    mx = np.empty(len(d))
+    lo = np.empty((len(d), 3))
+    hi = np.empty((len(d), 3))
+    _norm_stats(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), d, int(first), mx, lo, hi)
+    return mx, hi - lo
 
 
 def microaccel_direct(d_B, domega_B, omega_B, x_B, mu_m3_s2, c_rho_v_1_s, v_B):

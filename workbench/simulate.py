@@ -163,9 +163,14 @@ class Run:
     def t_s(self) -> np.ndarray:
         return self.df.index.to_numpy()
 
-    def b_at(self, points_B_m) -> np.ndarray:
+    def b_at(self, points_B_m, out=None) -> np.ndarray:
         """b (m/s²) at body point(s): (N,3) for one point, (N,P,3) for several."""
-        return microaccel.microaccel(points_B_m, self.G, self.b_drag)
+        return microaccel.microaccel(points_B_m, self.G, self.b_drag, out)
+
+    def field_stats(self, points_B_m, steady=True):
+        """max|b| (P,) and b's extent per axis (P,3) at each point, over the steady part."""
+        first = int(np.searchsorted(self.t_s, self.rev_s)) if steady else 0
+        return microaccel.field_stats(points_B_m, self.G, self.b_drag, first)
 
     def steady(self) -> pd.DataFrame:
         """The rows after the first revolution (the paper's figures "в, г")."""
@@ -276,7 +281,7 @@ def simulate(params: Params) -> Run:
     p = _kernel_params(params, orbit, omega0)
     gost_table = orbit.gost_table[None, :]
     status, t_reached, y, n_out, dense, nfev = integrator.solve(
-        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, np.zeros((1, 1))),
+        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, np.zeros((1, att.W_LEN))),
         t_end=duration, rtol=params.rtol, atol=attitude_atol(params.rtol, params.satellite.I1_kg_m2))
     if status != integrator.STATUS_OK:
         raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "

@@ -1,0 +1,98 @@
+"""The paper's claims (spec §7) on the four paper runs, and the measures they are judged by."""
+import numpy as np
+import pytest
+
+from workbench import analysis, claims, microaccel
+from workbench.simulate import PAPER_RUNS, preset, simulate
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {(o, m): simulate(preset(o, m)) for o, m in PAPER_RUNS}
+
+
+@pytest.fixture(scope="module")
+def report(runs):
+    return claims.claims_report(runs)
+
+
+# --- the measures, on signals whose answer is known -------------------------------------------
+def test_dominant_frequency_of_a_known_signal():
+    t = np.arange(0.0, 2 * 86400, 10.0)
+    f0 = 1 / 5520.0
+    x = np.column_stack([3 + np.cos(2 * np.pi * 2 * f0 * t), 0.2 * np.sin(2 * np.pi * f0 * t + 1)])
+    assert abs(analysis.dominant_frequency(t, x) / (2 * f0) - 1) < 2e-3
+
+
+def test_swept_region_of_a_circle_is_its_diameter():
+    a = np.linspace(0, 2 * np.pi, 721)
+    pts = np.column_stack([1 + 2 * np.cos(a), 5 + 2 * np.sin(a), np.zeros_like(a)])
+    assert analysis.swept_region_size(pts) == pytest.approx(4.0, rel=1e-5)
+
+
+def test_transient_end_of_an_exponential():
+    t = np.arange(0.0, 100.0, 0.01)
+    assert analysis.transient_end(t, np.exp(-0.2 * t)) == pytest.approx(np.log(100) / 0.2, abs=0.02)
+
+
+def test_affine_b_equals_formula_1_term_by_term(runs):
+    r = runs[("I", "solar")]
+    rng = np.random.default_rng(3)
+    d = rng.uniform(-3, 3, (5, 3))
+    i = rng.integers(0, len(r.df), 50)
+    from workbench import attitude as att
+    from workbench.simulate import _kernel_params
+    p = _kernel_params(r.params, r.orbit, r.omega0_rad_s)
+    y = r.dense(r.t_s[i])
+    w = att.attitude_terms_many_nb(r.t_s[i], y, p, r.orbit.dense.rows, r.orbit.gost_table[None, :])
+    for k in range(len(d)):
+        direct = microaccel.microaccel_direct(d[k], w[:, att.W_DOMEGA:att.W_DOMEGA + 3], y[:, 6:9],
+                                              w[:, att.W_X:att.W_X + 3], p[att.P_MU], w[:, att.W_SV],
+                                              w[:, att.W_VB:att.W_VB + 3])
+        assert np.allclose(r.b_at(d)[i, k], direct, rtol=0, atol=1e-18)
+    mx, ext = r.field_stats(d)
+    b = r.b_at(d)[r.t_s >= r.rev_s]
+    assert np.allclose(mx, np.linalg.norm(b, axis=2).max(axis=0), rtol=1e-14)
+    assert np.allclose(ext, b.max(axis=0) - b.min(axis=0), rtol=1e-12)
+
+
+# --- the claims a faithful model is expected to satisfy ----------------------------------------
+@pytest.mark.parametrize("run", ["orbit I, solar", "orbit II, solar", "orbit II, orbital", "orbit I, orbital"])
+def test_b_below_1e_5_after_first_revolution(report, run):
+    row = report[(report.run == run) & report.claim.str.startswith("|b| ≤ 1e-5")]
+    assert len(row) == 1 and row.holds.iloc[0], row.measured.iloc[0]
+
+
+@pytest.mark.parametrize("key, k", [(("I", "solar"), 2), (("II", "solar"), 2),
+                                    (("II", "orbital"), 1), (("I", "orbital"), 1)])
+def test_dominant_frequency_of_b(runs, key, k):
+    m = claims.metrics(runs[key])
+    assert abs(m["f_b_over_f_orb"] / k - 1) <= 0.03
+
+
+@pytest.mark.parametrize("key", [("I", "solar"), ("II", "solar"), ("II", "orbital"), ("I", "orbital")])
+def test_region_swept_by_b(runs, key):
+    m = claims.metrics(runs[key])
+    ratio = m["b_region_m_s2"] / m["max_b_m_s2"]
+    if key[1] == "solar":
+        assert ratio > 1.0
+    else:
+        assert ratio < 0.2
+
+
+@pytest.mark.parametrize("key", [("I", "solar"), ("II", "solar")])
+def test_solar_transient_shorter_than_a_tenth_of_a_revolution(runs, key):
+    m = claims.metrics(runs[key])
+    assert m["transient_rev"] < 0.1
+    # linear theory (12): critically damped at ξ, 1 % reached at ξt ≈ 6.64
+    assert m["transient_s"] == pytest.approx(6.64 / 0.2, rel=0.1)
+
+
+def test_theta_near_90_deg_on_orbit_II_orbital(runs):
+    assert abs(claims.metrics(runs[("II", "orbital")])["theta_mean_deg"] - 90.0) <= 5.0
+
+
+def test_report_has_every_claim(report):
+    assert {"|b| ≤ 1e-5 m/s² after the first revolution", "orbits I and II differ strongly in accumulated H",
+            "orbital mode accumulates H slowly (slower than solar)"} <= set(report.claim)
+    assert report.holds.dtype == bool

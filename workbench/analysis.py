@@ -1,0 +1,56 @@
+"""Measures the paper's claims are stated in (spec §7): spectra, the region swept by b,
+transient length.  Pure functions on float64 arrays.
+"""
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+
+def dominant_frequency(t_s, x, f_max_hz=None):
+    """Frequency (Hz) of the largest spectral peak of x (N,) or (N, k) (components' powers summed).
+
+    The mean (and a linear trend) is removed; the series is resampled onto a uniform grid if
+    needed, Hann-windowed and zero-padded 8×, and the peak refined by a parabola through the
+    log-power of its neighbours.
+    """
+    t = np.asarray(t_s, float)
+    X = np.asarray(x, float).reshape(len(t), -1)
+    dt = np.median(np.diff(t))
+    tu = np.arange(t[0], t[-1] + 0.5 * dt, dt)
+    Xu = np.column_stack([np.interp(tu, t, X[:, j]) for j in range(X.shape[1])])
+    A = np.vander(tu - tu.mean(), 2)
+    Xu = Xu - A @ np.linalg.lstsq(A, Xu, rcond=None)[0]
+    n = len(tu)
+    nfft = 1 << int(np.ceil(np.log2(8 * n)))
+    P = (np.abs(np.fft.rfft(Xu * np.hanning(n)[:, None], n=nfft, axis=0)) ** 2).sum(axis=1)
+    f = np.fft.rfftfreq(nfft, dt)
+    P[0] = 0.0
+    if f_max_hz is not None:
+        P[f > f_max_hz] = 0.0
+    i = int(np.argmax(P))
+    if 0 < i < len(P) - 1 and np.all(P[i - 1:i + 2] > 0):
+        a, b, c = np.log(P[i - 1:i + 2])
+        shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+        return float(f[i] + shift * (f[1] - f[0]))
+    return float(f[i])
+
+
+def swept_region_size(b):
+    """Diameter (largest distance between two tips) of the point set b (N, 3): the size of the
+    region swept by the vector b, the paper's "variation region"."""
+    b = np.asarray(b, float)
+    try:
+        pts = b[ConvexHull(b).vertices]
+    except (QhullError, ValueError):  # degenerate (flat or tiny) sets: use all points
+        pts = b[:: max(1, len(b) // 2000)]
+    d = pts[:, None, :] - pts[None, :, :]
+    return float(np.sqrt((d**2).sum(-1)).max())
+
+
+def transient_end(t_s, deviation, fraction=0.01):
+    """First time after which |deviation| (N,) stays below ``fraction`` of its initial value."""
+    dev = np.abs(np.asarray(deviation, float))
+    above = np.nonzero(dev > fraction * dev[0])[0]
+    if len(above) == 0:
+        return float(t_s[0])
+    last = above[-1]
+    return float(t_s[min(last + 1, len(t_s) - 1)])

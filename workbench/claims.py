@@ -1,0 +1,161 @@
+"""The paper's claims (spec §7) evaluated on finished runs: claim, measured value, holds or not.
+
+A faithful model need not confirm every claim; the report says which hold and by how much,
+and nothing here is tuned to make a claim pass.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from . import analysis
+from .simulate import Params, Run, simulate
+
+B_LIMIT_M_S2 = 1e-5          # paper, abstract and §§2–3
+FREQ_TOL = 0.03              # relative, on the dominant frequency of b
+SOLAR_XI_SWEEP = (0.05, 0.1, 0.2, 0.4)      # paper §2: 0.2; "weak dependence for ξ > 0.1"
+ORBITAL_XI_SWEEP = (0.002, 0.005, 0.01, 0.02)  # paper §3: 0.005; "weak for ξ > 0.005"
+WEAK_REL = 0.25              # "weak dependence": < 25 % change over the upper part of a sweep
+FLAT_REL = 0.05              # "practically independent": < 5 % change over a sweep spanning 8× in ξ
+
+
+def _omega_target_B(run: Run):
+    """Target angular velocity in body axes: 0 (solar) or (0, ±ω0, 0) (orbital)."""
+    if run.params.mode == "solar":
+        return np.zeros(3)
+    return np.array([0.0, run.params.orbital_signs[1] * run.omega0_rad_s, 0.0])
+
+
+def unperturbed(run: Run) -> Run:
+    """The same run over its first revolution started without the initial angular-velocity error."""
+    target = np.degrees(_omega_target_B(run))
+    return simulate(run.params.replace(omega0_deg_s=tuple(target), duration_s=run.rev_s))
+
+
+def metrics(run: Run, reference: Run | None = None) -> dict:
+    """The numbers the claims are judged on (steady part = after the first revolution).
+
+    Transient: the paper's transient is the damping of the initial angular-velocity error, so
+    it ends when ω has come within 1 % of that error of the unperturbed run (``reference``,
+    made by ``unperturbed`` if not given) and stays there.
+    """
+    df = run.df
+    st = run.steady()
+    b = st[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()
+    f_orb = run.omega0_rad_s / (2 * math.pi)
+    f_b = analysis.dominant_frequency(st.index.to_numpy(), b, f_max_hz=10 * f_orb)
+    reference = unperturbed(run) if reference is None else reference
+    cols = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
+    n = len(reference.df)
+    dev = np.linalg.norm(np.radians(df[cols].to_numpy()[:n] - reference.df[cols].to_numpy()), axis=1)
+    t_tr = analysis.transient_end(df.index.to_numpy()[:n], dev)
+    H_end = float(df["H_norm_Nms"].iloc[-1])
+    days = (df.index[-1] - df.index[0]) / 86400.0
+    return {
+        "max_b_m_s2": float(st["b_norm_m_s2"].max()),
+        "b_region_m_s2": analysis.swept_region_size(b),
+        "f_b_over_f_orb": f_b / f_orb,
+        "max_H_Nms": float(st["H_norm_Nms"].max()),
+        "H_rate_Nms_per_day": H_end / days,
+        "max_Hdot_Nm": float(st["Hdot_norm_Nm"].max()),
+        "transient_s": t_tr,
+        "transient_rev": t_tr / run.rev_s,
+        "theta_mean_deg": float(st["theta_deg"].mean()),
+        "theta_max_deg": float(st["theta_deg"].max()),
+        "beta_max_abs_deg": float(st["beta_deg"].abs().max()),
+    }
+
+
+def _row(claim, run, measured, criterion, holds):
+    return {"claim": claim, "run": run, "measured": measured, "criterion": criterion,
+            "holds": bool(holds)}
+
+
+def claims_report(runs: dict, sweeps: dict | None = None) -> pd.DataFrame:
+    """Evaluate spec §7 on runs keyed (orbit, mode); ``sweeps`` maps mode → ``xi_sweep`` frame."""
+    rows = []
+    m = {k: metrics(r) for k, r in runs.items()}
+    for (orbit, mode), x in m.items():
+        name = f"orbit {orbit}, {mode}"
+        rows.append(_row("|b| ≤ 1e-5 m/s² after the first revolution", name,
+                         f"max|b| = {x['max_b_m_s2']:.3e} m/s²", "≤ 1.0e-05", x["max_b_m_s2"] <= B_LIMIT_M_S2))
+        k = 2.0 if mode == "solar" else 1.0
+        rows.append(_row(f"dominant frequency of b = {k:g} × orbital", name,
+                         f"{x['f_b_over_f_orb']:.3f} × f_orb", f"{k:g} ± {FREQ_TOL:.0%}",
+                         abs(x["f_b_over_f_orb"] / k - 1) <= FREQ_TOL))
+        ratio = x["b_region_m_s2"] / x["max_b_m_s2"]
+        if mode == "solar":
+            rows.append(_row("region swept by b larger than max|b|", name,
+                             f"{x['b_region_m_s2']:.3e} m/s² = {ratio:.2f} max|b|", "> 1 max|b|", ratio > 1))
+            rows.append(_row("transient much shorter than a revolution", name,
+                             f"{x['transient_s']:.0f} s = {x['transient_rev']:.3f} rev", "< 0.1 rev",
+                             x["transient_rev"] < 0.1))
+        else:
+            rows.append(_row("region swept by b much smaller than max|b| (b ≈ const)", name,
+                             f"{x['b_region_m_s2']:.3e} m/s² = {ratio:.3f} max|b|", "< 0.2 max|b|", ratio < 0.2))
+            rows.append(_row("transient shorter than a revolution", name,
+                             f"{x['transient_s']:.0f} s = {x['transient_rev']:.3f} rev", "< 1 rev",
+                             x["transient_rev"] < 1))
+            target = 90.0 if orbit == "II" else 150.0
+            sign = runs[(orbit, mode)].params.orbital_signs[1]
+            if sign < 0:
+                target = 180.0 - target
+            rows.append(_row(f"ϑ ≈ {target:g}° in orbital mode", name,
+                             f"mean ϑ = {x['theta_mean_deg']:.2f}° (max {x['theta_max_deg']:.2f}°)",
+                             f"{target:g}° ± 5°", abs(x["theta_mean_deg"] - target) <= 5.0))
+    for mode in ("solar", "orbital"):
+        if ("I", mode) in m and ("II", mode) in m and mode == "solar":
+            a, b = m[("I", mode)], m[("II", mode)]
+            rb = a["max_b_m_s2"] / b["max_b_m_s2"]
+            rh = a["max_H_Nms"] / b["max_H_Nms"]
+            rows.append(_row("orbits I and II differ little in b", "solar, I vs II",
+                             f"max|b| ratio {rb:.3f}", "within 0.8 … 1.25", 0.8 <= rb <= 1.25))
+            rows.append(_row("orbits I and II differ strongly in accumulated H", "solar, I vs II",
+                             f"max|H| ratio {rh:.2f}", "> 2 or < 0.5", rh > 2 or rh < 0.5))
+    for orbit in ("I", "II"):
+        if (orbit, "solar") in m and (orbit, "orbital") in m:
+            hs, ho = m[(orbit, "solar")]["H_rate_Nms_per_day"], m[(orbit, "orbital")]["H_rate_Nms_per_day"]
+            rows.append(_row("orbital mode accumulates H slowly (slower than solar)", f"orbit {orbit}",
+                             f"|H(end)|/days: orbital {ho:.1f}, solar {hs:.1f} N·m·s/day",
+                             "orbital < solar", ho < hs))
+    for mode, sw in (sweeps or {}).items():
+        rows += _sweep_rows(mode, sw)
+    return pd.DataFrame(rows)
+
+
+def xi_sweep(base: Params, xis) -> pd.DataFrame:
+    """metrics() for each ξ, indexed by ξ (1/s)."""
+    out = {xi: metrics(simulate(base.replace(xi_1_s=float(xi)))) for xi in xis}
+    return pd.DataFrame(out).T.rename_axis("xi_1_s")
+
+
+def _rel_span(v):
+    v = np.asarray(v, float)
+    return float((v.max() - v.min()) / abs(v).max())
+
+
+def _sweep_rows(mode, sw: pd.DataFrame):
+    rows = []
+    name = f"{mode}, ξ = " + ", ".join(f"{x:g}" for x in sw.index)
+    upper = sw[sw.index >= (0.1 if mode == "solar" else 0.005)]
+    if mode == "solar":
+        for col, label in (("theta_max_deg", "max ϑ"), ("beta_max_abs_deg", "max|β|"), ("max_H_Nms", "max|H|")):
+            v = sw[col].to_numpy()
+            rows.append(_row(f"{label} decreases as ξ grows", name,
+                             " → ".join(f"{x:.3g}" for x in v), "monotone decrease", np.all(np.diff(v) < 0)))
+            rows.append(_row(f"{label}: weak dependence for ξ > 0.1", name,
+                             f"relative span {_rel_span(upper[col]):.1%} over ξ ≥ 0.1 "
+                             f"(absolute {upper[col].max() - upper[col].min():.3g})", f"< {WEAK_REL:.0%}",
+                             _rel_span(upper[col]) < WEAK_REL))
+        for col, label in (("max_b_m_s2", "max|b|"), ("max_Hdot_Nm", "max|Ḣ|")):
+            rows.append(_row(f"{label} practically independent of ξ", name,
+                             f"relative span {_rel_span(sw[col]):.2%}", f"< {FLAT_REL:.0%}",
+                             _rel_span(sw[col]) < FLAT_REL))
+    else:
+        for col, label in (("max_b_m_s2", "max|b|"), ("max_H_Nms", "max|H|"), ("theta_mean_deg", "mean ϑ")):
+            rows.append(_row(f"{label}: weak dependence for ξ > 0.005", name,
+                             f"relative span {_rel_span(upper[col]):.2%} over ξ ≥ 0.005", f"< {WEAK_REL:.0%}",
+                             _rel_span(upper[col]) < WEAK_REL))
+    return rows
