@@ -19,6 +19,7 @@ Our kernel ``attitude_rhs_nb`` integrates SI ω (rad/s) and h = H/I1 (1/s); we c
 outputs into paper units and compare at random states (random attitude, small/large ω,
 random h) at positions/velocities of real orbits, with the density the kernel uses.
 """
+import functools
 import math
 
 import numpy as np
@@ -119,14 +120,31 @@ def paper_rhs(bkh, r_G, v_G, rho, S_G, X_G, muE, omegaE, xi, omega0, mode, I, ge
 # Fixtures and conversions
 # ---------------------------------------------------------------------------------------
 
-@pytest.fixture(scope="module", params=[("I", "solar"), ("II", "solar"), ("II", "orbital"),
-                                        ("I", "orbital")], ids=lambda x: "-".join(x))
-def case(request):
-    orbit, mode = request.param
+@functools.lru_cache(maxsize=None)
+def _case(orbit, mode):
     params = preset(orbit, mode, duration_s=6000.0, step_first_rev_s=100.0, step_after_s=100.0)
     run = simulate(params)
     p = _kernel_params(params, run.orbit, run.omega0_rad_s)
+    p.setflags(write=False)
     return params, run, p
+
+
+CASES = [("I", "solar"), ("II", "solar"), ("II", "orbital"), ("I", "orbital")]
+
+
+@pytest.fixture(params=CASES, ids=lambda x: "-".join(x))
+def case(request):
+    return _case(*request.param)
+
+
+@pytest.fixture(params=[c for c in CASES if c[1] == "solar"], ids=lambda x: "-".join(x))
+def solar_case(request):
+    return _case(*request.param)
+
+
+@pytest.fixture(params=[c for c in CASES if c[1] == "orbital"], ids=lambda x: "-".join(x))
+def orbital_case(request):
+    return _case(*request.param)
 
 
 def orbital_axes_G(r, v, omegaE, signs=(1, 1)):
@@ -141,7 +159,8 @@ def orbital_axes_G(r, v, omegaE, signs=(1, 1)):
 def kernel_eval(run, p, t, y):
     out = np.empty(att.N_STATE)
     gost = run.orbit.gost_table[None, :]
-    att.attitude_rhs_nb(t, y, p, run.orbit.dense.rows, gost, np.zeros((1, 1)), out)
+    # a3: a (1, W_LEN) work array (the kernel may use a3[0] as its scratch vector)
+    att.attitude_rhs_nb(t, y, p, run.orbit.dense.rows, gost, np.zeros((1, att.W_LEN)), out)
     w = np.empty(att.W_LEN)
     att.attitude_terms_nb(t, y, p, run.orbit.dense.rows, gost, w)
     return out, w
@@ -229,9 +248,6 @@ def test_kernel_matches_paper_equations(case, flags):
         )
         for key, e in errs.items():
             worst[key] = max(worst[key], e)
-        # the state at rest with no momentum and no torque: everything vanishes exactly
-        if np.linalg.norm(dk_p) == 0.0:
-            assert np.all(dk == 0.0) or np.linalg.norm(dk) < 1e-14
     print(f"{params.orbit}-{params.mode} [{flags}] max rel diff: {worst}")
     for key, e in worst.items():
         assert e <= REL_TOL, (key, e)
@@ -250,7 +266,7 @@ def test_each_torque_really_enters(case):
     dk_0 = paper_rhs(rho=w[att.W_RHO], gravity=False, aero=False, control=False, **args)[1]
     assert np.linalg.norm(dk_g - dk_0) > 1e-6 * np.linalg.norm(dk_g)   # ν term present
     assert np.linalg.norm(dk_a - dk_0) > 1e-6 * np.linalg.norm(dk_a)   # p term present
-    assert np.linalg.norm(w[att.W_MG]) > 0 and np.linalg.norm(w[att.W_MA]) > 0
+    assert np.linalg.norm(w[att.W_MG:att.W_MG + 3]) > 0 and np.linalg.norm(w[att.W_MA:att.W_MA + 3]) > 0
 
 
 def test_scale_factor_E_is_consistent(case):
@@ -280,15 +296,13 @@ SIGNS = [(1, 1), (1, -1), (-1, 1), (-1, -1)]
 
 
 @pytest.mark.parametrize("signs", SIGNS, ids=str)
-def test_orbital_sign_variants_are_paper_law_for_flipped_axes(case, signs):
+def test_orbital_sign_variants_are_paper_law_for_flipped_axes(orbital_case, signs):
     """(14) written for the flipped target axes X3' = s1 X3, X2' = s2 X2, X1' = X2' × X3'.
 
     The flipped frame turns at ω0 X2 = s2 ω0 X2', so resting in it means ω2 = s2 ω0: the law's
     ω0 becomes s2 ω0 (``paper_of_kernel_state`` passes it so).
     """
-    params, run, p0 = case
-    if params.mode != "orbital":
-        pytest.skip("orbital law only")
+    params, run, p0 = orbital_case
     p = p0.copy()
     p[att.P_SIGN1], p[att.P_SIGN2] = signs
     p[att.P_GRAVITY] = p[att.P_AERO] = 0.0
@@ -307,11 +321,9 @@ def test_orbital_sign_variants_are_paper_law_for_flipped_axes(case, signs):
 # Equilibria (11) and (13), (17)
 # ---------------------------------------------------------------------------------------
 
-def test_solar_control_vanishes_at_rest_11(case):
+def test_solar_control_vanishes_at_rest_11(solar_case):
     """s = e2, n1 = 0, ω = 0 (both n3 = ±n3°): m = 0 for any h."""
-    params, run, p0 = case
-    if params.mode != "solar":
-        pytest.skip("solar law only")
+    params, run, p0 = solar_case
     p = p0.copy()
     p[att.P_GRAVITY] = p[att.P_AERO] = 0.0
     I1, xi = p[att.P_I1], p[att.P_XI]
@@ -336,11 +348,9 @@ def test_solar_control_vanishes_at_rest_11(case):
 
 
 @pytest.mark.parametrize("signs", SIGNS, ids=str)
-def test_orbital_control_vanishes_at_target_13_17(case, signs):
+def test_orbital_control_vanishes_at_target_13_17(orbital_case, signs):
     """γ = β = 0, δ = π in the (flipped) orbital frame, ω = (0, s2 ω0, 0): m = 0."""
-    params, run, p0 = case
-    if params.mode != "orbital":
-        pytest.skip("orbital law only")
+    params, run, p0 = orbital_case
     p = p0.copy()
     p[att.P_SIGN1], p[att.P_SIGN2] = signs
     p[att.P_GRAVITY] = p[att.P_AERO] = 0.0

@@ -13,6 +13,8 @@ def dominant_frequency(t_s, x, f_max_hz=None):
     log-power of its neighbours.
     """
     t = np.asarray(t_s, float)
+    if len(t) < 16:
+        return float("nan")  # too short a series to speak of a spectrum
     X = np.asarray(x, float).reshape(len(t), -1)
     dt = np.median(np.diff(t))
     tu = np.arange(t[0], t[-1] + 0.5 * dt, dt)

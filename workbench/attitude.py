@@ -32,8 +32,8 @@ from .timescales import SECONDS_PER_DAY, gast_rad
 
 (P_I1, P_I2, P_I3, P_R, P_L, P_SB, P_ZC, P_ZB, P_MASS, P_MU, P_OMEGA_E, P_XI, P_MODE,
  P_OMEGA0, P_SIGN1, P_SIGN2, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0,
- P_GRAVITY, P_AERO, P_CONTROL) = range(26)
-P_LEN = 26
+ P_GRAVITY, P_AERO, P_CONTROL, P_LAW8_N1N2) = range(27)
+P_LEN = 27
 MODE_SOLAR = 0
 MODE_ORBITAL = 1
 N_STATE = 12
@@ -134,7 +134,8 @@ def attitude_terms_nb(t, y, p, orbit_rows, gost_table, w):
     if p[P_CONTROL] != 0.0:
         xi = p[P_XI]
         if p[P_MODE] == MODE_SOLAR:
-            m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_)
+            m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
+                                          p[P_LAW8_N1N2])
         else:
             m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, a32, a33,
                                             g2 * p[P_OMEGA0], xi, lam, mu_)
@@ -162,6 +163,10 @@ def attitude_terms_nb(t, y, p, orbit_rows, gost_table, w):
 def attitude_rhs_nb(t, y, p, a1, a2, a3, out):
     """dy/dt for y = [b1, b2, ω, h = H/I1].  a1: orbit dense rows; a2[0]: packed GOST column;
     a3[0]: a work vector of W_LEN floats."""
+    if a3.shape[1] < W_LEN:  # a caller with the wrong work layout: stop the run, don't write past it
+        for k in range(N_STATE):
+            out[k] = np.nan
+        return
     w = a3[0]  # work vector supplied by the caller (no allocation per call)
     attitude_terms_nb(t, y, p, a1, a2, w)
     wE = p[P_OMEGA_E]

@@ -73,10 +73,10 @@ def _row(claim, run, measured, criterion, holds):
             "holds": bool(holds)}
 
 
-def claims_report(runs: dict, sweeps: dict | None = None) -> pd.DataFrame:
+def claims_report(runs: dict, sweeps: dict | None = None, metrics_by_run: dict | None = None) -> pd.DataFrame:
     """Evaluate spec §7 on runs keyed (orbit, mode); ``sweeps`` maps mode → ``xi_sweep`` frame."""
     rows = []
-    m = {k: metrics(r) for k, r in runs.items()}
+    m = metrics_by_run or {k: metrics(r) for k, r in runs.items()}
     for (orbit, mode), x in m.items():
         name = f"orbit {orbit}, {mode}"
         rows.append(_row("|b| ≤ 1e-5 m/s² after the first revolution", name,
@@ -125,9 +125,11 @@ def claims_report(runs: dict, sweeps: dict | None = None) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def xi_sweep(base: Params, xis) -> pd.DataFrame:
-    """metrics() for each ξ, indexed by ξ (1/s)."""
-    out = {xi: metrics(simulate(base.replace(xi_1_s=float(xi)))) for xi in xis}
+def xi_sweep(base: Params, xis, known: dict | None = None) -> pd.DataFrame:
+    """metrics() for each ξ, indexed by ξ (1/s); ``known`` maps ξ → metrics already computed."""
+    known = known or {}
+    out = {xi: known[xi] if xi in known else metrics(simulate(base.replace(xi_1_s=float(xi))))
+           for xi in xis}
     return pd.DataFrame(out).T.rename_axis("xi_1_s")
 
 
@@ -159,3 +161,19 @@ def _sweep_rows(mode, sw: pd.DataFrame):
                              f"relative span {_rel_span(upper[col]):.2%} over ξ ≥ 0.005", f"< {WEAK_REL:.0%}",
                              _rel_span(upper[col]) < WEAK_REL))
     return rows
+
+
+SUMMARY_COLUMNS = {
+    "max_b_m_s2": "max|b|, m/s²", "b_region_m_s2": "b spread (region), m/s²",
+    "f_b_over_f_orb": "dominant f(b) / f_orb", "max_H_Nms": "max|H|, N·m·s",
+    "max_Hdot_Nm": "max|Ḣ|, N·m", "theta_mean_deg": "mean ϑ, deg", "theta_max_deg": "max ϑ, deg",
+    "beta_max_abs_deg": "max|β|, deg", "transient_s": "transient, s",
+}
+
+
+def summary(runs: dict, metrics_by_run: dict | None = None) -> pd.DataFrame:
+    """One row per run (steady part): the figures' headline numbers."""
+    mets = metrics_by_run or {k: metrics(r) for k, r in runs.items()}
+    rows = {f"orbit {o}, {m}": {label: mets[(o, m)][k] for k, label in SUMMARY_COLUMNS.items()}
+            for (o, m) in runs}
+    return pd.DataFrame(rows).T.rename_axis("run")

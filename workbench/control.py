@@ -10,16 +10,17 @@ import numba as nb
 
 
 @nb.njit(cache=True)
-def solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu):
+def solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu, k_n1n2=1.0):
     """Solar orientation (8): Ox2 at the Sun, Ox1 in the orbit plane; returns (m1, m2, m3).
 
     s: Earth→Sun unit vector, n: orbit normal OX2 (n_i = a_2i), both in body axes.
     paperfix (8): m3 uses n1*n2, not the printed 2*n1*n2; see (9), (12), (A.7)–(A.8).
+    ``k_n1n2 = 2`` gives the law as printed, for comparison only.
     """
     xi2 = xi * xi
     m1 = -2.0 * xi * om1 + xi2 * s3
     m2 = -(1.0 + lam * mu) / lam * (2.0 * xi * om2 - xi2 * n1 * n3)
-    m3 = -(1.0 / lam) * (2.0 * xi * om3 + xi2 * (s1 + n1 * n2))
+    m3 = -(1.0 / lam) * (2.0 * xi * om3 + xi2 * (s1 + k_n1n2 * n1 * n2))
     return m1, m2, m3
 
 

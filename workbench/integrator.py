@@ -2,9 +2,10 @@
 
 The algorithm, coefficients and step-size control are those of SciPy's
 ``scipy.integrate.DOP853`` (Hairer, Nørsett & Wanner, "Solving ODEs I", §II.10; SciPy's
-``dop853_coefficients`` tables are used as they are), so a run here takes the same steps
-as ``solve_ivp(method="DOP853")`` with the same tolerances and first step; the test suite
-holds it to that.  Compiling the loop lets the right-hand sides (16×16 geopotential,
+``dop853_coefficients`` tables are used as they are).  With the same tolerances and first
+step a run here follows ``solve_ivp(method="DOP853")``: the error estimate is a cancelling
+sum, summed here in loops and by ``np.dot`` in SciPy, so step sizes agree to ~1e-8 and the
+solutions to within the tolerance (the test suite holds both).  Compiling the loop lets the right-hand sides (16×16 geopotential,
 GOST density, attitude) run without Python overhead.
 
 Every accepted step stores one *dense row*: [t_old, h, y_old (n), F (7 × n)], the

@@ -83,6 +83,7 @@ class Params:
     gravity_gradient: bool = True
     aero: bool = True
     control: bool = True
+    printed_law_8: bool = False                  # True: (8) as printed (2 n1 n2 in m3), to compare
     rtol: float = 1e-9                           # attitude integrator (orbit: trajectory.ORBIT_RTOL)
 
     def __post_init__(self):
@@ -100,7 +101,7 @@ class Params:
         far = np.linalg.norm(pts, axis=1) > MAX_POINT_M
         if np.any(far) or not np.all(np.isfinite(pts)):
             bad = pts[far][0] if np.any(far) else pts[~np.isfinite(pts).all(1)][0]
-            raise ValueError(f"points_B_m: point {tuple(bad)} is outside |d| <= {MAX_POINT_M} m")
+            raise ValueError(f"points_B_m: point {tuple(float(v) for v in bad)} is outside |d| <= {MAX_POINT_M} m")
         if tuple(self.orbital_signs) not in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
             raise ValueError(f"orbital_signs={self.orbital_signs!r} must be (±1, ±1)")
         if not all(np.isfinite(self.omega0_deg_s)) or len(self.omega0_deg_s) != 3:
@@ -213,14 +214,14 @@ def nominal_c0(params: Params, first_rev: tr.OrbitSolution) -> float:
 
 
 def output_times(rev_s, duration_s, step_first_s, step_after_s):
-    """Every step_first_s through the first revolution, every step_after_s after it."""
-    first = np.arange(0.0, min(rev_s, duration_s), step_first_s)
+    """Every step_first_s through the first revolution, every step_after_s after it, ending
+    exactly at duration_s (no output time past the end, whatever the rounding)."""
+    eps = 1e-9 * max(1.0, duration_s)
+    first = np.arange(0.0, min(rev_s, duration_s) - eps, step_first_s)
     start = first[-1] + step_first_s if len(first) else 0.0
-    later = start + np.arange(0.0, max(duration_s - start, 0.0) + 1e-9, step_after_s)
-    t = np.concatenate([first, later[later <= duration_s + 1e-9]])
-    if t[-1] < duration_s - 1e-9:
-        t = np.append(t, duration_s)
-    return t
+    later = start + np.arange(0.0, max(duration_s - start, 0.0) + eps, step_after_s)
+    t = np.concatenate([first, later[later < duration_s - eps]])
+    return np.append(t, duration_s)
 
 
 def _kernel_params(params: Params, orbit: tr.OrbitSolution, omega0):
@@ -244,6 +245,7 @@ def _kernel_params(params: Params, orbit: tr.OrbitSolution, omega0):
     p[att.P_GRAVITY] = float(params.gravity_gradient)
     p[att.P_AERO] = float(params.aero)
     p[att.P_CONTROL] = float(params.control)
+    p[att.P_LAW8_N1N2] = 2.0 if params.printed_law_8 else 1.0  # paperfix (8), see control.py
     return p
 
 
@@ -267,7 +269,8 @@ def simulate(params: Params) -> Run:
     duration = params.duration_s if params.duration_s is not None else rev_s + 2 * DAY_S
     c0 = params.c0_m2_kg
     if c0 is None:
-        first = tr.propagate(init, min(rev_s, duration), 60.0, n_max=params.n_max,
+        span = min(rev_s, duration)
+        first = tr.propagate(init, span, min(60.0, span), n_max=params.n_max,
                              indices=params.indices, rtol=1e-10)
         c0 = nominal_c0(params, first)
     orbit = tr.propagate(init, duration, t_out=np.array([0.0, duration]), n_max=params.n_max,

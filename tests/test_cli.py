@@ -1,0 +1,80 @@
+"""The command line: error paths (one line, exit 2), interruption, and `reproduce` end to end."""
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from workbench import cli, recording
+
+
+def _run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "workbench", *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.mark.parametrize("args, names", [
+    (["run", "--orbit", "III"], "--orbit"),
+    (["run", "--mode", "inertial"], "--mode"),
+    (["run", "--xi", "abc"], "--xi"),
+    (["run", "--xi", "-0.1"], "xi_1_s"),
+    (["run", "--duration", "0"], "duration_s"),
+    (["run", "--duration", "100", "--step", "500"], "step_after_s"),
+    (["run", "--point", "80", "0", "0"], "points_B_m"),
+    (["run", "--signs", "1", "2"], "--signs"),
+    (["run", "--Ap", "999"], "Ap"),
+    (["bogus"], "command"),
+])
+def test_bad_argument_prints_one_line_and_exits_2(args, names):
+    p = _run_cli(*args)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and names in lines[0], p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_help_is_clear():
+    p = _run_cli("--help")
+    assert p.returncode == 0 and "reproduce" in p.stdout and "run" in p.stdout
+    p = _run_cli("run", "--help")
+    assert p.returncode == 0 and "--xi" in p.stdout and "--point" in p.stdout
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    assert cli.main(["reproduce", "--out", str(out)]) == 0
+    return out
+
+
+def test_reproduce_writes_everything(reproduced):
+    out = reproduced
+    for name in ("solar_orientation.rrd", "orbital_orientation.rrd", "summary.md", "summary.csv", "claims.csv"):
+        assert (out / name).stat().st_size > 0
+    pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    for fig in ("1", "2", "3"):
+        for letter in "abvg":
+            assert f"fig{fig}{letter}.png" in pngs
+    summary = pd.read_csv(out / "summary.csv", index_col=0)
+    assert len(summary) == 4 and (summary["max|b|, m/s²"] <= 1e-5).all()
+    claims = pd.read_csv(out / "claims.csv")
+    assert len(claims) > 20 and set(claims.holds) <= {True, False}
+    # each recording holds its two orbits side by side
+    for name, prefixes in (("solar_orientation.rrd", ["/orbit_I/solar", "/orbit_II/solar"]),
+                           ("orbital_orientation.rrd", ["/orbit_II/orbital", "/orbit_I/orbital"])):
+        for prefix in prefixes:
+            t, v = recording.read_scalars(out / name, f"{prefix}/b/norm")
+            assert len(t) > 20000 and (out / name).stat().st_size < 2 * 15e6   # ≤ 15 MB per run
+
+
+def test_interrupted_reproduce_keeps_earlier_results(reproduced, monkeypatch, capsys):
+    before = {p: p.read_bytes() for p in reproduced.glob("*.rrd")}
+
+    def interrupt(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(recording, "log_run", interrupt)
+    assert cli.main(["reproduce", "--out", str(reproduced), "--no-figures", "--no-sweep"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert {p: p.read_bytes() for p in reproduced.glob("*.rrd")} == before
+    assert not list(reproduced.glob(".*.tmp"))

@@ -1,0 +1,226 @@
+"""The paper's figures (Ignatov & Sazonov 2008, Fig. 1–3, panels а–г) drawn from a ``Run``.
+
+Each run has four panels:
+
+* "а" — angles γ, δ′ (δ in orbital mode), β, ϑ; ω_i; b_i and |b| over the first revolution
+  (the transient), time in minutes;
+* "б" — H_i and |H|; Ḣ_i and |Ḣ| over the first revolution, time in minutes;
+* "в", "г" — the same as "а", "б" over the rest of the run (the following two days, t from one
+  revolution to the end), time in hours since the run's epoch.
+
+The Latin aliases "a", "b", "v", "g" are accepted for the panels and are used in file names.
+
+Drawing uses :class:`matplotlib.figure.Figure` objects with an Agg canvas attached directly:
+no ``pyplot``, no ``matplotlib.use()``, no numbered figures in a global registry, so the module
+works the same from a notebook (a returned Figure displays inline) and from the CLI.
+
+Layout.  "а"/"в": six stacked axes sharing x — one thin strip per angle (γ, δ′ or δ, β, ϑ),
+then ω_i, then b_i with |b|.  The angles get a strip each because their scales have nothing in
+common: in solar mode γ, δ′ ≈ −90° drifting by ~10°, while β and ϑ stay within ~0.01°; in
+orbital mode γ, β ≈ 0, δ ≈ 180°, ϑ ≈ 90°.  On a shared scale (or with ϑ alone on a twin
+axis) β's and γ's motion would be flat lines.  "б"/"г": two stacked axes, H_i with |H| and
+Ḣ_i with |Ḣ|.  An angle series that wraps at ±180° (δ in orbital mode sits near 180°) is drawn
+in the 0…360° representation when that removes the jump.
+
+Decimation.  The first-revolution panels are drawn at the run's full output resolution (1 s).
+The two-day panels are min/max-decimated to at most ``MAX_POINTS`` (5000) points per line: the
+samples are cut into equal consecutive buckets and each bucket contributes its minimum and its
+maximum sample, in time order (plus the first and last samples), so the envelope and every
+extreme of an oscillating curve survive — plain striding would alias the 2ω₀ oscillations.
+A line with at most ``MAX_POINTS`` samples is drawn as is.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from . import atomic
+
+PAPER_FIGURES = {("I", "solar"): "1", ("II", "solar"): "2", ("II", "orbital"): "3"}
+
+PANELS = ("а", "б", "в", "г")                     # Cyrillic, as in the paper
+LATIN = {"а": "a", "б": "b", "в": "v", "г": "g"}  # for file names
+_ALIASES = {**{p: p for p in PANELS}, **{v: k for k, v in LATIN.items()}}
+
+MAX_POINTS = 5000   # per line on the two-day panels
+DPI = 120
+MODE_TEXT = {"solar": "solar orientation", "orbital": "orbital orientation"}
+
+
+def _panel(panel) -> str:
+    if isinstance(panel, str) and panel in _ALIASES:
+        return _ALIASES[panel]
+    raise ValueError(f"panel={panel!r} is not one of 'а', 'б', 'в', 'г' "
+                     "(Cyrillic, as in the paper) or the Latin 'a', 'b', 'v', 'g'")
+
+
+def decimate_minmax(x, y, max_points=MAX_POINTS):
+    """(x, y) cut to at most ``max_points`` samples keeping each bucket's min and max, in order.
+
+    Returns the inputs unchanged when they are short enough.  NaN samples are kept where
+    ``argmin``/``argmax`` find them, so gaps stay visible.
+    """
+    x, y = np.asarray(x), np.asarray(y)
+    n = len(y)
+    if n <= max_points:
+        return x, y
+    if max_points < 4:
+        raise ValueError(f"max_points={max_points} must be >= 4")
+    n_buckets = (max_points - 2) // 2
+    k = -(-n // n_buckets)                 # samples per bucket (ceil)
+    n_buckets = -(-n // k)
+    pad = n_buckets * k - n
+    yp = np.concatenate([y, np.repeat(y[-1:], pad)]).reshape(n_buckets, k)
+    base = np.arange(n_buckets) * k
+    lo, hi = base + yp.argmin(axis=1), base + yp.argmax(axis=1)
+    idx = np.unique(np.concatenate([[0, n - 1], np.minimum(lo, n - 1), np.minimum(hi, n - 1)]))
+    return x[idx], y[idx]
+
+
+def _rewrap(deg):
+    """Angle series (deg), moved to [0, 360) when it wraps at ±180° and that unwraps it."""
+    deg = np.asarray(deg, dtype=float)
+    if len(deg) == 0 or not np.isfinite(deg).any():
+        return deg
+    span = np.nanmax(deg) - np.nanmin(deg)
+    if span <= 180.0:
+        return deg
+    alt = np.mod(deg, 360.0)
+    return alt if np.nanmax(alt) - np.nanmin(alt) < span else deg
+
+
+def _angles(mode):
+    """(column, symbol) of the four angles drawn: δ′ in solar mode, δ in orbital mode."""
+    delta = ("delta_deg", "δ") if mode == "orbital" else ("delta_prime_deg", "δ′")
+    return [("gamma_deg", "γ"), delta, ("beta_deg", "β"), ("theta_deg", "ϑ")]
+
+
+def _title(run, panel: str) -> str:
+    orbit, mode = run.params.orbit_name, run.params.mode
+    num = PAPER_FIGURES.get((orbit, mode))
+    head = f"Fig. {num}{panel}" if num else f"Panel {panel} (no figure in the paper)"
+    what = ("transient (first revolution)" if panel in "аб"
+            else "the following two days (after the first revolution)")
+    subject = ("attitude and micro-acceleration" if panel in "ав"
+               else "angular momentum of the gyro system")
+    return f"{head} — orbit {orbit}, {MODE_TEXT.get(mode, mode)}: {what}\n{subject}"
+
+
+def _window(run, panel: str):
+    df = run.df
+    t = df.index.to_numpy()
+    if panel in "аб":
+        return df[t < run.rev_s], 60.0, "t (min)", False
+    return df[t >= run.rev_s], 3600.0, "t (h)", True
+
+
+def _plot(ax, t, y, decimate, **kw):
+    x = t
+    if decimate:
+        x, y = decimate_minmax(t, y)
+    return ax.plot(x, y, **kw)[0]
+
+
+def _legend(ax, handles):
+    ax.legend(handles=handles, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=len(handles),
+              frameon=False, fontsize=9, handlelength=1.6, columnspacing=1.2, borderaxespad=0.1)
+
+
+def _style(ax):
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.tick_params(labelsize=9)
+    fmt = ax.yaxis.get_major_formatter()
+    if hasattr(fmt, "set_powerlimits"):
+        fmt.set_powerlimits((-3, 4))
+
+
+def _vector(ax, t, df, cols, labels, norm_col, norm_label, decimate):
+    hs = [_plot(ax, t, df[c].to_numpy(), decimate, lw=0.9, label=lab, color=f"C{i}")
+          for i, (c, lab) in enumerate(zip(cols, labels))]
+    if norm_col is not None:
+        hs.append(_plot(ax, t, df[norm_col].to_numpy(), decimate, lw=1.3, color="k",
+                        label=norm_label))
+    _legend(ax, hs)
+    _style(ax)
+
+
+def figure(run, panel) -> Figure:
+    """Panel "а", "б", "в" or "г" (or "a", "b", "v", "g") of ``run``'s paper figure."""
+    panel = _panel(panel)
+    df, scale, xlabel, decimate = _window(run, panel)
+    t = df.index.to_numpy() / scale
+    motion = panel in "ав"
+    fig = Figure(figsize=(8.5, 11.0 if motion else 6.6), dpi=DPI)
+    FigureCanvasAgg(fig)
+    if motion:
+        axes = fig.subplots(6, 1, sharex=True, gridspec_kw={"height_ratios": [1, 1, 1, 1, 1.7, 1.9]})
+    else:
+        axes = fig.subplots(2, 1, sharex=True)
+    if motion:
+        *ax_angles, ax_w, ax_b = axes
+        for i, ((col, sym), ax) in enumerate(zip(_angles(run.params.mode), ax_angles)):
+            y = df[col].to_numpy()
+            _plot(ax, t, y if col == "theta_deg" else _rewrap(y), decimate, lw=0.9,
+                  color=f"C{i}", label=sym)
+            ax.set_ylabel(f"{sym} (deg)", fontsize=10)
+            _style(ax)
+        _vector(ax_w, t, df, ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"], ["ω₁", "ω₂", "ω₃"],
+                None, None, decimate)
+        ax_w.set_ylabel("ω (deg/s)", fontsize=10)
+        _vector(ax_b, t, df, ["b1_m_s2", "b2_m_s2", "b3_m_s2"], ["b₁", "b₂", "b₃"],
+                "b_norm_m_s2", "|b|", decimate)
+        ax_b.set_ylabel("b (m/s²)", fontsize=10)
+    else:
+        ax_h, ax_d = axes
+        _vector(ax_h, t, df, ["H1_Nms", "H2_Nms", "H3_Nms"], ["H₁", "H₂", "H₃"],
+                "H_norm_Nms", "|H|", decimate)
+        ax_h.set_ylabel("H (N·m·s)", fontsize=10)
+        _vector(ax_d, t, df, ["Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm"], ["Ḣ₁", "Ḣ₂", "Ḣ₃"],
+                "Hdot_norm_Nm", "|Ḣ|", decimate)
+        ax_d.set_ylabel("Ḣ (N·m)", fontsize=10)
+    axes[-1].set_xlabel(xlabel, fontsize=10)
+    if len(t):
+        axes[-1].set_xlim(t[0], t[-1])
+    else:
+        axes[0].text(0.5, 0.5, "no data in this time window", transform=axes[0].transAxes,
+                     ha="center", va="center")
+    fig.suptitle(_title(run, panel), fontsize=11)
+    if motion:
+        fig.subplots_adjust(left=0.12, right=0.97, bottom=0.05, top=0.92, hspace=0.28)
+    else:
+        fig.subplots_adjust(left=0.12, right=0.97, bottom=0.08, top=0.87, hspace=0.3)
+    return fig
+
+
+def file_stem(orbit: str, mode: str) -> str:
+    """'fig1' for the paper's runs, 'orbitI_orbital_' for the others."""
+    num = PAPER_FIGURES.get((orbit, mode))
+    return f"fig{num}" if num else f"orbit{orbit}_{mode}_"
+
+
+def save_paper_figures(runs: dict, out_dir) -> list[Path]:
+    """Write the four panels of every run in ``runs`` ({(orbit, mode): Run}) as PNGs.
+
+    Names: ``fig<N><a|b|v|g>.png`` for the paper's figures (``fig1a.png`` … ``fig3g.png``),
+    ``orbit<O>_<mode>_<a|b|v|g>.png`` for the others (``orbitI_orbital_a.png`` …).  Each PNG is
+    written to a temporary file beside it and renamed over it, so an interrupted run never
+    leaves a corrupt PNG.  Returns the paths written, in order.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for (orbit, mode), run in runs.items():
+        stem = file_stem(orbit, mode)
+        for panel in PANELS:
+            path = out_dir / f"{stem}{LATIN[panel]}.png"
+            fig = figure(run, panel)
+            try:
+                with atomic.atomic_target(path) as tmp:
+                    fig.savefig(tmp, format="png", dpi=DPI)
+            finally:
+                fig.clear()
+            paths.append(path)
+    return paths
