@@ -86,9 +86,13 @@ def reproduce(args) -> int:
     orbital = step("recording recordings/orbital_orientation.rrd", recording.write_recording,
                    out / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
                    "orbital_orientation", title="orbital orientation: orbits II and I")
-    if not args.no_figures:
+    pool = fig_job = None
+    if not args.no_figures:  # drawn in a thread while the claims' runs (numba, no GIL) go on
+        from concurrent.futures import ThreadPoolExecutor
+
         from . import figures
-        step("figures 1а–3г (PNG)", figures.save_paper_figures, runs, out / "figures")
+        pool = ThreadPoolExecutor(max_workers=1)
+        fig_job = pool.submit(figures.save_paper_figures, runs, out / "figures")
     mets = step("claims and summary", lambda: {k: claims.metrics(r) for k, r in runs.items()})
     sweeps = {}
     if not args.no_sweep:
@@ -96,6 +100,10 @@ def reproduce(args) -> int:
                                claims.SOLAR_XI_SWEEP, {0.2: mets[("I", "solar")]})
         sweeps["orbital"] = step("ξ sweep, orbital (orbit II)", claims.xi_sweep, preset("II", "orbital"),
                                  claims.ORBITAL_XI_SWEEP, {0.005: mets[("II", "orbital")]})
+    if fig_job is not None:
+        pngs = step("figures 1а–3г (PNG, drawn meanwhile)", fig_job.result)
+        pool.shutdown()
+        print(f"      {len(pngs)} figures in {out / 'figures'}")
     summary = claims.summary(runs, mets)
     report = claims.claims_report(runs, sweeps, mets)
     text = _write_tables(out, summary, report)

@@ -63,12 +63,12 @@ def decimate_minmax(x, y, max_points=MAX_POINTS):
     Returns the inputs unchanged when they are short enough.  NaN samples are kept where
     ``argmin``/``argmax`` find them, so gaps stay visible.
     """
+    if max_points < 4:
+        raise ValueError(f"max_points={max_points} must be >= 4")
     x, y = np.asarray(x), np.asarray(y)
     n = len(y)
     if n <= max_points:
         return x, y
-    if max_points < 4:
-        raise ValueError(f"max_points={max_points} must be >= 4")
     n_buckets = (max_points - 2) // 2
     k = -(-n // n_buckets)                 # samples per bucket (ceil)
     n_buckets = -(-n // k)

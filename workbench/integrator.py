@@ -96,7 +96,7 @@ def _initial_step(model, t0, y0, f0, t_bound, max_step, rtol, atol, p, a1, a2, a
     return min(100.0 * h0, h1, abs(t_bound - t0), max_step)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # nogil: other threads (figures, I/O) run meanwhile
 def dop853_nb(model, t0, y0, t_bound, rtol, atol, max_step, first_step, t_out,
               p, a1, a2, a3, max_steps):
     """Integrate from t0 to t_bound; returns (status, t_reached, y_out, n_out, rows, n_rows, nfev).

@@ -12,6 +12,7 @@ place, so an interrupted write leaves the previous recording intact.
 from __future__ import annotations
 
 import json
+import os
 from importlib import metadata
 from pathlib import Path
 
@@ -276,3 +277,29 @@ def blueprint_views(path) -> list[dict]:
                       "origin": (d.get("ViewBlueprint:space_origin") or [""])[0],
                       "full_range": any("view_range" in k for k in axis)})
     return views
+
+
+# --- notebooks ---------------------------------------------------------------------------------
+def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_id: str | None = None):
+    """Show runs in an inline Rerun viewer (rerun-notebook) in the paper's layout.
+
+    Save the recording with ``write_recording`` first: the inline viewer is a convenience.  Works
+    offline (the viewer's assets come from the installed wheel: ``RERUN_NOTEBOOK_ASSET=inline``
+    unless set otherwise).  With no viewer available, or ``WORKBENCH_VIEWER=off``, it says so in
+    one line and returns None; the matplotlib figures do not depend on it.
+    """
+    if os.environ.get("WORKBENCH_VIEWER", "").lower() in ("off", "0", "no"):
+        print("Rerun viewer off (WORKBENCH_VIEWER=off): open the saved .rrd with `rerun <file>`.")
+        return None
+    os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "inline")
+    try:
+        import rerun.notebook as rrn
+    except ImportError as exc:
+        print(f"No inline Rerun viewer here ({exc}): open the saved .rrd with `rerun <file>`.")
+        return None
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id or (title or "notebook").replace(" ", "_"))
+    for run in runs:
+        log_run(rec, run)
+    viewer = rrn.Viewer(recording=rec, blueprint=blueprint_for(runs, title), width=width, height=height)
+    viewer.display()
+    return viewer

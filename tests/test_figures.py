@@ -1,0 +1,154 @@
+"""The paper's figures (Fig. 1–3, panels а–г) drawn by ``workbench.figures``, on a short run."""
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from workbench import figures
+from workbench.simulate import preset, simulate
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+MOTION = ["γ", "δ′", "β", "ϑ", "ω₁", "ω₂", "ω₃", "b₁", "b₂", "b₃", "|b|"]
+MOMENTUM = ["H₁", "H₂", "H₃", "|H|", "Ḣ₁", "Ḣ₂", "Ḣ₃", "|Ḣ|"]
+
+
+@pytest.fixture(scope="module")
+def run():
+    # the first revolution (~5520 s at 1 s) and ~250 samples after it (10 s): nothing decimated
+    return simulate(preset("II", "solar", duration_s=8000.0))
+
+
+def _labels(fig):
+    return [ln.get_label() for ax in fig.axes for ln in ax.get_lines()]
+
+
+def _line(fig, label):
+    (line,) = [ln for ax in fig.axes for ln in ax.get_lines() if ln.get_label() == label]
+    return line
+
+
+@pytest.mark.parametrize("panel, n_axes, labels", [("а", 6, MOTION), ("б", 2, MOMENTUM),
+                                                   ("в", 6, MOTION), ("г", 2, MOMENTUM)])
+def test_panels_have_the_papers_axes_and_symbols(run, panel, n_axes, labels):
+    fig = figures.figure(run, panel)
+    assert isinstance(fig, Figure)
+    assert len(fig.axes) == n_axes
+    assert _labels(fig) == labels
+    title = fig._suptitle.get_text()
+    assert title.startswith(f"Fig. 2{panel} — orbit II, solar orientation")
+    assert ("transient (first revolution)" in title) == (panel in "аб")
+    xlabel = fig.axes[-1].get_xlabel()
+    assert xlabel == ("t (min)" if panel in "аб" else "t (h)")
+    ylabels = " ".join(ax.get_ylabel() for ax in fig.axes)
+    for unit in (["deg", "deg/s", "m/s²"] if n_axes == 6 else ["N·m·s", "N·m"]):
+        assert f"({unit})" in ylabels
+
+
+def test_orbital_mode_draws_delta_not_delta_prime():
+    r = simulate(preset("II", "orbital", duration_s=6000.0))
+    labels = _labels(figures.figure(r, "а"))
+    assert "δ" in labels and "δ′" not in labels
+    assert figures.figure(r, "а")._suptitle.get_text().startswith("Fig. 3а — orbit II, orbital")
+
+
+@pytest.mark.parametrize("latin, cyrillic", [("a", "а"), ("b", "б"), ("v", "в"), ("g", "г")])
+def test_latin_aliases(run, latin, cyrillic):
+    a, c = figures.figure(run, latin), figures.figure(run, cyrillic)
+    assert a._suptitle.get_text() == c._suptitle.get_text()
+    assert _labels(a) == _labels(c)
+
+
+@pytest.mark.parametrize("panel, window, scale", [("а", "first", 60.0), ("в", "after", 3600.0)])
+def test_b_norm_line_is_the_dataframe_column(run, panel, window, scale):
+    t = run.df.index.to_numpy()
+    sel = t < run.rev_s if window == "first" else t >= run.rev_s
+    assert sel.sum() > 0
+    if window == "after":
+        assert sel.sum() <= figures.MAX_POINTS      # short enough not to be decimated
+    line = _line(figures.figure(run, panel), "|b|")
+    np.testing.assert_array_equal(line.get_xdata(), t[sel] / scale)
+    np.testing.assert_array_equal(line.get_ydata(), run.df["b_norm_m_s2"].to_numpy()[sel])
+
+
+def test_first_revolution_is_full_resolution(run):
+    line = _line(figures.figure(run, "б"), "|H|")
+    assert len(line.get_xdata()) == int((run.t_s < run.rev_s).sum())
+    assert np.allclose(np.diff(line.get_xdata()) * 60.0, 1.0)   # 1 s steps, in minutes
+
+
+def test_minmax_decimation_keeps_extremes_and_order():
+    t = np.arange(0.0, 2 * 86400, 10.0)
+    rng = np.random.default_rng(1)
+    y = np.sin(2 * np.pi * t / 2760.0) + 0.1 * rng.standard_normal(len(t))
+    x, yd = figures.decimate_minmax(t, y, 5000)
+    assert len(x) <= 5000 and np.all(np.diff(x) > 0)
+    assert (x[0], x[-1]) == (t[0], t[-1])
+    assert yd.max() == y.max() and yd.min() == y.min()
+    # every decimated sample is an original one
+    idx = np.searchsorted(t, x)
+    np.testing.assert_array_equal(y[idx], yd)
+    # the envelope survives: a window's max and min are kept within a bucket (7 samples) of it
+    for i in range(20, len(t) - 70, 499):
+        m = (x >= t[i - 20]) & (x <= t[i + 69])
+        assert yd[m].max() >= y[i:i + 50].max() and yd[m].min() <= y[i:i + 50].min()
+    short = np.arange(10.0)
+    np.testing.assert_array_equal(figures.decimate_minmax(short, short, 5000)[1], short)
+
+
+def test_long_panels_are_decimated():
+    r = simulate(preset("II", "solar", duration_s=5600.0 + 10 * 6000.0))
+    n_after = int((r.t_s >= r.rev_s).sum())
+    assert n_after > figures.MAX_POINTS
+    line = _line(figures.figure(r, "г"), "|Ḣ|")
+    assert len(line.get_ydata()) <= figures.MAX_POINTS
+    after = r.df["Hdot_norm_Nm"].to_numpy()[r.t_s >= r.rev_s]
+    assert line.get_ydata().max() == after.max() and line.get_ydata().min() == after.min()
+
+
+@pytest.mark.parametrize("panel", ["д", "A", "ab", "", None, 1])
+def test_unknown_panel_is_rejected(run, panel):
+    with pytest.raises(ValueError, match="panel"):
+        figures.figure(run, panel)
+
+
+def test_save_paper_figures_writes_valid_pngs(run, tmp_path):
+    out = tmp_path / "figs"
+    runs = {("II", "solar"): run, ("I", "orbital"): run}
+    paths = figures.save_paper_figures(runs, out)
+    expected = [f"fig2{c}.png" for c in "abvg"] + [f"orbitI_orbital_{c}.png" for c in "abvg"]
+    assert [p.name for p in paths] == expected
+    assert all(isinstance(p, Path) and p.parent == out for p in paths)
+    assert sorted(p.name for p in out.iterdir()) == sorted(expected)   # no temp files left
+    for p in paths:
+        assert p.read_bytes()[:8] == PNG_SIGNATURE
+        img = matplotlib.image.imread(p)
+        assert img.ndim == 3 and img.shape[0] > 500 and img.shape[1] > 800
+
+
+def test_paper_figure_numbers():
+    assert figures.PAPER_FIGURES == {("I", "solar"): "1", ("II", "solar"): "2", ("II", "orbital"): "3"}
+
+
+def test_interrupted_save_keeps_the_old_png_and_leaves_no_temp(run, tmp_path, monkeypatch):
+    figures.save_paper_figures({("II", "solar"): run}, tmp_path)
+    before = (tmp_path / "fig2a.png").read_bytes()
+
+    def broken_savefig(self, fname, **kw):
+        Path(fname).write_bytes(PNG_SIGNATURE + b"truncated")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", broken_savefig)
+    with pytest.raises(KeyboardInterrupt):
+        figures.save_paper_figures({("II", "solar"): run}, tmp_path)
+    assert (tmp_path / "fig2a.png").read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"fig2{c}.png" for c in "abgv"]
+
+
+def test_no_pyplot_and_no_global_figures():
+    code = ("import sys, workbench.figures; "
+            "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'")
+    subprocess.run([sys.executable, "-c", code], check=True)
