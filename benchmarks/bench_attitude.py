@@ -51,6 +51,7 @@ from workbench import frames, integrator
 from workbench import simulate as sim
 from workbench import trajectory as tr
 from workbench.sun import sun_unit_G
+from _common import fresh_subprocess  # noqa: E402  (benchmarks/ is on sys.path)
 
 N_REP = 5          # per paper run
 N_REP_ALL = 3      # all four in a row
@@ -344,15 +345,6 @@ print(json.dumps({"import": t1 - t0, "first_call": t2 - t1, "second_call": t3 - 
 """
 
 
-def fresh_subprocess(code, env_extra=None):
-    env = dict(os.environ)
-    env.pop("NUMBA_CACHE_DIR", None)
-    env.update(env_extra or {})
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    if out.returncode != 0:
-        raise RuntimeError(f"first-call subprocess failed:\n{out.stderr}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 # --- main -------------------------------------------------------------------------------------

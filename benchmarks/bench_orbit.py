@@ -42,6 +42,7 @@ import satkit
 
 from workbench import orbit, trajectory
 from workbench.frames import OMEGA_E_RAD_S
+from _common import fresh_subprocess  # noqa: E402  (benchmarks/ is on sys.path)
 
 DURATION_S = 2 * 86400.0
 STEP_S = 10.0
@@ -151,14 +152,6 @@ def output_times_dt64(tm):
     return t0 + (np.arange(n + 1) * int(STEP_S * 1e9)).astype("timedelta64[ns]")
 
 
-def fresh_subprocess(code, env_extra=None):
-    env = dict(os.environ)
-    env.update(env_extra or {})
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    if out.returncode != 0:
-        raise RuntimeError(f"first-call subprocess failed:\n{out.stderr}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main():

@@ -54,7 +54,10 @@ def test_embedded_blueprint_has_the_paper_layout(runs, rrd):
         assert f"{t}: attitude in the orbital frame" in names
         assert f"{t}: hodograph of b (µm/s², body axes)" in names
     ts = [v for v in views if v["class"] == "TimeSeries"]
-    assert len(ts) == 2 * 5 + 2 and all(v["full_range"] for v in ts)   # whole run, not ±30 s
+    whole = [v for v in ts if "revolution" not in v["name"]]
+    assert len(whole) == 2 * 5 + 2 and all(v["full_range"] for v in whole)   # whole run, not ±30 s
+    for part in ("— first revolution", "— after the first revolution"):  # the paper's а/б, в/г
+        assert sum(v["name"].endswith(part) for v in ts) == 2 * 5
     assert {v["class"] for v in views} >= {"TimeSeries", "3D", "TextDocument"}
 
 

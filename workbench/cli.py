@@ -68,6 +68,25 @@ def _spawn(paths):
         print(f"--spawn: the viewer could not start ({exc})")
 
 
+def orbits(args) -> int:
+    """Orbits I and II over two days: epoch, φ(0), altitude range, nodal period, density range."""
+    import numpy as np
+
+    from . import trajectory as tr
+    from .orbit import ORBITS
+
+    print("Propagating orbits I and II (2 days, EGM96 16×16 + GOST drag) …", flush=True)
+    print("| orbit | epoch (UTC) | φ(0), deg | altitude, km | nodal period, s | density, kg/m³ |")
+    print("|---|---|---|---|---|---|")
+    for name in ORBITS:
+        sol = tr.propagate(name, 2 * 86400.0, 10.0)
+        h, rho, nodes = sol.altitude_km(), sol.density_kg_m3(), sol.ascending_nodes_s()
+        print(f"| {name} | {sol.epoch_utc} | {np.degrees(sol.phi_rad()[0]):.3f} | "
+              f"{h.min():.1f} … {h.max():.1f} | {np.diff(nodes).mean():.2f} | "
+              f"{rho.min():.3e} … {rho.max():.3e} |")
+    return 0
+
+
 def reproduce(args) -> int:
     from . import claims, recording
     from .simulate import PAPER_RUNS, preset, simulate
@@ -166,6 +185,7 @@ def build_parser():
     rp.add_argument("--spawn", action="store_true", help="open the Rerun viewer when done")
     rp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rp.add_argument("--no-sweep", action="store_true", help="skip the ξ sweeps of the claims report")
+    sub.add_parser("orbits", help="orbits I and II alone: a table of φ(0), altitudes, periods, densities")
     ru = sub.add_parser("run", help="one run with any parameter overridden",
                         description="One run of the model; prints its summary, optionally writes a recording.")
     ru.add_argument("--orbit", default="I", choices=["I", "II"])
@@ -194,6 +214,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "reproduce":
             return reproduce(args)
+        if args.command == "orbits":
+            return orbits(args)
         return run_one(args)
     except ValueError as exc:  # bad parameter values: one line naming the field
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)

@@ -96,6 +96,17 @@ def _initial_step(model, t0, y0, f0, t_bound, max_step, rtol, atol, p, a1, a2, a
     return min(100.0 * h0, h1, abs(t_bound - t0), max_step)
 
 
+@nb.njit(cache=True)
+def _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3):
+    """Runge–Kutta stage s: K[s] = f(t + c_s h, y + h Σ_q a_sq K[q])."""
+    for j in range(y.size):
+        acc = 0.0
+        for q in range(s):
+            acc += A[s, q] * K[q, j]
+        ytmp[j] = y[j] + h * acc
+    _rhs(model, t + C[s] * h, ytmp, p, a1, a2, a3, K[s])
+
+
 @nb.njit(cache=True, nogil=True)  # nogil: other threads (figures, I/O) run meanwhile
 def dop853_nb(model, t0, y0, t_bound, rtol, atol, max_step, first_step, t_out,
               p, a1, a2, a3, max_steps):
@@ -149,12 +160,7 @@ def dop853_nb(model, t0, y0, t_bound, rtol, atol, max_step, first_step, t_out,
             h_abs = abs(h)
             K[0] = f
             for s in range(1, N_STAGES):
-                for j in range(n):
-                    acc = 0.0
-                    for q in range(s):
-                        acc += A[s, q] * K[q, j]
-                    ytmp[j] = y[j] + h * acc
-                _rhs(model, t + C[s] * h, ytmp, p, a1, a2, a3, K[s])
+                _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3)
             for j in range(n):
                 acc = 0.0
                 for q in range(N_STAGES):
@@ -195,12 +201,7 @@ def dop853_nb(model, t0, y0, t_bound, rtol, atol, max_step, first_step, t_out,
             break
         # dense output: three extra stages, then SciPy's F coefficients
         for s in range(N_STAGES + 1, N_EXT):
-            for j in range(n):
-                acc = 0.0
-                for q in range(s):
-                    acc += A[s, q] * K[q, j]
-                ytmp[j] = y[j] + h * acc
-            _rhs(model, t + C[s] * h, ytmp, p, a1, a2, a3, K[s])
+            _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3)
         nfev += N_EXT - N_STAGES - 1
         if n_rows == cap:
             cap *= 2

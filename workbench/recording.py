@@ -133,7 +133,7 @@ def _log_scene(rec, run, prefix, idx):
     rec.log(f"{body}/hull", rr.Cylinders3D(
         lengths=[sat.L_m], radii=[sat.R_m], centers=[[sat.z_c_m, 0, 0]],
         rotation_axis_angles=[rr.RotationAxisAngle(axis=[0, 1, 0], degrees=90)],
-        colors=[[200, 200, 210]]), static=True)
+        colors=[[200, 200, 210]], fill_mode="solid"), static=True)
     half_x3 = sat.S_b_m2 / 2 / PANEL_X1_M           # each plate: S_b/2 = PANEL_X1_M × half_x3
     rec.log(f"{body}/panels", rr.Boxes3D(
         centers=[[sat.z_b_m, 0, sat.R_m + half_x3 / 2], [sat.z_b_m, 0, -sat.R_m - half_x3 / 2]],
@@ -179,23 +179,31 @@ def _sun_O(run):
 
 
 # --- blueprint: the paper's figure layout ----------------------------------------------------
-def _ts_view(name, origin, contents=None, overrides=None):
+def _x_axis(span_s=None):
+    """The whole run (None) or a window (start_s, end_s) on the t timeline."""
+    if span_s is None:
+        return FULL_RANGE
+    return rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.absolute(seconds=span_s[0]),
+                                                end=rr.TimeRangeBoundary.absolute(seconds=span_s[1])))
+
+
+def _ts_view(name, origin, contents=None, overrides=None, span_s=None):
     kw = {} if contents is None else {"contents": contents}
-    return rrb.TimeSeriesView(name=name, origin=origin, axis_x=FULL_RANGE, overrides=overrides,
+    return rrb.TimeSeriesView(name=name, origin=origin, axis_x=_x_axis(span_s), overrides=overrides,
                               plot_legend=rrb.PlotLegend(visible=True), **kw)
 
 
-def figure_column(run, prefix=None):
+def figure_column(run, prefix=None, span_s=None, suffix=""):
     """One run as the paper draws it: а/в (angles; ω; b with |b|), б/г (H with |H|; Ḣ with |Ḣ|)."""
     prefix = prefix or run_prefix(run)
     title = run_title(run)
     second = "δ′" if run.params.mode == "solar" else "δ"
     return rrb.Vertical(
-        _ts_view(f"{title}: γ, {second}, β, ϑ (deg)", f"{prefix}/angles"),
-        _ts_view(f"{title}: ω (deg/s)", f"{prefix}/omega"),
-        _ts_view(f"{title}: b, |b| (m/s²)", f"{prefix}/b"),
-        _ts_view(f"{title}: H, |H| (N·m·s)", f"{prefix}/H"),
-        _ts_view(f"{title}: Ḣ, |Ḣ| (N·m)", f"{prefix}/H_dot"),
+        _ts_view(f"{title}: γ, {second}, β, ϑ (deg){suffix}", f"{prefix}/angles", span_s=span_s),
+        _ts_view(f"{title}: ω (deg/s){suffix}", f"{prefix}/omega", span_s=span_s),
+        _ts_view(f"{title}: b, |b| (m/s²){suffix}", f"{prefix}/b", span_s=span_s),
+        _ts_view(f"{title}: H, |H| (N·m·s){suffix}", f"{prefix}/H", span_s=span_s),
+        _ts_view(f"{title}: Ḣ, |Ḣ| (N·m){suffix}", f"{prefix}/H_dot", span_s=span_s),
         name=title)
 
 
@@ -217,10 +225,16 @@ def blueprint_for(runs, title="") -> rrb.Blueprint:
         for p, r in zip(prefixes, runs)], name="3D and hodograph")
     docs = rrb.Horizontal(*[rrb.TextDocumentView(name=f"{run_title(r)}: parameters", origin=f"{p}/parameters")
                             for p, r in zip(prefixes, runs)], name="parameters")
+    rev = min(r.rev_s for r in runs)
+    end = max(float(r.t_s[-1]) for r in runs)
+    first_rev = rrb.Horizontal(*[figure_column(r, p, (0.0, rev), " — first revolution")
+                                 for p, r in zip(prefixes, runs)], name="а, б: first revolution")
+    steady = rrb.Horizontal(*[figure_column(r, p, (rev, end), " — after the first revolution")
+                              for p, r in zip(prefixes, runs)], name="в, г: the following two days")
     return rrb.Blueprint(
         rrb.Tabs(rrb.Horizontal(*[figure_column(r, p) for p, r in zip(prefixes, runs)],
                                 name=title or "figures"),
-                 overlay, scenes, docs),
+                 first_rev, steady, overlay, scenes, docs),
         rrb.TimePanel(timeline="t", state="collapsed"),
         collapse_panels=True)
 

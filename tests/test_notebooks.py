@@ -1,0 +1,121 @@
+"""Every notebook runs top to bottom, and each figure's claims hold on the arrays behind it.
+
+Notebooks run with WORKBENCH_QUICK=1 (shorter sweeps/grids where a full run would be slow)
+unless CI=true or --runslow, when they run in full.  The viewer is off in the quick runs
+(WORKBENCH_VIEWER=off): the inline viewer embeds ~70 MB of assets per notebook.  After the
+notebook, one extra cell prints the quantities a test asserts on, computed from the notebook's
+own variables.
+"""
+import json
+import os
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+MARK = "@@CHECK@@"
+
+
+def _full(config):
+    return config.getoption("--runslow") or os.environ.get("CI", "").lower() in ("1", "true", "yes")
+
+
+def execute(name, probe, tmp_path, full):
+    nb = nbformat.read(NOTEBOOKS / name, as_version=4)
+    nb.cells.append(nbformat.v4.new_code_cell(f"import json as _j\nprint({MARK!r} + _j.dumps({probe}, default=float))"))
+    env = {"WORKBENCH_RECORDINGS": str(tmp_path), "WORKBENCH_QUICK": "0" if full else "1",
+           "WORKBENCH_VIEWER": "on" if full else "off"}
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        NotebookClient(nb, timeout=900, kernel_name="python3",
+                       resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    for out in nb.cells[-1].outputs:
+        if out.get("name") == "stdout" and MARK in out.get("text", ""):
+            return json.loads(out["text"].split(MARK, 1)[1])
+    raise AssertionError(f"{name}: the probe cell printed nothing")
+
+
+# --- what each figure shows (spec §7), on the notebook's own arrays -------------------------------
+def check_fig1_fig2(c):
+    for key in ("I", "II"):                      # Fig. 1 = orbit I, Fig. 2 = orbit II, solar
+        m = c[key]
+        assert m["max_b_m_s2"] <= 1e-5
+        assert abs(m["f_b_over_f_orb"] / 2 - 1) <= 0.03          # twice the orbital frequency
+        assert m["b_region_m_s2"] > m["max_b_m_s2"]              # large variation region
+        assert m["transient_rev"] < 0.1                          # transient ≪ one revolution
+        assert m["theta_max_deg"] < 0.05                         # Ox2 at the Sun
+    assert 0.8 < c["I"]["max_b_m_s2"] / c["II"]["max_b_m_s2"] < 1.25   # I and II: b alike …
+    assert c["I"]["max_H_Nms"] / c["II"]["max_H_Nms"] > 2              # … H very different
+
+
+def check_fig3(c):
+    for key in ("II", "I", "I_x2_minus"):
+        m = c[key]
+        assert m["max_b_m_s2"] <= 1e-5
+        assert abs(m["f_b_over_f_orb"] - 1) <= 0.03              # the orbital frequency
+        assert m["b_region_m_s2"] < 0.2 * m["max_b_m_s2"]         # b ≈ const
+    assert abs(c["II"]["theta_mean_deg"] - 90) <= 5               # little power on orbit II
+    assert abs(c["I"]["theta_mean_deg"] - 150) <= 5               # orbit I, Ox2 = +OX2
+    assert abs(c["I_x2_minus"]["theta_mean_deg"] - 30) <= 5       # the Ox2 = −OX2 variant
+
+
+def check_gain_sweep(c):
+    solar, orbital = c["solar"], c["orbital"]
+    xs = sorted(solar, key=float)
+    theta = [solar[x]["theta_max_deg"] for x in xs]
+    assert all(a > b for a, b in zip(theta, theta[1:]))          # errors shrink as ξ grows
+    bmax = [solar[x]["max_b_m_s2"] for x in xs]
+    assert (max(bmax) - min(bmax)) / max(bmax) < 0.01            # b practically independent of ξ
+    xo = [x for x in sorted(orbital, key=float) if float(x) >= 0.005]
+    bo = [orbital[x]["max_b_m_s2"] for x in xo]
+    assert (max(bo) - min(bo)) / max(bo) < 0.01                  # weak dependence for ξ ≥ 0.005
+
+
+def check_model_checks(c):
+    assert max(c["linear_solar_rel_dev"]) < 1e-2                 # (12) vs simulation
+    assert c["conservation_rel_drift"] <= 1e-10                  # I ω + H with M_g = M_a = 0
+    assert c["field_quietest_distance_m"] <= c["field_grid_step_m"]   # quietest near the CoM
+    assert c["field_max_b_at_P_m_s2"] > c["field_min_max_b_m_s2"]
+
+
+NOTEBOOK_CHECKS = {
+    "fig1_fig2_solar_orientation.ipynb": (
+        '{k: __import__("workbench.claims", fromlist=["x"]).metrics(runs[(k, "solar")]) for k in ("I", "II")}',
+        check_fig1_fig2),
+    "fig3_orbital_orientation.ipynb": (
+        '{"II": __import__("workbench.claims", fromlist=["x"]).metrics(runs[("II", "orbital")]),'
+        ' "I": __import__("workbench.claims", fromlist=["x"]).metrics(runs[("I", "orbital")]),'
+        ' "I_x2_minus": __import__("workbench.claims", fromlist=["x"]).metrics(run_x2_minus)}',
+        check_fig3),
+    "gain_sweep.ipynb": (
+        '{"solar": solar_sweep.to_dict(orient="index"), "orbital": orbital_sweep.to_dict(orient="index")}',
+        check_gain_sweep),
+    "model_checks.ipynb": ("checks", check_model_checks),
+}
+
+
+def test_every_notebook_has_a_test():
+    assert sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")) == sorted(NOTEBOOK_CHECKS)
+
+
+@pytest.mark.parametrize("name", sorted(NOTEBOOK_CHECKS))
+def test_notebook_runs_and_shows_what_the_paper_says(name, tmp_path, pytestconfig):
+    probe, check = NOTEBOOK_CHECKS[name]
+    check(execute(name, probe, tmp_path, _full(pytestconfig)))
+
+
+@pytest.mark.parametrize("path", sorted(NOTEBOOKS.glob("*.ipynb")), ids=lambda p: p.name)
+def test_committed_notebooks_have_no_outputs(path):
+    nb = nbformat.read(path, as_version=4)
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            assert not cell.outputs and cell.execution_count is None, f"{path.name} has outputs"
