@@ -5,44 +5,17 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 from scipy.optimize import curve_fit
 
 from workbench import attitude as att
-from workbench import frames
-from workbench.simulate import (PAPER_RUNS, Params, Satellite, _kernel_params, nominal_dcm_GB,
-                                preset, simulate)
-from workbench.sun import sun_unit_G
+from workbench import theory
+from workbench.simulate import PAPER_RUNS, Params, Satellite, _kernel_params, preset, simulate
+from workbench.theory import K_inertial, omega_H
 
 DEG = math.pi / 180.0
 DAY = 86400.0
-OMEGA_E = frames.OMEGA_E_RAD_S
-
-
-def R_IG(t):
-    """Greenwich → inertial: the Greenwich frame has turned by ω_E t about y3 (spec §3)."""
-    t = np.asarray(t, float)
-    c, s = np.cos(OMEGA_E * t), np.sin(OMEGA_E * t)
-    z, o = np.zeros_like(t), np.ones_like(t)
-    return np.moveaxis(np.array([[c, -s, z], [s, c, z], [z, z, o]]), [0, 1], [-2, -1])
-
-
-def omega_H(run):
-    om = run.df[["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]].to_numpy() * DEG
-    H = run.df[["H1_Nms", "H2_Nms", "H3_Nms"]].to_numpy()
-    return om, H
-
-
-def K_inertial(run):
-    """K = Iω + H (body) → Greenwich (dcm_GB) → inertial (R_IG)."""
-    om, H = omega_H(run)
-    K_B = run.params.satellite.inertia * om + H
-    K_G = np.einsum("nij,nj->ni", run.dcm_GB, K_B)
-    return np.einsum("nij,nj->ni", R_IG(run.t_s), K_G)
-
-
-def _max_rel_drift(v):
-    return np.max(np.linalg.norm(v - v[0], axis=-1)) / np.linalg.norm(v[0])
+R_IG = theory.dcm_IG          # Greenwich → inertial (spec §3)
+_max_rel_drift = theory.max_relative_drift
 
 
 # ---------------------------------------------------------------------------------------
@@ -77,7 +50,7 @@ def test_free_rigid_body_keeps_energy_and_momentum(mode):
                           step_after_s=60.0))
     om, H = omega_H(run)
     assert np.all(H == 0.0)
-    T = 0.5 * np.einsum("ni,i,ni->n", om, run.params.satellite.inertia, om)
+    T = theory.kinetic_energy(run)
     dT = np.max(np.abs(T / T[0] - 1))
     dK = _max_rel_drift(K_inertial(run))
     # and the body does move (not a trivially constant state)
@@ -188,25 +161,9 @@ def test_microacceleration_is_gravity_minus_absolute_acceleration(orbit, mode):
 # θ_odd = (θ(+ε) − θ(−ε))/2: the forced response and all even nonlinear terms cancel, leaving
 # the transient of the linearised system (error O(ε³)).
 
-EPS_RAD_S = 0.01 * DEG
-
-
-def _odd_pair(make):
-    runs = [make(+1), make(-1)]
-    return runs, runs[0].t_s
-
-
-def _solar_theta(run):
-    """Small rotation θ (body axes) from the ideal rest (11) (moving with s and n) to the body."""
-    t = run.t_s
-    rv = run.orbit.dense(t)
-    S = sun_unit_G(run.params.initial_state.epoch_utc, t)
-    B_nom = nominal_dcm_GB("solar", rv[:, :3], rv[:, 3:], S)
-    C = np.einsum("nki,nkj->nij", B_nom, run.dcm_GB)       # ≈ I + [θ]×
-    th = 0.5 * np.stack([C[:, 2, 1] - C[:, 1, 2], C[:, 0, 2] - C[:, 2, 0],
-                         C[:, 1, 0] - C[:, 0, 1]], axis=1)
-    N = frames.orbit_normal_G(rv[0, :3], rv[0, 3:])
-    return th, float(S[0] @ N)
+EPS_DEG_S = 0.01
+EPS_RAD_S = EPS_DEG_S * DEG
+RATE0 = (EPS_RAD_S,) * 3
 
 
 def _crit(t, a, b, k):
@@ -215,24 +172,9 @@ def _crit(t, a, b, k):
 
 @pytest.mark.parametrize("orbit", ["I", "II"])
 def test_solar_transient_follows_linear_theory_12(orbit):
-    make = lambda sg: simulate(preset(orbit, "solar", duration_s=600.0, gravity_gradient=False,
-                                      aero=False, omega0_deg_s=(sg * 0.01,) * 3,
-                                      step_first_rev_s=1.0))
-    runs, t = _odd_pair(make)
-    (th_p, n2), (th_m, _) = _solar_theta(runs[0]), _solar_theta(runs[1])
-    odd = 0.5 * (th_p - th_m)
-    xi = runs[0].params.xi
+    t, odd, n2, xi = theory.solar_transient_odd(orbit, EPS_DEG_S, duration_s=600.0, step_s=1.0)
     n3 = math.sqrt(1 - n2 * n2)                 # n3 = +n3° (the paper's initial rest)
-
-    def lin12(xi_, t_eval):
-        def f(_, z):
-            t1, t2, t3, d1, d2, d3 = z
-            e = n3 * t2 - n2 * t3
-            return [d1, d2, d3, -2 * xi_ * d1 - xi_**2 * t1,
-                    -2 * xi_ * d2 - xi_**2 * n3 * e, -2 * xi_ * d3 - xi_**2 * (t3 - n2 * e)]
-        z0 = [0.0, 0.0, 0.0, EPS_RAD_S, EPS_RAD_S, EPS_RAD_S]
-        return solve_ivp(f, (0, t_eval[-1]), z0, t_eval=t_eval, method="DOP853",
-                         rtol=1e-12, atol=1e-18).y[:3].T
+    lin12 = lambda xi_, t_eval: theory.solar_linear_12(t_eval, xi_, n2, n3, (0.0,) * 3, RATE0)
 
     lin = lin12(xi, t)
     peak = np.abs(lin).max(axis=0)
@@ -249,44 +191,14 @@ def test_solar_transient_follows_linear_theory_12(orbit):
     assert abs(xi23 / xi - 1) < 1e-2
 
 
-def _orbital_angles(run):
-    df = run.df
-    d_delta = ((df.delta_deg.to_numpy() - 180.0 + 180.0) % 360.0 - 180.0) * DEG   # δ − π
-    return np.stack([df.gamma_deg.to_numpy() * DEG, d_delta, df.beta_deg.to_numpy() * DEG], 1)
-
-
 @functools.lru_cache(maxsize=None)
 def _orbital_transient(xi, duration, step):
-    om0 = simulate(preset("II", "orbital", duration_s=100.0, step_first_rev_s=10.0)).omega0_rad_s
-
-    def make(sg):
-        w = np.array([sg * EPS_RAD_S, om0 + sg * EPS_RAD_S, sg * EPS_RAD_S]) / DEG
-        return simulate(preset("II", "orbital", xi_1_s=xi, duration_s=duration,
-                               gravity_gradient=False, aero=False, omega0_deg_s=tuple(w),
-                               step_first_rev_s=step))
-    runs, t = _odd_pair(make)
-    odd = 0.5 * (_orbital_angles(runs[0]) - _orbital_angles(runs[1]))
-    return t, odd, om0
+    return theory.orbital_transient_odd(xi, duration, step, EPS_DEG_S)
 
 
 def _orbital_linear(t, xi, om0, full):
-    """Linearised (15)–(16) about (13), (17), torques off.  full=False: the paper's simplified
-    equations (γ, Δδ: 2ξ, ξ²; β: 2√2ξ, 2ξ²).  full=True keeps the O(ω0) terms the paper drops:
-    γ̇ = ω1 − ω0 β, β̇ = ω3 + ω0 γ from (16), and μω0ω3, −(1−λ+λμ)ω0ω1 from (15)."""
-    I1, I2, I3 = Satellite().inertia
-    mu, k3 = (I2 - I3) / I1, (I2 - I1) / I3            # 1 − λ + λμ = (I2 − I1)/I3
-    c = 1.0 if full else 0.0
-    r2 = math.sqrt(2.0)
-
-    def f(_, z):
-        g, dd, b, w1, e, w3 = z                            # w1, e = ω2 − ω0, w3
-        return [w1 - c * om0 * b, e, w3 + c * om0 * g,
-                c * mu * om0 * w3 - 2 * xi * w1 - xi**2 * g,
-                -2 * xi * e - xi**2 * dd,
-                -c * k3 * om0 * w1 - 2 * r2 * xi * w3 - 2 * xi**2 * b]
-    z0 = [0.0, 0.0, 0.0, EPS_RAD_S, EPS_RAD_S, EPS_RAD_S]
-    return solve_ivp(f, (0, t[-1]), z0, t_eval=t, method="DOP853", rtol=1e-12,
-                     atol=1e-18).y[:3].T
+    """Linearised (15)–(16) about (13), (17), torques off (``theory.orbital_linear``)."""
+    return theory.orbital_linear(t, xi, om0, full, RATE0, inertia_kg_m2=Satellite().inertia)
 
 
 def test_orbital_transient_at_paper_gain_follows_full_linearisation():

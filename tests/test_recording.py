@@ -96,3 +96,6 @@ def test_run_prefix_names_variants():
     r = simulate(preset("II", "orbital", duration_s=600.0, orbital_signs=(1, -1), xi_1_s=0.01,
                         step_first_rev_s=10.0))
     assert recording.run_prefix(r) == "/orbit_II/orbital/x1_plusX3_x2_minusX2/xi_0.01"
+    r = simulate(preset("I", "solar", duration_s=600.0, printed_law_8=True, aero=False,
+                        step_first_rev_s=10.0))
+    assert recording.run_prefix(r) == "/orbit_I/solar/printed_law_8/no_aero"

@@ -45,6 +45,12 @@ def run_prefix(run) -> str:
         tags.append(f"x1_{'plus' if s1 > 0 else 'minus'}X3_x2_{'plus' if s2 > 0 else 'minus'}X2")
     if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
         tags.append(f"xi_{p.xi:g}")
+    if p.printed_law_8 and p.mode == "solar":
+        tags.append("printed_law_8")
+    off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
+           if not flag]
+    if off:
+        tags.append("no_" + "_".join(off))
     return prefix + "".join("/" + t for t in tags)
 
 
