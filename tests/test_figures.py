@@ -39,7 +39,7 @@ def test_panels_have_the_papers_axes_and_symbols(run, panel, n_axes, labels):
     assert len(fig.axes) == n_axes
     assert _labels(fig) == labels
     title = fig._suptitle.get_text()
-    assert title.startswith(f"Fig. 2{panel} — orbit II, solar orientation")
+    assert title.startswith(f"Fig. 2, panel {panel} — orbit II, solar orientation")
     assert ("transient (first revolution)" in title) == (panel in "аб")
     xlabel = fig.axes[-1].get_xlabel()
     assert xlabel == ("t (min)" if panel in "аб" else "t (h)")
@@ -52,7 +52,7 @@ def test_orbital_mode_draws_delta_not_delta_prime():
     r = simulate(preset("II", "orbital", duration_s=6000.0))
     labels = _labels(figures.figure(r, "а"))
     assert "δ" in labels and "δ′" not in labels
-    assert figures.figure(r, "а")._suptitle.get_text().startswith("Fig. 3а — orbit II, orbital")
+    assert figures.figure(r, "а")._suptitle.get_text().startswith("Fig. 3, panel а — orbit II, orbital")
 
 
 @pytest.mark.parametrize("latin, cyrillic", [("a", "а"), ("b", "б"), ("v", "в"), ("g", "г")])

@@ -3,6 +3,7 @@ transient length.  Pure functions on float64 arrays.
 """
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial.distance import pdist
 
 
 def dominant_frequency(t_s, x, f_max_hz=None):
@@ -44,8 +45,7 @@ def swept_region_size(b):
         pts = b[ConvexHull(b).vertices]
     except (QhullError, ValueError):  # degenerate (flat or tiny) sets: use all points
         pts = b[:: max(1, len(b) // 2000)]
-    d = pts[:, None, :] - pts[None, :, :]
-    return float(np.sqrt((d**2).sum(-1)).max())
+    return float(pdist(pts).max()) if len(pts) > 1 else 0.0
 
 
 def transient_end(t_s, deviation, fraction=0.01):

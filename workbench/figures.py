@@ -101,7 +101,8 @@ def _angles(mode):
 def _title(run, panel: str) -> str:
     orbit, mode = run.params.orbit_name, run.params.mode
     num = PAPER_FIGURES.get((orbit, mode))
-    head = f"Fig. {num}{panel}" if num else f"Panel {panel} (no figure in the paper)"
+    # "Fig. 1, panel б": run together, "1б" reads as "16" in the default font
+    head = f"Fig. {num}, panel {panel}" if num else f"Panel {panel} (no figure in the paper)"
     what = ("transient (first revolution)" if panel in "аб"
             else "the following two days (after the first revolution)")
     subject = ("attitude and micro-acceleration" if panel in "ав"

@@ -216,7 +216,8 @@ def figure_column(run, prefix=None, span_s=None, suffix=""):
 def blueprint_for(runs, title="") -> rrb.Blueprint:
     """Side-by-side figure columns, an overlay of |b| and |H|, the 3D scenes and hodographs."""
     prefixes = [run_prefix(r) for r in runs]
-    colors = [RED, BLUE, GREEN, PURPLE]
+    palette = [RED, BLUE, GREEN, PURPLE, [255, 127, 0], [166, 86, 40], [247, 129, 191], GREY]
+    colors = [palette[i % len(palette)] for i in range(len(prefixes))]
     overlay = rrb.Vertical(*[
         _ts_view(f"{label}, all runs (on t since each run's epoch)", "/",
                  contents=[f"+ {p}/{sub}" for p in prefixes],
