@@ -1,8 +1,10 @@
-"""Shared by the benchmark scripts: a fresh interpreter for first-call (compile/cache) timings."""
+"""Shared by the benchmark scripts: best-of-N timing and a fresh interpreter for first-call
+(compile/cache) timings."""
 import json
 import os
 import subprocess
 import sys
+import time
 
 
 def fresh_subprocess(code, env_extra=None):
@@ -15,3 +17,13 @@ def fresh_subprocess(code, env_extra=None):
     if out.returncode != 0:
         raise RuntimeError(f"first-call subprocess failed:\n{out.stderr}")
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def best_of(fn, n=5):
+    """(best wall time of n calls, last result): the least disturbed of n runs on a shared machine."""
+    best, out = float("inf"), None
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out

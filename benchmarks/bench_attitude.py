@@ -51,7 +51,7 @@ from workbench import frames, integrator
 from workbench import simulate as sim
 from workbench import trajectory as tr
 from workbench.sun import sun_unit_G
-from _common import fresh_subprocess  # noqa: E402  (benchmarks/ is on sys.path)
+from _common import best_of, fresh_subprocess  # noqa: E402  (benchmarks/ is on sys.path)
 
 N_REP = 5          # per paper run
 N_REP_ALL = 3      # all four in a row
@@ -61,14 +61,6 @@ DAY_S = 86400.0
 BSK_DURATION_S = 2 * DAY_S
 
 
-def best_of(fn, n):
-    best = math.inf
-    out = None
-    for _ in range(n):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 # --- part 1: simulate() split into its stages ------------------------------------------------

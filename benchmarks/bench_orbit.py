@@ -42,7 +42,7 @@ import satkit
 
 from workbench import orbit, trajectory
 from workbench.frames import OMEGA_E_RAD_S
-from _common import fresh_subprocess  # noqa: E402  (benchmarks/ is on sys.path)
+from _common import best_of, fresh_subprocess  # noqa: E402  (benchmarks/ is on sys.path)
 
 DURATION_S = 2 * 86400.0
 STEP_S = 10.0
@@ -107,14 +107,6 @@ def satkit_run(tm, y0, drag=True, settings=None):
     return satkit.propagate(y0, tm, duration_secs=DURATION_S, **kw)
 
 
-def best_of(fn, n=N_REP):
-    best = np.inf
-    out = None
-    for _ in range(n):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def greenwich_from_gcrf(tm, pos):

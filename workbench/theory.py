@@ -24,15 +24,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 
 from . import frames
 from .simulate import Satellite, nominal_dcm_GB, preset, simulate
 from .sun import sun_unit_G
 
 DEG = math.pi / 180.0
-LINEAR_RTOL = 1e-12     # reference solutions of the linear systems (DOP853)
-LINEAR_ATOL = 1e-18     # rad, rad/s: far below ε ≈ 1.7e-4 rad/s
 
 
 # ---------------------------------------------------------------------------------------
@@ -156,15 +154,18 @@ def solar_linear_12_matrix(xi_1_s, n2, n3, k_n1n2=1.0):
     return A
 
 
+def _free_response(A, z0, t_s):
+    """z(t) = exp(A t) z0 of the linear system ż = A z, exactly (matrix exponential), (N, n)."""
+    t_s = np.asarray(t_s, float)
+    return expm(t_s[:, None, None] * A[None, :, :]) @ z0
+
+
 def solar_linear_12(t_s, xi_1_s, n2, n3, theta0_rad, theta_dot0_rad_s, k_n1n2=1.0):
     """(N, 3) rad: θ(t) of (12) (``solar_linear_12_matrix``) from θ(0), θ̇(0), at the times t_s
     (t_s[0] ≥ 0, increasing; integrated from 0)."""
     A = solar_linear_12_matrix(xi_1_s, n2, n3, k_n1n2)
     z0 = np.r_[np.asarray(theta0_rad, float), np.asarray(theta_dot0_rad_s, float)]
-    t_s = np.asarray(t_s, float)
-    sol = solve_ivp(lambda _, z: A @ z, (0.0, t_s[-1]), z0, t_eval=t_s, method="DOP853",
-                    rtol=LINEAR_RTOL, atol=LINEAR_ATOL)
-    return sol.y[:3].T
+    return _free_response(A, z0, t_s)[:, :3]
 
 
 def solar_transient_odd(orbit, eps_deg_s=0.01, duration_s=600.0, step_s=1.0, **changes):
@@ -227,10 +228,7 @@ def orbital_linear(t_s, xi_1_s, omega0_rad_s, full, rate0_rad_s, angles0_rad=(0.
     error (ω1, ω2 − ω0, ω3) at t = 0, at the times t_s (integrated from 0)."""
     A = orbital_linear_matrix(xi_1_s, omega0_rad_s, full, inertia_kg_m2)
     z0 = np.r_[np.asarray(angles0_rad, float), np.asarray(rate0_rad_s, float)]
-    t_s = np.asarray(t_s, float)
-    sol = solve_ivp(lambda _, z: A @ z, (0.0, t_s[-1]), z0, t_eval=t_s, method="DOP853",
-                    rtol=LINEAR_RTOL, atol=LINEAR_ATOL)
-    return sol.y[:3].T
+    return _free_response(A, z0, t_s)[:, :3]
 
 
 def orbital_transient_odd(xi_1_s, duration_s, step_s, eps_deg_s=0.01, orbit="II"):
