@@ -18,8 +18,8 @@ from .geodesy import geodetic_height_m
 from .geopotential import GravityModel, load_egm96
 from .orbit import ORBITS, P_LEN, InitialState
 from . import orbit as _orb
-from .sun import sun_unit_G
-from .timescales import datetime64_ns, day_of_year, julian_date_split, parse_utc
+from .sun import sun_ra_dec_nb, sun_unit_G
+from .timescales import datetime64_ns, day_of_year, gast_rad, julian_date_split, parse_utc
 
 # Satellite of the paper (§1): 2RL/m, the orbital-mode S_v/m (flow along x3), m²/kg.
 # The attitude layer passes its own mode-averaged value; this is only the orbit-only default.
@@ -89,8 +89,6 @@ class OrbitSolution:
         p = self.params
         jd0, sec0 = p[_orb.P_JD0], p[_orb.P_SEC0]
         out = np.empty(len(self.t_s))
-        from .sun import sun_ra_dec_nb
-        from .timescales import gast_rad
         for i, (t, r) in enumerate(zip(self.t_s, self.r_G_m)):
             ra, dec = sun_ra_dec_nb(jd0, sec0 + t)
             out[i] = gost.density_at_position_nb(r, ra, dec, gast_rad(jd0, sec0 + t), p[_orb.P_DOY],
