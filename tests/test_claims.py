@@ -96,3 +96,14 @@ def test_report_has_every_claim(report):
     assert {"|b| ≤ 1e-5 m/s² after the first revolution", "orbits I and II differ strongly in accumulated H",
             "orbital mode accumulates H slowly (slower than solar)"} <= set(report.claim)
     assert report.holds.dtype == bool
+
+
+def test_b_terms_say_which_term_oscillates(runs):
+    # paper §2: the 2× orbital oscillation comes from the gravity-gradient term of (1);
+    # §3: in orbital mode the variation at the orbital frequency comes from the drag term
+    solar = claims.b_terms(runs[("I", "solar")])
+    assert abs(solar.loc["gravity gradient + rotation (G d)", "f / f_orb"] / 2 - 1) < 0.03
+    orbital = claims.b_terms(runs[("II", "orbital")])
+    assert abs(orbital.loc["drag (last term)", "f / f_orb"] - 1) < 0.03
+    assert (orbital.loc["gravity gradient + rotation (G d)", "swept region, m/s²"]
+            < orbital.loc["drag (last term)", "swept region, m/s²"])

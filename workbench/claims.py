@@ -177,3 +177,24 @@ def summary(runs: dict, metrics_by_run: dict | None = None) -> pd.DataFrame:
     rows = {f"orbit {o}, {m}": {label: mets[(o, m)][k] for k, label in SUMMARY_COLUMNS.items()}
             for (o, m) in runs}
     return pd.DataFrame(rows).T.rename_axis("run")
+
+
+def b_terms(run: Run) -> pd.DataFrame:
+    """Which term of (1) does what, steady part: b = G d + b_drag, G d the gravity-gradient and
+    rotational terms, b_drag the drag term; each one's dominant frequency (× f_orb), the size of
+    the region it sweeps and its largest magnitude (m/s²)."""
+    steady = run.t_s >= run.rev_s
+    f_orb = run.omega0_rad_s / (2 * math.pi)
+    b_P = run.b_at(run.params.points_B_m[0])
+    parts = {"gravity gradient + rotation (G d)": (b_P - run.b_drag)[steady],
+             "drag (last term)": run.b_drag[steady], "b": b_P[steady]}
+    t = run.t_s[steady]
+    return pd.DataFrame({name: {"f / f_orb": analysis.dominant_frequency(t, b, f_max_hz=10 * f_orb) / f_orb,
+                                "swept region, m/s²": analysis.swept_region_size(b),
+                                "max |.|, m/s²": float(np.linalg.norm(b, axis=1).max())}
+                         for name, b in parts.items()}).T.rename_axis("term")
+
+
+def rows(report: pd.DataFrame, text: str) -> pd.DataFrame:
+    """The rows of a claims report whose claim contains ``text``."""
+    return report[report["claim"].str.contains(text, regex=False)]
