@@ -33,11 +33,8 @@ Run: python benchmarks/bench_attitude.py   (about 1.5 minutes: mostly Basilisk's
 """
 from __future__ import annotations
 
-import json
 import math
 import os
-import subprocess
-import sys
 import tempfile
 import time
 

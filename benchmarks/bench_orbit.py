@@ -29,12 +29,8 @@ from __future__ import annotations
 import csv
 import datetime as dt
 import importlib.resources
-import json
 import os
-import subprocess
-import sys
 import tempfile
-import time
 
 import numpy as np
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from workbench import integrator, orbit, trajectory as tr
+from workbench import orbit, trajectory as tr
 from workbench.geopotential import load_egm96
 
 ONE_MM = 1e-3

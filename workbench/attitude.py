@@ -28,7 +28,7 @@ from .control import orbital_control_nb, solar_control_nb
 from .dense import dense_eval_nb
 from .geodesy import geodetic_height_m
 from .sun import sun_ra_dec_nb
-from .timescales import SECONDS_PER_DAY, gast_rad
+from .timescales import gast_rad
 
 (P_I1, P_I2, P_I3, P_R, P_L, P_SB, P_ZC, P_ZB, P_MASS, P_MU, P_OMEGA_E, P_XI, P_MODE,
  P_OMEGA0, P_SIGN1, P_SIGN2, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0,

@@ -139,7 +139,7 @@ def reproduce(args) -> int:
 
 def run_one(args) -> int:
     from . import claims, recording
-    from .simulate import Params, Satellite, simulate
+    from .simulate import Params, simulate
     from .trajectory import AtmosphereIndices
 
     points = tuple(tuple(p) for p in args.point) if args.point else None

@@ -25,7 +25,7 @@ from .frames import OMEGA_E_RAD_S
 from .geodesy import geodetic_height_m
 from .geopotential import accel_nb, potential_nb
 from .sun import sun_ra_dec_nb
-from .timescales import SECONDS_PER_DAY, gast_rad
+from .timescales import gast_rad
 
 # Parameter-vector layout of the kernel (p)
 P_MU, P_RADIUS, P_NMAX, P_OMEGA_E, P_C0, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0, P_DRAG = range(13)
