@@ -107,3 +107,16 @@ def test_b_terms_say_which_term_oscillates(runs):
     assert abs(orbital.loc["drag (last term)", "f / f_orb"] - 1) < 0.03
     assert (orbital.loc["gravity gradient + rotation (G d)", "swept region, m/s²"]
             < orbital.loc["drag (last term)", "swept region, m/s²"])
+
+
+def test_stored_frames_agree_with_frames_module(runs):
+    # Run.dcm_OB and Run.s_B (kept for the recordings) against the frame definitions of frames.py
+    from workbench import frames
+    from workbench.sun import sun_unit_G
+    r = runs[("II", "orbital")]
+    i = slice(0, None, 997)
+    rG, vG = r.orbit.state(r.t_s[i])
+    A = np.einsum("nki,nkj->nij", frames.dcm_GO(rG, vG), r.dcm_GB[i])
+    assert np.allclose(r.dcm_OB[i], A, atol=1e-12)
+    s_O = np.einsum("nki,nk->ni", frames.dcm_GO(rG, vG), sun_unit_G(r.params.initial_state.epoch_utc, r.t_s[i]))
+    assert np.allclose(np.einsum("nij,nj->ni", r.dcm_OB[i], r.s_B[i]), s_O, atol=1e-12)

@@ -27,7 +27,8 @@ OMEGA_E_RAD_S = 7.292115e-5  # Earth rotation rate, rad/s (spec §3; GOST and WG
 Y3 = np.array([0.0, 0.0, 1.0])
 
 
-def _unit(v):
+def unit(v):
+    """v / |v| along the last axis."""
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
@@ -39,12 +40,12 @@ def absolute_velocity_G(r_G, v_G, omega_E=OMEGA_E_RAD_S):
 
 def orbit_normal_G(r_G, v_G, omega_E=OMEGA_E_RAD_S):
     """Unit vector of OX2 (absolute orbital angular momentum) in Greenwich axes."""
-    return _unit(np.cross(r_G, absolute_velocity_G(r_G, v_G, omega_E)))
+    return unit(np.cross(r_G, absolute_velocity_G(r_G, v_G, omega_E)))
 
 
 def dcm_GO(r_G, v_G, omega_E=OMEGA_E_RAD_S):
     """Orbital axes X1, X2, X3 as columns, Greenwich components; shape (..., 3, 3)."""
-    x3 = _unit(np.asarray(r_G, float))
+    x3 = unit(np.asarray(r_G, float))
     x2 = orbit_normal_G(r_G, v_G, omega_E)
     x1 = np.cross(x2, x3)
     return np.stack([x1, x2, x3], axis=-1)
@@ -53,7 +54,7 @@ def dcm_GO(r_G, v_G, omega_E=OMEGA_E_RAD_S):
 def dcm_GZ(r_G, v_G, omega_E=OMEGA_E_RAD_S):
     """Quasi-inertial axes Z1, Z2, Z3 as columns, Greenwich components; shape (..., 3, 3)."""
     z2 = orbit_normal_G(r_G, v_G, omega_E)
-    z3 = _unit(np.cross(np.broadcast_to(Y3, z2.shape), z2))  # ascending node: ŷ3 × normal
+    z3 = unit(np.cross(np.broadcast_to(Y3, z2.shape), z2))  # ascending node: ŷ3 × normal
     z1 = np.cross(z2, z3)
     return np.stack([z1, z2, z3], axis=-1)
 
@@ -61,7 +62,7 @@ def dcm_GZ(r_G, v_G, omega_E=OMEGA_E_RAD_S):
 def argument_of_latitude(r_G, v_G, omega_E=OMEGA_E_RAD_S):
     """u, rad in [0, 2π): angle from Z3 to X3 about Z2 (X3 = Z3 cos u + Z1 sin u)."""
     Z = dcm_GZ(r_G, v_G, omega_E)
-    x3 = _unit(np.asarray(r_G, float))
+    x3 = unit(np.asarray(r_G, float))
     return np.arctan2(np.einsum("...i,...i", x3, Z[..., :, 0]),
                       np.einsum("...i,...i", x3, Z[..., :, 2])) % (2 * np.pi)
 

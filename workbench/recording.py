@@ -22,7 +22,6 @@ import rerun as rr
 import rerun.blueprint as rrb
 from scipy.spatial.transform import Rotation
 
-from . import frames
 from .atomic import atomic_target
 
 APP_ID = "microaccel_workbench"
@@ -147,14 +146,14 @@ def _log_scene(rec, run, prefix, idx):
         fill_mode="solid"), static=True)
     rec.log(f"{body}/axes", rr.Arrows3D(vectors=np.eye(3) * 6.0, colors=XYZ, labels=["x1", "x2", "x3"]),
             static=True)
-    quat = Rotation.from_matrix(_dcm_OB(run)).as_quat()       # xyzw: body -> orbital frame
+    quat = Rotation.from_matrix(run.dcm_OB).as_quat()          # xyzw: body -> orbital frame
     rec.send_columns(body, indexes=idx, columns=rr.Transform3D.columns(quaternion=quat))
     b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()
     P = np.asarray(run.params.points_B_m[0], float)
     rec.log(f"{body}/b_at_P", rr.Arrows3D.from_fields(origins=[P], colors=[[230, 120, 0]]), static=True)
     rec.send_columns(f"{body}/b_at_P", indexes=idx,
                      columns=rr.Arrows3D.columns(vectors=b * B_ARROW_SCALE).partition([1] * len(b)))
-    s_O = _sun_O(run)
+    s_O = np.einsum("nij,nj->ni", run.dcm_OB, run.s_B)       # Sun in the orbital frame
     rec.log(f"{scene}/sun", rr.Arrows3D.from_fields(colors=[[250, 200, 0]], labels=["Sun"]), static=True)
     rec.send_columns(f"{scene}/sun", indexes=idx,
                      columns=rr.Arrows3D.columns(vectors=s_O * 12.0).partition([1] * len(s_O)))
@@ -171,17 +170,6 @@ def _log_hodograph(rec, run, prefix, idx):
     rec.log(f"{prefix}/hodograph/tip", rr.Points3D.from_fields(radii=0.08, colors=[[230, 120, 0]]), static=True)
     rec.send_columns(f"{prefix}/hodograph/tip", indexes=idx,
                      columns=rr.Points3D.columns(positions=b).partition([1] * len(b)))
-
-
-def _dcm_OB(run):
-    r_G, v_G = run.orbit.state(run.t_s)
-    return np.einsum("nki,nkj->nij", frames.dcm_GO(r_G, v_G), run.dcm_GB)
-
-
-def _sun_O(run):
-    from .sun import sun_unit_G
-    r_G, v_G = run.orbit.state(run.t_s)
-    return np.einsum("nki,nk->ni", frames.dcm_GO(r_G, v_G), sun_unit_G(run.params.initial_state.epoch_utc, run.t_s))
 
 
 # --- blueprint: the paper's figure layout ----------------------------------------------------

@@ -16,6 +16,7 @@ import pandas as pd
 
 from . import attitude as att
 from . import frames, integrator, microaccel
+from . import orbit as _o
 from . import trajectory as tr
 from .orbit import ORBITS, InitialState
 from .sun import sun_unit_G
@@ -157,7 +158,9 @@ class Run:
     c0_m2_kg: float = 0.0
     G: np.ndarray = field(repr=False, default=None)           # (N,3,3): b(d) = G d + b_drag
     b_drag: np.ndarray = field(repr=False, default=None)      # (N,3)
-    dcm_GB: np.ndarray = field(repr=False, default=None)      # (N,3,3)
+    dcm_GB: np.ndarray = field(repr=False, default=None)      # (N,3,3) the paper's B
+    dcm_OB: np.ndarray = field(repr=False, default=None)      # (N,3,3) the paper's A
+    s_B: np.ndarray = field(repr=False, default=None)         # (N,3) Earth→Sun unit vector, body axes
     nfev: int = 0
 
     @property
@@ -192,7 +195,7 @@ def nominal_dcm_GB(mode, r_G, v_G, s_G, signs=(1, 1), omega_E=frames.OMEGA_E_RAD
         q = np.sqrt(1.0 - c**2)
         x1, x2, x3 = np.cross(s_G, N) / q, np.broadcast_to(s_G, N.shape), (N - c * s_G) / q
     else:
-        x1 = signs[0] * frames._unit(np.asarray(r_G, float))
+        x1 = signs[0] * frames.unit(np.asarray(r_G, float))
         x2 = signs[1] * N
         x3 = np.cross(x1, x2)
     return np.stack([x1, x2, x3], axis=-1)
@@ -225,7 +228,6 @@ def output_times(rev_s, duration_s, step_first_s, step_after_s):
 
 
 def _kernel_params(params: Params, orbit: tr.OrbitSolution, omega0):
-    from . import orbit as _o
     sat = params.satellite
     op = orbit.params
     p = np.zeros(att.P_LEN)
@@ -328,4 +330,4 @@ def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev
         "rho_kg_m3": w[:, att.W_RHO],
     }
     df = pd.DataFrame(cols, index=pd.Index(t, name="t_s"))
-    return Run(params, df, orbit, dense, omega0, rev_s, c0, G, b_drag, dcm_GB, nfev)
+    return Run(params, df, orbit, dense, omega0, rev_s, c0, G, b_drag, dcm_GB, dcm_OB, s_B, nfev)
