@@ -1,7 +1,7 @@
 """GOST R 25645.166-2004 model against the project reference (doc + test vectors).
 
-Reference files live beside the repository: <repo>/../shared/reference/ (as on CI). They are
-required: a missing file makes the tests fail, not skip.
+Reference files live in tests/data/ (provenance: tests/data/README.md). They are required: a
+missing file makes the tests fail, not skip.
 """
 
 import csv
@@ -15,15 +15,15 @@ import pytest
 from workbench import atmosphere_gost as ag
 from workbench.geodesy import geodetic_height_m
 
-REF_DIR = Path(__file__).resolve().parents[2] / "shared" / "reference"
-DOC = REF_DIR / "gost-r-25645-166-2004.md"
+REF_DIR = Path(__file__).resolve().parent / "data"
+DOC = REF_DIR / "gost-r-25645-166-2004-tables.md"
 CSV = REF_DIR / "gost-r-25645-166-2004-vectors.csv"
 F0S = (75, 100, 125, 150, 175, 200, 250)
 
 
 def _read(path: Path) -> str:
     if not path.is_file():
-        pytest.fail(f"reference file missing: {path} (expected <repo>/../shared/reference/)")
+        pytest.fail(f"reference file missing: {path} (expected in tests/data/)")
     return path.read_text(encoding="utf-8")
 
 
@@ -38,7 +38,7 @@ REF_ROWS = _reference_rows()
 
 
 def _md_tables(text):
-    """{table name: {row label: [cells]}} for every '**Table X**' block of the doc's §4."""
+    """{table name: {row label: [cells]}} for every '**Table X**' block of tests/data/gost-r-25645-166-2004-tables.md §4."""
     out = {}
     for m in re.finditer(r"^\*\*Table ([^*]+)\*\*.*?\n\n((?:\|.*\n)+)", text, re.M):
         rows = [[c.strip() for c in ln.strip().strip("|").split("|")]
@@ -87,7 +87,7 @@ def test_coefficients_match_doc_tables():
     # d, n, phi1, e5..e8, et5..et8 rows once per range)
     assert n_checked == 541
     assert set(T) == set(arrays) | {"C-d", "C-n/phi1", "C-e5..e8", "C-et", "A"}
-    # the disputed entries, as printed (doc §0, §9)
+    # the disputed entries, as printed (tests/data/README.md; docs/model.md §9)
     assert ag._U_C[0, 4] == -31.8442 and ag._U_C[0, 6] == -147.859
     assert ag._C_D[4, 5] == -4.27908e-13 and ag._A_SEMIANNUAL[6] == -1.0966e-12
     assert ag._U_A[5, 5] == 3.04913e-14 and ag._U_C[2, 6] == -6.71937e-4
@@ -168,12 +168,12 @@ def test_reference_vector(row):
     rho_h = ag.density_nb(h_geo_km, cphi, g["doy_used"], g["F107"], g["F81"], Kp, F0, table)
     assert abs(rho_pos / rho_h - 1.0) < 1e-12
     # ... so it reproduces the reference except exactly at a switch altitude, where the
-    # sub-mm rounding may land on the other side of the discontinuity (doc §9.3)
+    # sub-mm rounding may land on the other side of the discontinuity (docs/model.md §9)
     if g["alt_km"] not in table[ag.OFF_HSW:ag.OFF_HSW + 5]:
         assert abs(rho_pos / g["rho_kg_m3"] - 1.0) < 1e-6
 
 
-# --- the standard's tabulated values (doc §5) --------------------------------------------------
+# --- the standard's tabulated values (tables §5) --------------------------------------------------
 def _half_unit(printed: str, sig: int | None = None) -> float:
     """Half a unit of the last printed digit (3 significant digits for Table 4 values)."""
     v = float(printed)
@@ -198,7 +198,7 @@ def test_table4_night_density():
             rho_n = ag.factors_nb(float(h), 0.0, 1.0, F0, F0, 0.0, F0, table)[0]
             # the standard's Table 4, 3 significant digits
             assert abs(rho_n - float(printed)) <= _half_unit(printed, 3) * (1 + 1e-6), (h, F0)
-            # the doc's own 5-digit evaluation
+            # the tables' own 5-digit evaluation
             assert abs(rho_n - float(computed)) <= _half_unit(computed, 5) * (1 + 1e-6), (h, F0)
 
 
@@ -233,7 +233,7 @@ def test_semiannual_function():
     assert abs(ag.semiannual_a(0) - (-0.0253418)) < 1e-12
 
 
-# Doc §6 table: h = 360 km, F10.7 = F81 = 150, Ap = 12; inputs from the vector file's cases.
+# Tables §6: h = 360 km, F10.7 = F81 = 150, Ap = 12; inputs from the vector file's cases.
 PROJECT_DENSITIES = {
     "V001": "6.3610e-12", "V002": "7.6847e-12", "V003": "1.2354e-11", "V004": "8.5690e-12",
     "V017": "1.2553e-11", "V018": "6.3571e-12",

@@ -14,7 +14,7 @@ from workbench.theory import K_inertial, omega_H
 
 DEG = math.pi / 180.0
 DAY = 86400.0
-R_IG = theory.dcm_IG          # Greenwich → inertial (spec §3)
+R_IG = theory.dcm_IG          # Greenwich → inertial (docs/model.md §3)
 _max_rel_drift = theory.max_relative_drift
 
 
@@ -97,9 +97,9 @@ def test_microacceleration_is_gravity_minus_absolute_acceleration(orbit, mode):
     (h = 0.5 s, Richardson with 0.25 s).  r̈_O is *not* differenced: |r_O| ≈ 6.7e6 m makes a
     second difference good to ~1e-8 m/s² at best (checked below), against the 1e-10 m/s²
     needed (1e-5 of |b| ≈ 1e-5 m/s²).  Instead r̈_O = g(r_O) − c₀ ρ |v| v is the orbit's own
-    equation of motion (the orbit flies with the constant c₀ of spec §3, which the coarse
+    equation of motion (the orbit flies with the constant c₀ of docs/model.md §3, which the coarse
     difference confirms and distinguishes from the attitude-dependent c).  Formula (1) uses c
-    (spec §5), so, given this motion, b_(1) − b_def = (c − c₀) ρ |v| v exactly; the test removes
+    (docs/model.md §5), so, given this motion, b_(1) − b_def = (c − c₀) ρ |v| v exactly; the test removes
     that term explicitly.  What is left of the mismatch is the O(|d|²) term of the exact
     g(r_P) − g(r_O) that (1) linearises, ~3μ|d|²/r⁴ ≈ 4e-12 m/s² (≈ 4e-7 of |b|).
     """

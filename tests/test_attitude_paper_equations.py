@@ -6,8 +6,8 @@
 * time unit 1000 s, length unit 1000 km, velocity km/s (= 1000 km / 1000 s, so the units are
   coherent), angular velocity, k_i and h_i in 0.001 1/s, density in kg/m³, E = 1e12;
 * μ_E in (1000 km)³/(1000 s)² = 1e12 m³/s², ν = 3 μ_E / r⁵ in (1000 s)⁻² (1000 km)⁻²;
-* k_i = K_i / I_i (spec §4 note; only then do the printed ω–k relations hold);
-* m3 of (8) with n1 n2 (spec's paperfix of the printed 2 n1 n2).
+* k_i = K_i / I_i (docs/model.md §4 note; only then do the printed ω–k relations hold);
+* m3 of (8) with n1 n2 (docs/model.md §10: paperfix of the printed 2 n1 n2).
 
 Units of p (worked out): p v_i must be a torque per I1 in (1000 s)⁻², i.e. 1e6 × (1/s²).
 In SI, ρ (g1|v1| + g2|v2| + g3√(v2²+v3²)) v_i has 1/s² when g are in m/kg (πR²z_c/I1: m³/(kg m²))

@@ -1,4 +1,4 @@
-"""The paper's claims (spec §7) on the four paper runs, and the measures they are judged by."""
+"""The paper's claims (docs/model.md §7) on the four paper runs, and the measures they are judged by."""
 import numpy as np
 import pytest
 

@@ -44,7 +44,7 @@ def execute(name, probe, tmp_path, full):
     raise AssertionError(f"{name}: the probe cell printed nothing")
 
 
-# --- what each figure shows (spec §7), on the notebook's own arrays -------------------------------
+# --- what each figure shows (docs/model.md §7), on the notebook's own arrays -------------------------------
 def check_fig1_fig2(c):
     for key in ("I", "II"):                      # Fig. 1 = orbit I, Fig. 2 = orbit II, solar
         m = c[key]

@@ -105,7 +105,7 @@ def test_tolerance_halved_changes_position_below_1mm(orbit_I_2d):
 
 def test_altitude_and_density_ranges(orbit_I_2d):
     h = orbit_I_2d.altitude_km()
-    assert 360 < h.min() < h.max() < 385   # reference note: 367.8 ... 379.0 km over a revolution
+    assert 360 < h.min() < h.max() < 385   # docs/model.md §8: 367.8 ... 379.0 km over a revolution
     rho = orbit_I_2d.density_kg_m3()
     assert 3e-12 < rho.min() < rho.max() < 2e-11  # GOST at ~370 km, F10.7 = 150
 

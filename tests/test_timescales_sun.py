@@ -1,8 +1,8 @@
-"""Time scales (GMST, Julian dates, DMV), the Meeus Sun and the frame conventions (spec §2–§3).
+"""Time scales (GMST, Julian dates, DMV), the Meeus Sun and the frame conventions (docs/model.md §2–§3).
 
 References: ERFA (pyerfa) for GMST (IAU 1982), calendar → JD, the Earth's ephemeris
 (epv00), annual aberration (ab) and the bias-precession-nutation matrix (pnm06a);
-``../shared/reference/iss-feb-2004-orbits.md`` for the Greenwich Sun vectors at the epochs.
+``docs/model.md`` §8 for the Greenwich Sun vectors at the epochs.
 """
 from __future__ import annotations
 
@@ -89,7 +89,7 @@ def test_gmst_matches_erfa_gmst82():
 
 
 def test_gmst_at_the_orbit_epochs_matches_reference_note():
-    # reference note §1: GMST (IAU 1982) with UT1 − UTC = −0.43 s
+    # docs/model.md §8: GMST (IAU 1982) with UT1 − UTC = −0.43 s
     assert math.degrees(ts.gmst(ORBIT_I.epoch_utc, ut1_minus_utc_s=-0.43)) == pytest.approx(171.784170, abs=2e-6)
     assert math.degrees(ts.gmst(ORBIT_II.epoch_utc, ut1_minus_utc_s=-0.43)) == pytest.approx(195.301435, abs=2e-6)
 
@@ -191,9 +191,9 @@ def test_gast_is_gmst_plus_equation_of_equinoxes():
 def test_sun_unit_G_is_tod_vector_rotated_by_sidereal_time():
     """s_G = R3(θ) s_TOD with one sidereal time θ for every instant.
 
-    The brief asked for θ = GMST (spec §3).  sun.py now rotates with GAST (its docstring's
-    'paperfix': Meeus' α is true-equinox-of-date, the state vectors were built with GAST), so
-    this checks R3(GAST) and that GAST − GMST is only the equation of the equinoxes.
+    The paper rotates with GMST; sun.py rotates with GAST (paperfix, docs/model.md §3 and §10:
+    Meeus' α is true-equinox-of-date, the state vectors were built with GAST), so this checks
+    R3(GAST) and that GAST − GMST is only the equation of the equinoxes.
     """
     for e in _random_instants(30, seed=4) + [ts.parse_utc(ORBIT_I.epoch_utc)]:
         ra, dec = sun.sun_ra_dec(e)
@@ -378,7 +378,7 @@ def test_sun_orbit_angle_sign_convention():
 
 @pytest.mark.parametrize("orbit, phi_deg, tol_deg", [(ORBIT_I, -64.14, 0.01), (ORBIT_II, -4.72, 0.01)])
 def test_phi_at_the_epochs(orbit, phi_deg, tol_deg):
-    # reference note: with the Meeus Sun φ = −64.1410° (I) and −4.7257° (II)
+    # docs/model.md §8: with the Meeus Sun φ = −64.1410° (I) and −4.7257° (II)
     s = sun.sun_unit_G(orbit.epoch_utc)
     phi = frames.sun_orbit_angle(s, np.array(orbit.r_G_m), np.array(orbit.v_G_m_s))
     assert math.degrees(float(phi)) == pytest.approx(phi_deg, abs=tol_deg)

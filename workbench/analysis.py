@@ -1,4 +1,4 @@
-"""Measures the paper's claims are stated in (spec §7): spectra, the region swept by b,
+"""Measures the paper's claims are stated in (docs/model.md §7): spectra, the region swept by b,
 transient length.  Pure functions on float64 arrays.
 """
 import numpy as np

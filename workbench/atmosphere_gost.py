@@ -2,20 +2,21 @@
 
 Standard: GOST R 25645.166-2004 "Earth upper atmosphere. Density model for ballistic support
 of flights of artificial Earth satellites" (in force 2005-01-01). The standard's text was not
-available; the model, the input conventions and every coefficient are taken from the project's
-restatement `shared/reference/gost-r-25645-166-2004.md` (below: "the doc"):
+available; the model and its input conventions are restated in ``docs/model.md`` §9, the
+coefficient tables and check values are in ``tests/data/gost-r-25645-166-2004-tables.md`` (its §4,
+§5; provenance in ``tests/data/README.md``):
 
-* formulas: doc §3 (§3.2 switch-altitude rule, §3.3 night density, §3.4-§3.8 K0..K4, §3.9 result),
-  Kp-ap table: doc §3.10 (the standard's Table A.1);
-* coefficients: doc §4, "Plain numbers as printed in the standard", which the doc (§0) obtained
+* formulas: docs/model.md §9 (§9.2 switch-altitude rule, §9.3 night density, §9.4-§9.8 K0..K4, §9.9
+  result), Kp-ap table: §9.10 (the standard's Table A.1);
+* coefficients: the tables' §4, "Plain numbers as printed in the standard", obtained
   from two independent public transcriptions compared number by number:
   Ornstein89/atmosGOST_R_25645_166_2004 (commit c813bc2; table_1/2/3_*.cpp = the standard's
   Tables 1-3) and konelav/gostr25645 (commit 39c25e1; gostr25645.c/.h). Each array below carries
-  the doc's table name (Table L-a, U-a, ...). Printed values are kept where the standard is
-  self-inconsistent (doc §9 items 4-5): upper c0 for F0 = 175 / 250 = -31.8442 / -147.859
+  the tables' name (Table L-a, U-a, ...). Printed values are kept where the standard is
+  self-inconsistent (docs/model.md §9): upper c0 for F0 = 175 / 250 = -31.8442 / -147.859
   (Ornstein89 edits them to -31.8432 / -147.828), d4 for F0 = 200 = -4.27908e-13.
 
-Conventions (doc §2): h = geodetic height above the ellipsoid, km; only the direction of the
+Conventions (docs/model.md §9): h = geodetic height above the ellipsoid, km; only the direction of the
 Earth-fixed position enters cos(phi); d = day of year with Jan 1 = 1; F10.7, F81 in sfu; daily Kp
 in decimal units. Lower-range coefficients are used for 120 <= h <= h_sw, upper for h > h_sw.
 
@@ -34,18 +35,18 @@ from numba import njit
 
 from workbench.geodesy import geodetic_height_m
 
-# --- constants (doc §2 / §4) ---
+# --- constants (docs/model.md §9; tables §4) ---
 RHO0_KG_M3 = 1.58868e-8  # night density at 120 km, rho_0
-OMEGA_EARTH_RAD_S = 7.292115e-5  # Earth rotation rate used by the standard (doc §2)
-H_MIN_KM = 120.0  # validity range of the model (doc §1)
+OMEGA_EARTH_RAD_S = 7.292115e-5  # Earth rotation rate used by the standard (docs/model.md §9)
+H_MIN_KM = 120.0  # validity range of the model (docs/model.md §9)
 H_MAX_KM = 1500.0
-F0_LEVELS = np.array([75.0, 100.0, 125.0, 150.0, 175.0, 200.0, 250.0])  # doc §3.1, sfu
+F0_LEVELS = np.array([75.0, 100.0, 125.0, 150.0, 175.0, 200.0, 250.0])  # docs/model.md §9.1, sfu
 AP_MAX = 400.0  # top of the Kp-ap table (Kp = 9)
 
 # Coefficient arrays: rows = coefficient index (a0, a1, ...), columns = the seven F0 levels
-# in F0_LEVELS order. Values as printed (doc §4); units: h in km, result dimensionless.
+# in F0_LEVELS order. Values as printed (tables §4); units: h in km, result dimensionless.
 
-# Switch altitudes h_sw, km, per family (doc §3.2; the h_sw rows of Tables U-a, U-b, U-c, U-e, U-l).
+# Switch altitudes h_sw, km, per family (docs/model.md §9.2; the h_sw rows of Tables U-a, U-b, U-c, U-e, U-l).
 # Lower range for h <= h_sw, upper for h > h_sw. d (K2), n, phi1, e5..e8 have no switch.
 _H_SW_KM = np.array([
     #         F0=75        F0=100        F0=125        F0=150        F0=175        F0=200        F0=250
@@ -110,7 +111,7 @@ _L_C = np.array([
     [-2.41355e-10, -1.62006e-10, -1.13026e-10, -8.31498e-11, -6.55175e-11, -5.29972e-11, -4.23907e-11],  # c4
 ], dtype=np.float64)
 
-# Table U-c - K1 height polynomial, upper range; c0 for F0=175/250 as printed (doc §9.4)
+# Table U-c - K1 height polynomial, upper range; c0 for F0=175/250 as printed (docs/model.md §9)
 _U_C = np.array([
     #         F0=75        F0=100        F0=125        F0=150        F0=175        F0=200        F0=250
     [     50.5034,       61.624,      53.2623,      18.2236,     -31.8442,     -48.7208,     -147.859],  # c0
@@ -160,7 +161,7 @@ _U_L = np.array([
     [ 2.85193e-11,  2.51316e-11,   2.0571e-11,  8.75272e-12,  8.08272e-12, -1.26162e-11,  -2.0961e-11],  # l4
 ], dtype=np.float64)
 
-# Table C-d - K2 height polynomial, whole range; d4(F0=200) as printed (doc §9.5)
+# Table C-d - K2 height polynomial, whole range; d4(F0=200) as printed (docs/model.md §9)
 _C_D = np.array([
     #         F0=75        F0=100        F0=125        F0=150        F0=175        F0=200        F0=250
     [   -0.351899,    -0.047813,      0.20981,     0.265174,      0.23047,     0.170074,     0.088141],  # d0
@@ -202,7 +203,7 @@ _C_KPT = np.array([
     [  0.00088385,   0.00069025,   0.00057456,   0.00050585,   0.00045512,   0.00042548,   0.00037068],  # et8
 ], dtype=np.float64)
 
-# Table A - semi-annual function A(d) = sum_i A_i d^i, A_0..A_8 (A6 = -1.0966e-12, doc §9.6)
+# Table A - semi-annual function A(d) = sum_i A_i d^i, A_0..A_8 (A6 = -1.0966e-12, docs/model.md §9)
 _A_SEMIANNUAL = np.array([-0.0253418, -0.00244075, 3.08389e-06, 2.90115e-06, -4.99606e-08, 3.36327e-10, -1.0966e-12, 1.73227e-15, -1.06271e-18], dtype=np.float64)
 
 # --- packed per-column table for the numba kernels ------------------------------------------
@@ -243,7 +244,7 @@ _TABLES = _build_tables()
 
 
 def select_column(F81: float) -> int:
-    """Index (0..6) of the F0 level nearest to F81 (doc §3.1): ties upward, clamped to 75..250."""
+    """Index (0..6) of the F0 level nearest to F81 (docs/model.md §9.1): ties upward, clamped to 75..250."""
     F81 = float(F81)
     if not np.isfinite(F81):
         raise ValueError(f"F81={F81} must be finite")
@@ -260,7 +261,7 @@ def column_table(F0_index: int) -> np.ndarray:
     return _TABLES[i].copy()
 
 
-# --- Kp from Ap (doc §3.10, the standard's Table A.1, linear interpolation) -------------------
+# --- Kp from Ap (docs/model.md §9.10, the standard's Table A.1, linear interpolation) -------------------
 _KP_THIRDS = np.arange(28, dtype=np.float64)  # 0, 0+, 1-, ..., 9 in thirds
 _AP_TABLE = np.array(
     [0, 2, 3, 4, 5, 6, 7, 9, 12, 15, 18, 22, 27, 32,
@@ -270,7 +271,7 @@ _AP_TABLE = np.array(
 
 
 def kp_from_ap(ap):
-    """Daily Kp (decimal) from daily Ap by linear interpolation in the Kp-ap table (doc §3.10)."""
+    """Daily Kp (decimal) from daily Ap by linear interpolation in the Kp-ap table (docs/model.md §9.10)."""
     a = np.asarray(ap, dtype=np.float64)
     bad = ~((a >= 0.0) & (a <= AP_MAX))
     if np.any(bad):
@@ -292,7 +293,7 @@ def _poly(t, off, n, x):
 
 @njit(cache=True)
 def height_polys_nb(h_km, table):
-    """Height polynomials (K0', K1', K2', K3', K4', n) at h_km for one column (doc §3.2-§3.8).
+    """Height polynomials (K0', K1', K2', K3', K4', n) at h_km for one column (docs/model.md §9.2-§3.8).
 
     §3.2: each family uses its lower-range set for h <= h_sw and its upper-range set above.
     """
@@ -307,7 +308,7 @@ def height_polys_nb(h_km, table):
 
 @njit(cache=True)
 def factors_nb(h_km, cos_phi, doy, F107, F81, Kp, F0, table):
-    """(rho_n kg/m^3, K0, K1, K2, K3, K4) of doc §3.3-§3.8; all NaN outside 120..1500 km."""
+    """(rho_n kg/m^3, K0, K1, K2, K3, K4) of docs/model.md §9.3-§3.8; all NaN outside 120..1500 km."""
     nan = np.nan
     if not (h_km >= H_MIN_KM and h_km <= H_MAX_KM):  # also catches NaN
         return nan, nan, nan, nan, nan, nan
@@ -332,14 +333,14 @@ def factors_nb(h_km, cos_phi, doy, F107, F81, Kp, F0, table):
 
 @njit(cache=True)
 def density_nb(h_km, cos_phi, doy, F107, F81, Kp, F0, table):
-    """Density, kg/m^3 (doc §3.9); NaN outside 120..1500 km."""
+    """Density, kg/m^3 (docs/model.md §9.9); NaN outside 120..1500 km."""
     rho_n, K0, K1, K2, K3, K4 = factors_nb(h_km, cos_phi, doy, F107, F81, Kp, F0, table)
     return rho_n * K0 * (1.0 + K1 + K2 + K3 + K4)
 
 
 @njit(cache=True)
 def cos_phi_apex_nb(r_G, sun_ra_rad, sun_dec_rad, gst_rad, phi1):
-    """cos of the angle between Greenwich position r_G (3,) and the bulge apex (doc §3.5).
+    """cos of the angle between Greenwich position r_G (3,) and the bulge apex (docs/model.md §9.5).
 
     Apex: Greenwich longitude sun_ra - gst + phi1, latitude sun_dec; gst = S + omega*t is the
     Greenwich sidereal time of the instant. Only the direction of r_G is used.
@@ -406,7 +407,7 @@ def _factors_many(h_km, cos_phi, doy, F107, F81, Kp, F0, table, out):
 
 
 def factors(h_km, cos_phi, doy, F107=150.0, F81=150.0, Ap=12.0) -> GostFactors:
-    """All factors of doc §3 (vectorised over broadcastable h_km / cos_phi)."""
+    """All factors of docs/model.md §9 (vectorised over broadcastable h_km / cos_phi)."""
     h = np.asarray(h_km, dtype=np.float64)
     c = np.asarray(cos_phi, dtype=np.float64)
     _check_alt(h)
@@ -426,7 +427,7 @@ def factors(h_km, cos_phi, doy, F107=150.0, F81=150.0, Ap=12.0) -> GostFactors:
 
 
 def density(h_km, cos_phi, doy, F107=150.0, F81=150.0, Ap=12.0):
-    """Density, kg/m^3 (doc §3.9); h_km geodetic height, cos_phi from `cos_phi_apex_nb`."""
+    """Density, kg/m^3 (docs/model.md §9.9); h_km geodetic height, cos_phi from `cos_phi_apex_nb`."""
     return factors(h_km, cos_phi, doy, F107, F81, Ap).rho_kg_m3
 
 
@@ -444,9 +445,9 @@ def density_at_position(r_G_m, sun_ra_rad, sun_dec_rad, gst_rad, doy, F107=150.0
                                         doy, F107, F81, Kp, F0_LEVELS[j], _TABLES[j]))
 
 
-# --- diagnostics (the standard's Tables 5-11 / doc §5 check values) ------------------------------
+# --- diagnostics (the standard's Tables 5-11 / tables §5 check values) ------------------------------
 def height_factors(h_km, F0_index: int) -> dict:
-    """Height polynomials at h_km for column F0_index: keys K0p, K1p, K2p, K3p, K4p, n (doc §5)."""
+    """Height polynomials at h_km for column F0_index: keys K0p, K1p, K2p, K3p, K4p, n (tables §5)."""
     h = float(h_km)
     _check_alt(np.asarray(h))
     vals = height_polys_nb(h, _TABLES[int(F0_index)])
@@ -454,10 +455,10 @@ def height_factors(h_km, F0_index: int) -> dict:
 
 
 def semiannual_a(doy) -> float:
-    """Semi-annual function A(d) of doc §3.6 (Table A)."""
+    """Semi-annual function A(d) of docs/model.md §9.6 (Table A)."""
     return float(_poly(_TABLES[0], OFF_A_SEMI, 9, float(doy)))
 
 
 def kp_polynomial(Kp, F0_index: int) -> float:
-    """K4'' = e5 + e6 Kp + e7 Kp^2 + e8 Kp^3 for column F0_index (doc §3.8)."""
+    """K4'' = e5 + e6 Kp + e7 Kp^2 + e8 Kp^3 for column F0_index (docs/model.md §9.8)."""
     return float(_poly(_TABLES[int(F0_index)], OFF_KP, 4, float(Kp)))

@@ -1,4 +1,4 @@
-"""Motion about the centre of mass: a gyrostat held by the gyro system (spec §4; paper (4)–(7)).
+"""Motion about the centre of mass: a gyrostat held by the gyro system (docs/model.md §4; paper (4)–(7)).
 
 SI vector form, body axes:
 

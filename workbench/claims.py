@@ -1,4 +1,4 @@
-"""The paper's claims (spec §7) evaluated on finished runs: claim, measured value, holds or not.
+"""The paper's claims (docs/model.md §7) evaluated on finished runs: claim, measured value, holds or not.
 
 A faithful model need not confirm every claim; the report says which hold and by how much,
 and nothing here is tuned to make a claim pass.
@@ -74,7 +74,7 @@ def _row(claim, run, measured, criterion, holds):
 
 
 def claims_report(runs: dict, sweeps: dict | None = None, metrics_by_run: dict | None = None) -> pd.DataFrame:
-    """Evaluate spec §7 on runs keyed (orbit, mode); ``sweeps`` maps mode → ``xi_sweep`` frame."""
+    """Evaluate docs/model.md §7 on runs keyed (orbit, mode); ``sweeps`` maps mode → ``xi_sweep`` frame."""
     rows = []
     m = metrics_by_run or {k: metrics(r) for k, r in runs.items()}
     for (orbit, mode), x in m.items():

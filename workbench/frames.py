@@ -1,4 +1,4 @@
-"""Frames and the one notation used throughout (spec §2).
+"""Frames and the one notation used throughout (docs/model.md §2).
 
 Suffixes name the frame a vector's components are in:
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-OMEGA_E_RAD_S = 7.292115e-5  # Earth rotation rate, rad/s (spec §3; GOST and WGS-84 value)
+OMEGA_E_RAD_S = 7.292115e-5  # Earth rotation rate, rad/s (docs/model.md §3; GOST and WGS-84 value)
 Y3 = np.array([0.0, 0.0, 1.0])
 
 

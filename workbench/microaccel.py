@@ -1,4 +1,4 @@
-"""Quasi-static micro-acceleration at body points (paper (1), (3); spec §5).
+"""Quasi-static micro-acceleration at body points (paper (1), (3); docs/model.md §5).
 
     b = d × dω/dt + (ω × d) × ω + (μ_E/r³) [3 (d·x) x / r² − d] + c ρ |v| v
 

@@ -1,4 +1,4 @@
-"""Motion of the centre of mass in the Greenwich frame (spec §3; paper §1).
+"""Motion of the centre of mass in the Greenwich frame (docs/model.md §3; paper §1).
 
     dr/dt = v,   dv/dt = g(r) − 2 ω_E × v − ω_E × (ω_E × r) − c₀ ρ(r, t) |v| v
 
@@ -9,8 +9,8 @@ c₀: constant ballistic coefficient S/m, m²/kg (drag force ρ v² S: absolutel
 impact, the paper's (2)–(3) with C_D = 2).
 
 The right-hand side is a numba kernel driven by ``integrator.dop853_nb``; ``propagate``
-lives in ``trajectory.py``.  Initial states of orbits I and II: the reconstruction in
-``../shared/reference/iss-feb-2004-orbits.md`` (Greenwich table).
+lives in ``trajectory.py``.  Initial states of orbits I and II: the reconstruction of
+``docs/model.md`` §8 (Greenwich table).
 """
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ class InitialState:
 
 
 # The paper's node instants (§1: 04:49:26 and 05:28:12 DMV = UTC+3) and the near-circular
-# state vectors of the reference note (Greenwich (PEF) table, §1 "Recommended initial state
+# state vectors of docs/model.md §8 (Greenwich (PEF) table, "Recommended initial state
 # vectors"): inclination 51.648°, RAAN from the paper's φ with dφ/dt > 0.
 ORBIT_I = InitialState("I", "2004-02-15T01:49:26Z",
                        (3297149.6, 5885266.6, 0.0), (-3733.7185, 2091.7707, 6030.7072), -64.14)

@@ -1,6 +1,6 @@
 """One entry point: a frozen ``Params`` and ``simulate(params) -> Run``.
 
-The orbit is propagated first (it does not depend on the attitude: c₀ is constant, spec §3),
+The orbit is propagated first (it does not depend on the attitude: c₀ is constant, docs/model.md §3),
 then the attitude equations (``attitude.py``) are integrated along its dense output, and the
 outputs of the paper's figures are computed at the output times: γ, δ, δ′, β, ϑ, φ, u, ω, H,
 Ḣ and their magnitudes, and the micro-acceleration b at the body points.

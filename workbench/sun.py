@@ -7,9 +7,9 @@ Quoted accuracy 0.01°.  The Julian date fed in is UTC-based: Meeus asks for eph
 64 s later in 2004, which moves the Sun by 2.6 arcsec (well inside the method's accuracy).
 
 The Greenwich components follow by the rotation through the sidereal time (the frame turns
-uniformly, no polar motion).  paperfix (spec §3 says GMST): Meeus' α is referred to the true
+uniformly, no polar motion).  paperfix (the paper rotates with GMST; docs/model.md §3, §10): Meeus' α is referred to the true
 equinox of date, and the orbits' Greenwich state vectors were built with apparent sidereal
-time (reference note §5.4), so the rotation uses GAST = GMST + Δψ cos ε; with GMST the Sun
+time (docs/model.md §8), so the rotation uses GAST = GMST + Δψ cos ε; with GMST the Sun
 would sit 10 arcsec off in the state vectors' frame (φ at orbit II: −4.7300° instead of −4.7278°).
 """
 from __future__ import annotations

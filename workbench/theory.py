@@ -39,7 +39,7 @@ DEG = math.pi / 180.0
 
 def dcm_IG(t_s, omega_E_rad_s=frames.OMEGA_E_RAD_S):
     """(..., 3, 3) Greenwich → inertial: the Greenwich frame has turned by ω_E t about y3 since
-    t = 0 (spec §3: uniform rotation, no precession, nutation or polar motion).  The inertial
+    t = 0 (docs/model.md §3: uniform rotation, no precession, nutation or polar motion).  The inertial
     frame is the Greenwich frame frozen at t = 0."""
     t = np.asarray(t_s, float)
     c, s = np.cos(omega_E_rad_s * t), np.sin(omega_E_rad_s * t)
@@ -49,7 +49,7 @@ def dcm_IG(t_s, omega_E_rad_s=frames.OMEGA_E_RAD_S):
 
 def total_angular_momentum_I(t_s, dcm_GB, omega_B_rad_s, H_B_Nms, inertia_kg_m2,
                              omega_E_rad_s=frames.OMEGA_E_RAD_S):
-    """(N, 3) N·m·s: K = I ω + H (body, spec §4) turned into Greenwich (dcm_GB) and inertial
+    """(N, 3) N·m·s: K = I ω + H (body, docs/model.md §4) turned into Greenwich (dcm_GB) and inertial
     (``dcm_IG``) components.  With M_g = M_a = 0 the angular-momentum theorem of (4), (6) makes
     it constant whatever the control M_c (an internal torque between body and gyro system)."""
     K_B = np.asarray(inertia_kg_m2, float) * np.asarray(omega_B_rad_s, float) + np.asarray(H_B_Nms, float)

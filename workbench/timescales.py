@@ -2,11 +2,11 @@
 
 The paper counts t from an ascending-node instant given in Moscow decree time (DMV);
 in February DMV = UTC + 3 h.  The Greenwich frame is modelled as turning uniformly
-with omega_E from that instant (spec §3), so the only sidereal time the model needs is
+with omega_E from that instant (docs/model.md §3), so the only sidereal time the model needs is
 GMST at the epoch; numba kernels below let the right-hand sides evaluate it at any t.
 
 UT1 is taken equal to UTC unless a UT1-UTC offset is given (the paper does not model it;
-0.43 s turns the Greenwich frame by 6.5 arcsec, see the orbits reference note §5.4).
+0.43 s turns the Greenwich frame by 6.5 arcsec, docs/model.md §8).
 """
 from __future__ import annotations
 
