@@ -280,3 +280,27 @@ def test_wrapper_shapes(egm16):
     assert potential(np.tile(p, (4, 1)), egm16).shape == (4,)
     with pytest.raises(ValueError):
         acceleration(np.zeros(4), egm16)
+
+
+def test_parsed_egm96_is_cached_beside_the_numba_cache(tmp_path, monkeypatch):
+    """The .npz cache gives exactly the parse of the .gfc text, and a corrupt cache is re-made."""
+    from workbench import geopotential as gp
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    gp._egm96_full.cache_clear()
+    try:
+        direct = gp.parse_icgem(gp._egm96_bytes().decode("ascii"), 70)
+        first = gp._egm96_full()                       # parses, writes the cache
+        (cached,) = list(tmp_path.glob("egm96-*.npz"))
+        gp._egm96_full.cache_clear()
+        second = gp._egm96_full()                      # reads the cache
+        for m in (first, second):
+            assert (m.mu_m3_s2, m.radius_m, m.n_max, m.tide_system) == (
+                direct.mu_m3_s2, direct.radius_m, 360, direct.tide_system)
+            np.testing.assert_array_equal(m.C[:71, :71], direct.C)
+            np.testing.assert_array_equal(m.S[:71, :71], direct.S)
+        cached.write_bytes(b"not an npz")
+        gp._egm96_full.cache_clear()
+        np.testing.assert_array_equal(gp._egm96_full().C[:71, :71], direct.C)
+        assert not list(tmp_path.glob(".*.tmp"))
+    finally:
+        gp._egm96_full.cache_clear()

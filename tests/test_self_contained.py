@@ -1,0 +1,40 @@
+"""The repository stands alone: no tracked file points outside it, and what the code cites exists."""
+import re
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUTSIDE = re.compile(r"\.\./shared|shared/(?:spec|reference)")  # written so as not to match itself
+
+
+def _tracked():
+    out = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout
+    return [ROOT / p for p in out.decode().split("\0") if p]
+
+
+def test_no_tracked_file_points_outside_the_repository():
+    hits = []
+    for path in _tracked():
+        if not path.is_file():
+            continue
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            continue
+        hits += [f"{path.relative_to(ROOT)}:{n}" for n, line in enumerate(text.splitlines(), 1)
+                 if OUTSIDE.search(line)]
+    assert not hits, "files point outside the repository: " + ", ".join(hits[:10])
+
+
+def test_cited_model_sections_exist():
+    doc = (ROOT / "docs" / "model.md").read_text(encoding="utf-8")
+    sections = set(re.findall(r"^##+ (\d+(?:\.\d+)?)\.? ", doc, re.M))
+    cited = set()
+    for path in _tracked():
+        if path.suffix in (".py", ".md", ".ipynb") and path.is_file():
+            for m in re.finditer(r"docs/model\.md``? §(\d+(?:\.\d+)?)((?:[,–-] ?§?\d+(?:\.\d+)?)*)",
+                                 path.read_text(encoding="utf-8")):
+                cited.add(m.group(1))
+                cited.update(re.findall(r"\d+(?:\.\d+)?", m.group(2)))
+    assert cited, "nothing cites docs/model.md"
+    assert cited <= sections, f"cited but missing in docs/model.md: {sorted(cited - sections)}"
