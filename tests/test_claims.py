@@ -5,6 +5,9 @@ import pytest
 from workbench import analysis, claims, microaccel
 from workbench.simulate import PAPER_RUNS, preset, simulate
 
+# one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
+pytestmark = pytest.mark.xdist_group("claims")
+
 
 @pytest.fixture(scope="module")
 def runs():

@@ -7,6 +7,9 @@ import pytest
 
 from workbench import cli, recording
 
+# one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
+pytestmark = pytest.mark.xdist_group("cli")
+
 
 def _run_cli(*args):
     return subprocess.run([sys.executable, "-m", "workbench", *args], capture_output=True, text=True,

@@ -11,6 +11,9 @@ from matplotlib.figure import Figure
 from workbench import figures
 from workbench.simulate import preset, simulate
 
+# one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
+pytestmark = pytest.mark.xdist_group("figures")
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MOTION = ["γ", "δ′", "β", "ϑ", "ω₁", "ω₂", "ω₃", "b₁", "b₂", "b₃", "|b|"]
 MOMENTUM = ["H₁", "H₂", "H₃", "|H|", "Ḣ₁", "Ḣ₂", "Ḣ₃", "|Ḣ|"]

@@ -18,6 +18,9 @@ from workbench.geopotential import (
     potential_nb,
 )
 
+# one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
+pytestmark = pytest.mark.xdist_group("geopotential")
+
 R_E = 6378136.3
 
 

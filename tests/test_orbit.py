@@ -6,6 +6,9 @@ from scipy.integrate import solve_ivp
 from workbench import orbit, trajectory as tr
 from workbench.geopotential import load_egm96
 
+# one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
+pytestmark = pytest.mark.xdist_group("orbit")
+
 ONE_MM = 1e-3
 DAY = 86400.0
 II_EPOCH_S = 1211926.0  # 2004-02-29 02:28:12 − 2004-02-15 01:49:26 UTC (paper §1)

@@ -6,6 +6,9 @@ import rerun as rr
 from workbench import recording
 from workbench.simulate import preset, simulate
 
+# one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
+pytestmark = pytest.mark.xdist_group("recording")
+
 
 @pytest.fixture(scope="module")
 def runs():

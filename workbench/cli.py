@@ -88,11 +88,12 @@ def orbits(args) -> int:
 
 
 def reproduce(args) -> int:
-    from . import claims, recording
+    from . import claims, recording, warmup
     from .simulate import PAPER_RUNS, preset, simulate
 
     out = Path(args.out)
     t0 = time.perf_counter()
+    warmup.warm_up()
     steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
     step = _Progress(steps)
     runs = {}
@@ -138,7 +139,7 @@ def reproduce(args) -> int:
 
 
 def run_one(args) -> int:
-    from . import claims, recording
+    from . import claims, recording, warmup
     from .simulate import Params, simulate
     from .trajectory import AtmosphereIndices
 
@@ -151,6 +152,7 @@ def run_one(args) -> int:
         kw["points_B_m"] = points
     params = Params(**kw)
     t0 = time.perf_counter()
+    warmup.warm_up()
     print(f"running orbit {args.orbit}, {args.mode} …", flush=True)
     r = simulate(params)
     print(f"simulated {r.t_s[-1]:.0f} s in {time.perf_counter() - t0:.1f} s")
