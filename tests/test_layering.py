@@ -5,7 +5,8 @@ import sys
 from pathlib import Path
 
 PHYSICS = ["timescales", "sun", "geodesy", "geopotential", "atmosphere_gost", "frames", "dense", "orbit",
-           "control", "attitude", "microaccel", "integrator", "trajectory", "analysis"]
+           "control", "attitude", "microaccel", "integrator", "trajectory", "analysis",
+           "spaceweather", "atmosphere_msis", "atmosphere_compare"]
 PACKAGE = Path(__file__).resolve().parents[1] / "workbench"
 
 

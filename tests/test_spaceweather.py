@@ -121,8 +121,9 @@ def test_msis_indices_equal_pymsis_own_lookup():
     from workbench import atmosphere_msis
     atmosphere_msis._pymsis()  # points pymsis at the shipped file
     rng = np.random.default_rng(12)
-    t = (np.datetime64("2003-06-01T00:00", "ns")
-         + (rng.uniform(0, 700, 300) * 86400e9).astype("timedelta64[ns]"))
+    # 2003-11-10 .. 2004-10-07: no interpolated day and no radio burst (which pymsis replaces).
+    t = (np.datetime64("2003-11-10T00:00", "ns")
+         + (rng.uniform(0, 332, 300) * 86400e9).astype("timedelta64[ns]"))
     f107, f107a, ap = utils.get_f107_ap(t)
     m = sw.msis_indices(t)
     np.testing.assert_array_equal(m.f107, f107)
