@@ -146,6 +146,7 @@ def test_daily_table_rows_are_the_day_indices():
     np.testing.assert_array_equal(tab[0, sw.SW_AP3H0:sw.SW_AP3H7 + 1], PUBLISHED["2004-02-15"][3])
     np.testing.assert_array_equal(tab[:2, sw.SW_F107_OBS], [102.1, 98.7])
     assert tab[1, sw.SW_F107_PREV] == 102.1  # row k+1 holds the flux of row k's day
+    np.testing.assert_array_equal(tab[:, sw.SW_GOST_COL], 2)  # F81 ~114: the F0 = 125 column
 
 
 @pytest.mark.parametrize("when, text", [
