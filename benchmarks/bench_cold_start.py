@@ -1,0 +1,83 @@
+"""First run against warm run of `python -m workbench reproduce`, in the same benchmark run.
+
+usage: .venv/bin/python benchmarks/bench_cold_start.py [--no-sweep] [--no-figures]
+
+A fresh clone has no compiled kernels: numba's on-disk cache (and the parsed EGM96 beside it) is
+empty. That is reproduced exactly by pointing NUMBA_CACHE_DIR at an empty temporary folder. The
+script runs `reproduce` there twice — cold, then warm — each in a fresh interpreter, and reports
+wall time, CPU time, the number of numba compilations and the time they took (numba's
+"numba:compile" events, outermost only, so nested compiles are not counted twice). Goal
+(issue on the first run): cold ≤ 2 × warm wall time.
+"""
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CODE = r"""
+import json, sys, time
+import numba.core.event as ev
+from workbench import cli
+t0 = time.perf_counter()
+with ev.install_recorder("numba:compile") as rec:
+    rc = cli.main(sys.argv[1:])
+wall = time.perf_counter() - t0
+depth, n, busy, start, names = 0, 0, 0.0, 0.0, {}
+for ts, e in rec.buffer:
+    if e.is_start:
+        if depth == 0:
+            start = ts
+        depth += 1
+        n += 1
+        key = str(e.data["dispatcher"].py_func.__qualname__)
+        names[key] = names.get(key, 0) + 1
+    else:
+        depth -= 1
+        if depth == 0:
+            busy += ts - start
+print(json.dumps({"rc": rc, "wall_in_job_s": wall, "compilations": n, "compile_s": busy,
+                  "specialisations": names}))
+"""
+
+
+def run(cache_dir, out_dir, extra):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-c", CODE, "reproduce", "--out", str(out_dir), *extra],
+                       cwd=ROOT, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if p.returncode != 0:
+        sys.exit(f"reproduce failed:\n{p.stderr[-3000:]}")
+    res = json.loads(p.stdout.strip().splitlines()[-1])
+    res.update(wall_s=wall, cpu_s=(after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
+               announced="compiling the numerical kernels once" in p.stdout)
+    return res
+
+
+def main():
+    extra = [a for a in sys.argv[1:] if a in ("--no-sweep", "--no-figures")]
+    with tempfile.TemporaryDirectory() as tmp:
+        cache, out = Path(tmp) / "cache", Path(tmp) / "out"
+        cache.mkdir()
+        cold = run(cache, out, extra)
+        warm = run(cache, out, extra)
+    print(f"reproduce {' '.join(extra)} — cold (empty cache) vs warm, same run:")
+    print("| run | wall, s | CPU, s | compilations | compile time, s | announced |")
+    print("|---|---|---|---|---|---|")
+    for name, r in (("cold", cold), ("warm", warm)):
+        print(f"| {name} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['compilations']} | "
+              f"{r['compile_s']:.1f} | {r['announced']} |")
+    print(f"cold / warm wall time: {cold['wall_s'] / warm['wall_s']:.2f} (goal ≤ 2)")
+    many = {k: v for k, v in cold["specialisations"].items() if v > 1}
+    print("kernels compiled more than once on the cold run:", many or "none")
+
+
+if __name__ == "__main__":
+    main()
