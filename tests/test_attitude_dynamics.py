@@ -9,7 +9,7 @@ from scipy.optimize import curve_fit
 
 from workbench import attitude as att
 from workbench import theory
-from workbench.simulate import PAPER_RUNS, Params, Satellite, _kernel_params, preset, simulate
+from workbench.simulate import PAPER_RUNS, OffBoardWarning, Params, Satellite, _kernel_params, preset, simulate
 from workbench.theory import K_inertial, omega_H
 
 DEG = math.pi / 180.0
@@ -287,7 +287,8 @@ def test_non_positive_gain_is_rejected(xi):
 def test_point_too_far_from_centre_of_mass_is_rejected():
     with pytest.raises(ValueError, match="points_B_m"):
         Params(points_B_m=((-2.5, 0.7, 0.7), (0.0, 50.1, 0.0)))
-    Params(points_B_m=((0.0, 50.0, 0.0),))                   # the limit itself is allowed
+    with pytest.warns(OffBoardWarning):                      # the limit itself is allowed,
+        Params(points_B_m=((0.0, 50.0, 0.0),))               # with a warning: off the hull
 
 
 @pytest.mark.parametrize("kw,field", [

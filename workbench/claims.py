@@ -29,43 +29,96 @@ def _omega_target_B(run: Run):
 
 
 def unperturbed(run: Run) -> Run:
-    """The same run over its first revolution started without the initial angular-velocity error."""
+    """The same run over its first revolution (or all of it, if shorter) started without the
+    initial angular-velocity error."""
     target = np.degrees(_omega_target_B(run))
-    return simulate(run.params.replace(omega0_deg_s=tuple(target), duration_s=run.rev_s))
+    p = run.params
+    span = float(min(run.rev_s, run.t_s[-1]))
+    return simulate(p.replace(omega0_deg_s=tuple(target), duration_s=span,
+                              step_first_rev_s=min(p.step_first_rev_s, span),
+                              step_after_s=min(p.step_after_s, span)))
 
 
-def metrics(run: Run, reference: Run | None = None) -> dict:
+# How much run each metric needs (measured on the paper's runs, docs/model.md §7):
+# * max|b|, the region b sweeps, max|H|, max|Ḣ|, mean and max ϑ, max|β| and |H(end)|/days are
+#   taken over the steady part (after the first revolution) and need at least STEADY_MIN_REV
+#   revolutions of it: b, H, ϑ vary with the orbit, so less than a revolution sees only part of a
+#   cycle (over one steady revolution max|b| and the region are within 0.5 % of their 2-day values).
+# * the dominant frequency of b needs FREQUENCY_MIN_REV steady revolutions: a record T long
+#   resolves about 1/T; on orbit II (orbital) the f_orb peak reads 1.41, 0.96 and 0.995 f_orb
+#   after 1, 2 and 3 revolutions, on orbit I (solar) the 2 f_orb peak 1.91, 1.9995, 1.9997.
+# * the transient needs the run to last until the rate deviation from the unperturbed run has
+#   settled (below 1 % of its initial value, to the end of the compared first revolution);
+#   otherwise it has not ended within the run and is not reported.
+STEADY_MIN_REV = 1.0
+FREQUENCY_MIN_REV = 3.0
+STEADY_METRICS = ("max_b_m_s2", "b_region_m_s2", "max_H_Nms", "H_rate_Nms_per_day", "max_Hdot_Nm",
+                  "theta_mean_deg", "theta_max_deg", "beta_max_abs_deg")
+
+
+class Metrics(dict):
+    """metrics() result: name → value (NaN where the run cannot support it); ``missing`` maps
+    each such name to the reason."""
+
+    def __init__(self, values, missing=None):
+        super().__init__(values)
+        self.missing = dict(missing or {})
+
+
+def metrics(run: Run, reference: Run | None = None) -> Metrics:
     """The numbers the claims are judged on (steady part = after the first revolution).
 
     Transient: the paper's transient is the damping of the initial angular-velocity error, so
     it ends when ω has come within 1 % of that error of the unperturbed run (``reference``,
     made by ``unperturbed`` if not given) and stays there.
+
+    A run too short for a metric (see STEADY_MIN_REV, FREQUENCY_MIN_REV above) gets NaN for it
+    and the reason in ``.missing``; runs of any length are accepted.
     """
     df = run.df
     st = run.steady()
-    b = st[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()
+    steady_rev = max(run.t_s[-1] - run.rev_s, 0.0) / run.rev_s
+    missing = {}
+    nan = float("nan")
+    out = dict.fromkeys(("max_b_m_s2", "b_region_m_s2", "f_b_over_f_orb", "max_H_Nms",
+                         "H_rate_Nms_per_day", "max_Hdot_Nm", "transient_s", "transient_rev",
+                         "theta_mean_deg", "theta_max_deg", "beta_max_abs_deg"), nan)
     f_orb = run.omega0_rad_s / (2 * math.pi)
-    f_b = analysis.dominant_frequency(st.index.to_numpy(), b, f_max_hz=10 * f_orb)
+    have = f"the run has {steady_rev:.2f} after the first revolution"
+    if steady_rev >= STEADY_MIN_REV:
+        b = st[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()
+        days = (df.index[-1] - df.index[0]) / 86400.0
+        out.update({
+            "max_b_m_s2": float(st["b_norm_m_s2"].max()),
+            "b_region_m_s2": analysis.swept_region_size(b),
+            "max_H_Nms": float(st["H_norm_Nms"].max()),
+            "H_rate_Nms_per_day": float(df["H_norm_Nms"].iloc[-1] / days),
+            "max_Hdot_Nm": float(st["Hdot_norm_Nm"].max()),
+            "theta_mean_deg": float(st["theta_deg"].mean()),
+            "theta_max_deg": float(st["theta_deg"].max()),
+            "beta_max_abs_deg": float(st["beta_deg"].abs().max()),
+        })
+    else:
+        missing.update({k: f"needs >= {STEADY_MIN_REV:g} revolution after the first; {have}"
+                        for k in STEADY_METRICS})
+    if steady_rev >= FREQUENCY_MIN_REV:
+        out["f_b_over_f_orb"] = analysis.dominant_frequency(st.index.to_numpy(), b, f_max_hz=10 * f_orb) / f_orb
+    else:
+        missing["f_b_over_f_orb"] = f"needs >= {FREQUENCY_MIN_REV:g} revolutions after the first; {have}"
     reference = unperturbed(run) if reference is None else reference
     cols = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
-    n = len(reference.df)
-    dev = np.linalg.norm(np.radians(df[cols].to_numpy()[:n] - reference.df[cols].to_numpy()), axis=1)
-    t_tr = analysis.transient_end(df.index.to_numpy()[:n], dev)
-    H_end = float(df["H_norm_Nms"].iloc[-1])
-    days = (df.index[-1] - df.index[0]) / 86400.0
-    return {
-        "max_b_m_s2": float(st["b_norm_m_s2"].max()),
-        "b_region_m_s2": analysis.swept_region_size(b),
-        "f_b_over_f_orb": f_b / f_orb,
-        "max_H_Nms": float(st["H_norm_Nms"].max()),
-        "H_rate_Nms_per_day": H_end / days,
-        "max_Hdot_Nm": float(st["Hdot_norm_Nm"].max()),
-        "transient_s": t_tr,
-        "transient_rev": t_tr / run.rev_s,
-        "theta_mean_deg": float(st["theta_deg"].mean()),
-        "theta_max_deg": float(st["theta_deg"].max()),
-        "beta_max_abs_deg": float(st["beta_deg"].abs().max()),
-    }
+    n = min(len(reference.df), len(df))
+    t = df.index.to_numpy()[:n]
+    same = np.isclose(t, reference.df.index.to_numpy()[:n], rtol=0.0, atol=1e-6)  # compare like instants
+    dev = np.linalg.norm(np.radians(df[cols].to_numpy()[:n] - reference.df[cols].to_numpy()[:n]), axis=1)[same]
+    if len(dev) >= 2 and abs(dev[-1]) <= 0.01 * abs(dev[0]):
+        out["transient_s"] = analysis.transient_end(t[same], dev)
+        out["transient_rev"] = out["transient_s"] / run.rev_s
+    else:
+        why = (f"the rate error has not settled by t = {t[same][-1]:.0f} s" if len(dev) >= 2
+               else "too few output times")
+        missing["transient_s"] = missing["transient_rev"] = why
+    return Metrics(out, missing)
 
 
 def _row(claim, run, measured, criterion, holds):
@@ -172,11 +225,18 @@ SUMMARY_COLUMNS = {
 
 
 def summary(runs: dict, metrics_by_run: dict | None = None) -> pd.DataFrame:
-    """One row per run (steady part): the figures' headline numbers."""
+    """One row per run (steady part): the figures' headline numbers.  A cell the run is too
+    short for is NaN; ``.attrs["missing"]`` says why ({run: {column: reason}})."""
     mets = metrics_by_run or {k: metrics(r) for k, r in runs.items()}
     rows = {f"orbit {o}, {m}": {label: mets[(o, m)][k] for k, label in SUMMARY_COLUMNS.items()}
             for (o, m) in runs}
-    return pd.DataFrame(rows).T.rename_axis("run")
+    out = pd.DataFrame(rows).T.rename_axis("run")
+    # which cells are NaN and why (short runs): {run: {column label: reason}}
+    out.attrs["missing"] = {f"orbit {o}, {m}": {SUMMARY_COLUMNS[k]: why for k, why in
+                                                 getattr(mets[(o, m)], "missing", {}).items()
+                                                 if k in SUMMARY_COLUMNS}
+                            for (o, m) in runs if getattr(mets[(o, m)], "missing", None)}
+    return out
 
 
 def b_terms(run: Run) -> pd.DataFrame:

@@ -1,15 +1,37 @@
 """Command line: ``python -m workbench reproduce`` (the main job) and ``python -m workbench run``.
 
-Bad arguments print one line naming the argument and exit with status 2, never a traceback.
+Bad arguments print one line naming the argument and exit with status 2, never a traceback;
+every output path is checked before the first run starts.  Ctrl-C prints one line and exits
+with status 130; ``reproduce`` writes into a temporary folder beside its output folder and
+moves the finished set in at the end, so an interrupted job leaves the previous set as it was.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
 import sys
+import threading
 import time
+import warnings
 from pathlib import Path
 
 RECORDINGS = Path("recordings")
+PROGRESS_MIN_S = 3.0          # show a progress bar for runs estimated to take longer than this
+CLI_MEMORY_SHARE = 0.5        # `run` also holds the transient's reference run and the recording's
+#                               columns beside the run itself: plan the run for half the memory
+VIEWER_GRACE_S = 1.5          # a viewer still running after this long counts as started
+REPRODUCE_PRODUCTS = ("solar_orientation.rrd", "orbital_orientation.rrd", "summary.md",
+                      "summary.csv", "claims.csv", "figures")
+# options of `run` and the Params fields they set, so an error names both
+OPTION_OF_FIELD = {"step_first_rev_s": "--step-first", "step_after_s": "--step", "duration_s": "--duration",
+                   "xi_1_s": "--xi", "points_B_m": "--point", "c0_m2_kg": "--c0", "n_max": "--n-max",
+                   "orbital_signs": "--signs"}
+
+
+class BadOutput(ValueError):
+    """An output path that cannot be written; raised before any work is done."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -30,6 +52,130 @@ class _Progress:
         out = fn(*args, **kw)
         print(f" {time.perf_counter() - t:.1f} s", flush=True)
         return out
+
+
+class SimProgress:
+    """``simulate(progress=...)``: a tqdm bar of the simulated time with an estimate of the time
+    left, shown (on stderr) only for runs estimated to take more than PROGRESS_MIN_S."""
+
+    def __init__(self, label, expected_s):
+        self.label, self.show, self.bar = label, expected_s > PROGRESS_MIN_S, None
+
+    def __call__(self, t_done_s, duration_s):
+        if not self.show:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+            self.bar = tqdm(total=float(duration_s), desc=self.label, file=sys.stderr, leave=False,
+                            dynamic_ncols=True,
+                            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s simulated "
+                                       "[{elapsed}<{remaining}]")
+        self.bar.n = min(float(t_done_s), self.bar.total)
+        self.bar.refresh()
+        if t_done_s >= duration_s:
+            self.close()
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def _simulate(params, label):
+    """simulate(params) with a progress bar when it is expected to be long."""
+    from .simulate import estimate, simulate
+    bar = SimProgress(label, estimate(params).seconds)
+    try:
+        return simulate(params, progress=bar)
+    finally:
+        bar.close()
+
+
+# --- output paths: checked before any work ------------------------------------------------------
+def _nearest_existing(path: Path) -> Path:
+    p = path.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _check_writable_folder(option, value, folder: Path):
+    anc = _nearest_existing(folder)
+    if not anc.is_dir():
+        raise BadOutput(f"{option}={value}: {anc} is a file, not a folder")
+    try:
+        import tempfile
+        with tempfile.TemporaryFile(dir=anc):
+            pass
+    except OSError as exc:
+        raise BadOutput(f"{option}={value}: cannot write in {anc} ({exc.strerror or exc})") from None
+
+
+def check_output_file(option, value):
+    """A file to be written: not an existing folder, inside a folder that exists or can be made
+    and is writable."""
+    path = Path(value)
+    if path.is_dir():
+        raise BadOutput(f"{option}={value} is an existing folder; give a file name inside it "
+                        f"(e.g. {path / 'my_run'}{Path(value).suffix or ''})")
+    _check_writable_folder(option, value, path.parent)
+    return path
+
+
+def check_output_folder(option, value):
+    """A folder to be written into: not an existing file; it or its nearest ancestor writable."""
+    path = Path(value)
+    if path.exists() and not path.is_dir():
+        raise BadOutput(f"{option}={value} is an existing file; give a folder")
+    _check_writable_folder(option, value, path if path.exists() else path.parent)
+    return path
+
+
+def _interrupted(exc) -> bool:
+    """A KeyboardInterrupt, or numba's ``SystemError: CPUDispatcher(...) returned a result with an
+    exception set`` whose context is one (Ctrl-C while a compiled kernel runs)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold Ctrl-C off for the few renames that swap a finished set in (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, lambda *a: None)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _swap_in(staging: Path, out: Path):
+    """Move the products of a finished `reproduce` from ``staging`` into ``out`` (renames on one
+    file system, with Ctrl-C held off), then remove ``staging`` and what it replaced."""
+    from . import atomic
+    out.mkdir(parents=True, exist_ok=True)
+    old = staging / ".replaced"
+    with _sigint_deferred():
+        old.mkdir(exist_ok=True)
+        for name in REPRODUCE_PRODUCTS:
+            src = staging / name
+            if not src.exists():
+                continue
+            dst = out / name
+            if src.is_dir():
+                if dst.exists():
+                    os.rename(dst, old / name)
+                os.rename(src, dst)
+            else:
+                os.replace(src, dst)
+    atomic.discard(staging)
 
 
 def _markdown(df, floatfmt=".4g"):
@@ -53,19 +199,40 @@ def _write_tables(out_dir: Path, summary, report):
     return text
 
 
-def _spawn(paths):
+def _viewer():
+    """The `rerun` viewer of this environment: beside the interpreter (a venv used without being
+    activated), else on PATH."""
     import shutil
+    here = Path(sys.executable).parent / "rerun"
+    if here.is_file() and os.access(here, os.X_OK):
+        return str(here)
+    return shutil.which("rerun")
+
+
+def _spawn(paths):
     import subprocess
-    exe = shutil.which("rerun")
+    import tempfile
+    exe = _viewer()
     if exe is None:
-        print("--spawn: no `rerun` viewer on PATH; open the files later with the command above")
+        print("--spawn: no `rerun` viewer beside the interpreter or on PATH; open the files later "
+              "with the command above")
         return
+    log = tempfile.TemporaryFile()
     try:
-        subprocess.Popen([exe, *map(str, paths)], start_new_session=True,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        print("viewer started")
+        proc = subprocess.Popen([exe, "--bind", "127.0.0.1", *map(str, paths)], start_new_session=True,
+                                stdout=subprocess.DEVNULL, stderr=log)
     except OSError as exc:
         print(f"--spawn: the viewer could not start ({exc})")
+        return
+    try:
+        status = proc.wait(timeout=VIEWER_GRACE_S)
+    except subprocess.TimeoutExpired:
+        print(f"viewer started ({exe}, listening on 127.0.0.1 only)")
+        return
+    log.seek(0)
+    lines = [ln for ln in log.read().decode(errors="replace").splitlines() if ln.strip()]
+    print(f"--spawn: the viewer exited at once (status {status})"
+          + (f": {lines[-1].strip()}" if lines else "") + "; open the files later with the command above")
 
 
 def orbits(args) -> int:
@@ -87,45 +254,68 @@ def orbits(args) -> int:
     return 0
 
 
+def _save_figures(runs, out_dir, cancel: threading.Event):
+    """figures.save_paper_figures run by run, stopping between runs once ``cancel`` is set."""
+    from . import figures
+    paths = []
+    for key, run in runs.items():
+        if cancel.is_set():
+            break
+        paths += figures.save_paper_figures({key: run}, out_dir)
+    return paths
+
+
 def reproduce(args) -> int:
-    from . import claims, recording
-    from .simulate import PAPER_RUNS, preset, simulate
+    from . import atomic, claims, recording
+    from .simulate import PAPER_RUNS, preset
 
-    out = Path(args.out)
-    t0 = time.perf_counter()
-    steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
-    step = _Progress(steps)
-    runs = {}
-    for orbit, mode in PAPER_RUNS:
-        runs[(orbit, mode)] = step(f"orbit {orbit}, {mode} orientation: orbit + attitude + b",
-                                   simulate, preset(orbit, mode))
-    solar = step("recording recordings/solar_orientation.rrd", recording.write_recording,
-                 out / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
-                 "solar_orientation", title="solar orientation: orbits I and II")
-    orbital = step("recording recordings/orbital_orientation.rrd", recording.write_recording,
-                   out / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
-                   "orbital_orientation", title="orbital orientation: orbits II and I")
-    pool = fig_job = None
-    if not args.no_figures:  # drawn in a thread while the claims' runs (numba, no GIL) go on
-        from concurrent.futures import ThreadPoolExecutor
-
-        from . import figures
-        pool = ThreadPoolExecutor(max_workers=1)
-        fig_job = pool.submit(figures.save_paper_figures, runs, out / "figures")
-    mets = step("claims and summary", lambda: {k: claims.metrics(r) for k, r in runs.items()})
-    sweeps = {}
-    if not args.no_sweep:
-        sweeps["solar"] = step("ξ sweep, solar (orbit I)", claims.xi_sweep, preset("I", "solar"),
-                               claims.SOLAR_XI_SWEEP, {0.2: mets[("I", "solar")]})
-        sweeps["orbital"] = step("ξ sweep, orbital (orbit II)", claims.xi_sweep, preset("II", "orbital"),
-                                 claims.ORBITAL_XI_SWEEP, {0.005: mets[("II", "orbital")]})
-    if fig_job is not None:
-        pngs = step("figures 1а–3г (PNG, drawn meanwhile)", fig_job.result)
-        pool.shutdown()
-        print(f"      {len(pngs)} figures in {out / 'figures'}")
-    summary = claims.summary(runs, mets)
-    report = claims.claims_report(runs, sweeps, mets)
-    text = _write_tables(out, summary, report)
+    out = check_output_folder("--out", args.out)
+    for folder in (out, out / "figures", out.absolute().parent):   # left by killed runs
+        atomic.remove_stale_temporaries(folder)
+    staging = atomic.temporary_name(out.absolute())   # beside out: same file system, renames
+    atomic.discard(staging)
+    staging.mkdir(parents=True)
+    cancel = threading.Event()
+    pool = None
+    try:
+        t0 = time.perf_counter()
+        steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
+        step = _Progress(steps)
+        runs = {}
+        for orbit, mode in PAPER_RUNS:
+            label = f"orbit {orbit}, {mode} orientation"
+            runs[(orbit, mode)] = step(f"{label}: orbit + attitude + b", _simulate, preset(orbit, mode), label)
+        step("recording recordings/solar_orientation.rrd", recording.write_recording,
+             staging / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
+             "solar_orientation", title="solar orientation: orbits I and II")
+        step("recording recordings/orbital_orientation.rrd", recording.write_recording,
+             staging / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
+             "orbital_orientation", title="orbital orientation: orbits II and I")
+        fig_job = None
+        if not args.no_figures:  # drawn in a thread while the claims' runs (numba, no GIL) go on
+            from concurrent.futures import ThreadPoolExecutor
+            pool = ThreadPoolExecutor(max_workers=1)
+            fig_job = pool.submit(_save_figures, runs, staging / "figures", cancel)
+        mets = step("claims and summary", lambda: {k: claims.metrics(r) for k, r in runs.items()})
+        sweeps = {}
+        if not args.no_sweep:
+            sweeps["solar"] = step("ξ sweep, solar (orbit I)", claims.xi_sweep, preset("I", "solar"),
+                                   claims.SOLAR_XI_SWEEP, {0.2: mets[("I", "solar")]})
+            sweeps["orbital"] = step("ξ sweep, orbital (orbit II)", claims.xi_sweep, preset("II", "orbital"),
+                                     claims.ORBITAL_XI_SWEEP, {0.005: mets[("II", "orbital")]})
+        if fig_job is not None:
+            pngs = step("figures 1а–3г (PNG, drawn meanwhile)", fig_job.result)
+            print(f"      {len(pngs)} figures in {out / 'figures'}")
+        summary = claims.summary(runs, mets)
+        report = claims.claims_report(runs, sweeps, mets)
+        text = _write_tables(staging, summary, report)
+        _swap_in(staging, out)
+    finally:
+        cancel.set()                 # an interrupted job: stop the figure thread, then clean up
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+        atomic.discard(staging)
+    solar, orbital = out / "solar_orientation.rrd", out / "orbital_orientation.rrd"
     print()
     print(text)
     n_ok = int(report.holds.sum())
@@ -138,10 +328,14 @@ def reproduce(args) -> int:
 
 
 def run_one(args) -> int:
-    from . import claims, recording
-    from .simulate import Params, simulate
+    from . import atomic, claims, recording
+    from .simulate import Params, check_fits, estimate
     from .trajectory import AtmosphereIndices
 
+    if args.out:
+        check_output_file("--out", args.out)
+    if args.csv:
+        check_output_file("--csv", args.csv)
     points = tuple(tuple(p) for p in args.point) if args.point else None
     kw = dict(orbit=args.orbit, mode=args.mode, xi_1_s=args.xi, duration_s=args.duration,
               step_after_s=args.step, step_first_rev_s=args.step_first, c0_m2_kg=args.c0,
@@ -150,19 +344,30 @@ def run_one(args) -> int:
     if points:
         kw["points_B_m"] = points
     params = Params(**kw)
+    import psutil
+    check_fits(params, available_bytes=CLI_MEMORY_SHARE * psutil.virtual_memory().available)
+    for target in (args.out, args.csv):
+        if target:
+            atomic.remove_stale_temporaries(Path(target).absolute().parent)
+    e = estimate(params)
     t0 = time.perf_counter()
     print(f"running orbit {args.orbit}, {args.mode} …", flush=True)
-    r = simulate(params)
+    if e.seconds > PROGRESS_MIN_S:
+        print(f"      about {e.rows:.3g} output rows, {e.bytes / 1e9:.2g} GB, {e.seconds:.0f} s (estimated)",
+              flush=True)
+    r = _simulate(params, f"orbit {args.orbit}, {args.mode}")
     print(f"simulated {r.t_s[-1]:.0f} s in {time.perf_counter() - t0:.1f} s")
-    summary = claims.summary({(params.orbit_name, params.mode): r})
-    print(_markdown(summary))
-    if args.out:
+    if args.out:   # saved first: nothing after the run can lose it
         path = recording.write_recording(args.out, [r], recording_id=Path(args.out).stem)
         print(f"recording: rerun {path}")
     if args.csv:
-        from . import atomic
         atomic.write_text(args.csv, r.df.to_csv())
         print(f"table: {args.csv}")
+    summary = claims.summary({(params.orbit_name, params.mode): r})
+    print(_markdown(summary))
+    for run_name, cells in summary.attrs.get("missing", {}).items():
+        for column, why in cells.items():
+            print(f"      {column}: not measured, {why}")
     return 0
 
 
@@ -208,21 +413,45 @@ def build_parser():
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"python -m workbench: warning: {message}", file=sys.stderr)
+
+
+def _error_line(prog, command, exc):
+    """One line naming the parameter; for `run`, also the option that set it."""
+    text = str(exc).replace("\n", " ")
+    if command == "run":
+        for name, option in OPTION_OF_FIELD.items():
+            if text.startswith(name):
+                text = f"{option}: {text}"
+                break
+    return f"{prog}: error: {text}"
+
+
 def main(argv=None) -> int:
+    from .simulate import OffBoardWarning
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command == "reproduce":
-            return reproduce(args)
-        if args.command == "orbits":
-            return orbits(args)
-        return run_one(args)
-    except ValueError as exc:  # bad parameter values: one line naming the field
-        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
-        return 2
-    except RuntimeError as exc:
-        print(f"{parser.prog}: run failed: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("interrupted; earlier results are untouched", file=sys.stderr)
-        return 130
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", OffBoardWarning)
+            warnings.showwarning = _one_line_warning
+            if args.command == "reproduce":
+                return reproduce(args)
+            if args.command == "orbits":
+                return orbits(args)
+            return run_one(args)
+    except BaseException as exc:
+        if _interrupted(exc):   # Ctrl-C, also as numba's SystemError from inside a kernel
+            if sys.stdout.isatty():
+                print(flush=True)  # end a stage line left open
+            where = f"; {args.out} is as it was" if args.command == "reproduce" else ""
+            print(f"{parser.prog}: interrupted{where}", file=sys.stderr)
+            return 130
+        if isinstance(exc, ValueError):  # bad parameter values: one line naming the field
+            print(_error_line(parser.prog, args.command, exc), file=sys.stderr)
+            return 2
+        if isinstance(exc, RuntimeError):
+            print(f"{parser.prog}: run failed: {exc}", file=sys.stderr)
+            return 1
+        raise

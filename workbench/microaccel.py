@@ -74,28 +74,69 @@ def _norm_stats(G, b_drag, d, first, out_max, out_lo, out_hi):
         out_max[k] = mx
 
 
+def body_points(d_B, name="points_B_m", single_ok=True):
+    """d_B as float64 (3,) (if ``single_ok``) or (P, 3), m, finite; else a TypeError or
+    ValueError naming ``name``.  The kernels below read d[k, 0..2] unchecked, so a point with
+    2 or 4 coordinates must never reach them."""
+    try:
+        raw = np.asarray(d_B)
+    except ValueError:  # ragged nesting
+        raw = None
+    if raw is None or raw.dtype == object:
+        raise ValueError(f"{name}={d_B!r} must be (x1, x2, x3) or P points of 3 coordinates each, m "
+                         "(the points have different numbers of coordinates)")
+    if raw.dtype.kind not in "biuf":
+        raise TypeError(f"{name}={d_B!r} must hold numbers (m), not {raw.dtype}")
+    d = raw.astype(np.float64)
+    ok = (d.ndim == 1 and single_ok and d.shape == (3,)) or (d.ndim == 2 and d.shape[1] == 3 and d.shape[0] > 0)
+    if not ok:
+        need = "(3,) or (P, 3)" if single_ok else "(P, 3)"
+        raise ValueError(f"{name} has shape {d.shape}; it must be {need}: points of 3 coordinates (x1, x2, x3), m")
+    if not np.all(np.isfinite(d)):
+        raise ValueError(f"{name}={d_B!r} must be finite")
+    return d
+
+
+def _check_terms(G, b_drag):
+    if G.ndim != 3 or G.shape[1:] != (3, 3) or b_drag.shape != (G.shape[0], 3):
+        raise ValueError(f"G {G.shape} and b_drag {b_drag.shape} must be (N, 3, 3) and (N, 3)")
+
+
 def microaccel(d_B, G, b_drag, out=None):
     """b at body point(s) d_B ((3,) or (P,3), m): shape (N,3) or (N,P,3), m/s².
 
     For a large grid most of the cost is the first touch of a fresh (N,P,3) array; pass a
-    reused ``out`` to avoid it, or use ``field_stats`` when only max|b| and extents are needed.
+    reused ``out`` (float64, C-contiguous, (N,P,3)) to avoid it, or use ``field_stats`` when
+    only max|b| and extents are needed.
     """
-    d = np.asarray(d_B, dtype=np.float64)
+    d = body_points(d_B)
+    G, b_drag = np.asarray(G), np.asarray(b_drag)
+    _check_terms(G, b_drag)
     if d.ndim == 1:
         return np.einsum("nij,j->ni", G, d) + b_drag
+    shape = (G.shape[0], d.shape[0], 3)
     if out is None:
-        out = np.empty((G.shape[0], d.shape[0], 3))
+        out = np.empty(shape)
+    elif (not isinstance(out, np.ndarray) or out.shape != shape or out.dtype != np.float64
+          or not out.flags.c_contiguous or not out.flags.writeable):
+        raise ValueError(f"out must be a writeable C-contiguous float64 array of shape {shape}, "
+                         f"got {getattr(out, 'shape', type(out).__name__)}")
     _affine_many(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), np.ascontiguousarray(d), out)
     return out
 
 
 def field_stats(d_B, G, b_drag, first=0):
     """Per point (P,3): max|b| (P,) and the extent of b's box (P,3) over rows >= first, m/s²."""
-    d = np.ascontiguousarray(np.atleast_2d(np.asarray(d_B, dtype=np.float64)))
+    d = np.ascontiguousarray(np.atleast_2d(body_points(d_B)))
+    G, b_drag = np.asarray(G), np.asarray(b_drag)
+    _check_terms(G, b_drag)
+    first = int(first)
+    if not 0 <= first < G.shape[0]:
+        raise ValueError(f"first={first} leaves no rows: allowed 0 <= first < {G.shape[0]}")
     mx = np.empty(len(d))
     lo = np.empty((len(d), 3))
     hi = np.empty((len(d), 3))
-    _norm_stats(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), d, int(first), mx, lo, hi)
+    _norm_stats(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), d, first, mx, lo, hi)
     return mx, hi - lo
 
 

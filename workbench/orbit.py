@@ -14,6 +14,8 @@ lives in ``trajectory.py``.  Initial states of orbits I and II: the reconstructi
 """
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 
 import numba as nb
@@ -22,10 +24,12 @@ import numpy as np
 from . import atmosphere_gost as gost
 from .atmosphere_gost import density_nb, cos_phi_apex_nb
 from .frames import OMEGA_E_RAD_S
-from .geodesy import geodetic_height_m
+from .geodesy import WGS84_A_M, WGS84_B_M, geodetic_height_m
 from .geopotential import accel_nb, potential_nb
 from .sun import sun_ra_dec_nb
-from .timescales import gast_rad
+from .timescales import gast_rad, parse_utc
+
+MU_NOMINAL_M3_S2 = 3.986004415e14  # EGM96 earth_gravity_constant (Lemoine et al. 1998; geopotential.py reads it)
 
 # Parameter-vector layout of the kernel (p)
 P_MU, P_RADIUS, P_NMAX, P_OMEGA_E, P_C0, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0, P_DRAG = range(13)
@@ -41,6 +45,61 @@ class InitialState:
     r_G_m: tuple[float, float, float]
     v_G_m_s: tuple[float, float, float]
     phi_deg: float  # the paper's Sun–orbit-plane angle at the epoch, for reference
+
+    def __post_init__(self):
+        """Check every field (TypeError / ValueError naming it) and that the state is a bound
+        orbit above the Earth's surface; ``trajectory.propagate`` checks the altitudes against
+        the atmosphere model's range."""
+        if not isinstance(self.name, str):
+            raise TypeError(f"InitialState.name={self.name!r} must be a str")
+        try:
+            parse_utc(self.epoch_utc)
+        except ValueError as exc:
+            raise ValueError(f"InitialState.epoch_utc: {exc}") from None
+        for name in ("r_G_m", "v_G_m_s"):
+            v = getattr(self, name)
+            if isinstance(v, (str, bytes)) or not hasattr(v, "__len__"):
+                raise TypeError(f"InitialState.{name}={v!r} must be a sequence of 3 numbers")
+            if len(v) != 3:
+                raise ValueError(f"InitialState.{name}={v!r} has {len(v)} components; it needs exactly 3 "
+                                 "(Greenwich x, y, z)")
+            for x in v:
+                if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+                    raise TypeError(f"InitialState.{name}={v!r} must hold real numbers, not {type(x).__name__}")
+            if not all(math.isfinite(x) for x in v):
+                raise ValueError(f"InitialState.{name}={v!r} must be finite")
+            object.__setattr__(self, name, tuple(float(x) for x in v))
+        if isinstance(self.phi_deg, (bool, np.bool_)) or not isinstance(self.phi_deg, numbers.Real):
+            raise TypeError(f"InitialState.phi_deg={self.phi_deg!r} must be a real number")
+        r = math.sqrt(sum(x * x for x in self.r_G_m))
+        if not r > WGS84_B_M:
+            raise ValueError(f"InitialState.r_G_m={self.r_G_m} is {r / 1e3:.1f} km from the Earth's centre, "
+                             f"inside the Earth (polar radius {WGS84_B_M / 1e3:.1f} km)")
+        a, e = two_body_elements(self.r_G_m, self.v_G_m_s)
+        if not (a > 0 and e < 1):
+            raise ValueError(f"InitialState.v_G_m_s={self.v_G_m_s}: the orbit is not bound (eccentricity "
+                             f"{e:.3g}, inertial speed above the escape speed {math.sqrt(2 * MU_NOMINAL_M3_S2 / r):.1f} "
+                             "m/s); allowed: an elliptic orbit, e < 1")
+
+    def height_range_km(self) -> tuple[float, float]:
+        """(perigee radius − polar radius, apogee radius − equatorial radius) of the osculating
+        two-body orbit, km: its lowest height is at most the first and its highest at least the
+        second, so a value beyond a limit means the orbit certainly crosses it."""
+        a, e = two_body_elements(self.r_G_m, self.v_G_m_s)
+        return (a * (1 - e) - WGS84_B_M) / 1e3, (a * (1 + e) - WGS84_A_M) / 1e3
+
+
+def two_body_elements(r_G_m, v_G_m_s, mu=None, omega_E=OMEGA_E_RAD_S):
+    """(semi-major axis a, m; eccentricity e) of the osculating Kepler orbit of a Greenwich
+    state (v Earth-relative): inertial velocity v + ω_E × r, vis-viva and the Laplace vector."""
+    mu = MU_NOMINAL_M3_S2 if mu is None else mu
+    r = np.asarray(r_G_m, float)
+    v = np.asarray(v_G_m_s, float) + np.cross([0.0, 0.0, omega_E], r)
+    rn = float(np.linalg.norm(r))
+    energy = 0.5 * float(v @ v) - mu / rn
+    a = -mu / (2 * energy) if energy != 0 else math.inf
+    e_vec = np.cross(v, np.cross(r, v)) / mu - r / rn
+    return a, float(np.linalg.norm(e_vec))
 
 
 # The paper's node instants (§1: 04:49:26 and 05:28:12 DMV = UTC+3) and the near-circular

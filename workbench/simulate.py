@@ -4,11 +4,19 @@ The orbit is propagated first (it does not depend on the attitude: c₀ is const
 then the attitude equations (``attitude.py``) are integrated along its dense output, and the
 outputs of the paper's figures are computed at the output times: γ, δ, δ′, β, ϑ, φ, u, ω, H,
 Ḣ and their magnitudes, and the micro-acceleration b at the body points.
+
+Every parameter is checked where it enters (``Params``, ``Satellite``): a wrong type is a
+``TypeError`` and a value out of range a ``ValueError``, each naming the field, the value and the
+allowed range; ``simulate`` refuses, before any work, a run whose output would not fit in memory
+(``DoesNotFitError``, a ``ValueError`` saying which step or duration would fit).
 """
 from __future__ import annotations
 
 import dataclasses
+import datetime as _dt
 import math
+import numbers
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,20 +26,73 @@ from . import attitude as att
 from . import frames, integrator, microaccel
 from . import orbit as _o
 from . import trajectory as tr
-from .orbit import ORBITS, InitialState
+from .orbit import MU_NOMINAL_M3_S2, ORBITS, InitialState
 from .sun import sun_unit_G
+from .timescales import EPOCH_MAX_UTC, parse_utc
 
 DEG = math.pi / 180.0
 MODES = ("solar", "orbital")
 XI_DEFAULT_1_S = {"solar": 0.2, "orbital": 0.005}   # paper §2, §3
 POINT_P_B_M = (-2.5, 0.7, 0.7)                       # paper §1
 DAY_S = 86400.0
-MAX_POINT_M = 50.0  # a body point farther than this from the centre of mass is not on board
+MAX_POINT_M = 50.0  # a body point farther than this from the centre of mass is refused (a unit slip)
+PANEL_X1_M = 2.5    # panel side along x1 (the paper gives only the total area S_b; recording.py draws the same)
+PANEL_HALF_THICKNESS_M = 0.05   # how far off its plane a point still counts as on a panel
+OMEGA0_MAX_DEG_S = 1.0  # |ω(0)| bound: the paper's initial rate error is small (0.01 deg/s per axis,
+#                         §2, §3); 1 deg/s is 100× that and 15× the orbital rate (0.065 deg/s)
+
+
+class OffBoardWarning(UserWarning):
+    """A body point of ``Params.points_B_m`` lies outside the satellite's hull (``Satellite.on_board``)."""
+
+
+class DoesNotFitError(ValueError):
+    """A run whose output or integrator storage would not fit in the memory available."""
+
+
+def _real(name, v, *, none_ok=False):
+    """v as a float; TypeError naming the field for anything but a real number (bools excluded)."""
+    if v is None and none_ok:
+        return None
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+        raise TypeError(f"{name}={v!r} must be a real number{' or None' if none_ok else ''}, "
+                        f"not {type(v).__name__}")
+    return float(v)
+
+
+def _vector(name, v, n):
+    """v as a tuple of n finite floats; TypeError / ValueError naming the field."""
+    if isinstance(v, (str, bytes)) or not hasattr(v, "__len__"):
+        raise TypeError(f"{name}={v!r} must be a sequence of {n} numbers, not {type(v).__name__}")
+    if len(v) != n:
+        raise ValueError(f"{name}={_show(v)} has {len(v)} components; it needs exactly {n}")
+    out = tuple(_real(f"{name}[{i}]", x) for i, x in enumerate(v))
+    if not all(math.isfinite(x) for x in out):
+        raise ValueError(f"{name}={_show(v)} must be finite")
+    return out
+
+
+def _show(v):
+    try:
+        return repr(tuple(float(x) for x in v))
+    except (TypeError, ValueError):
+        return repr(v)
+
+
+def _flag(name, v):
+    if not isinstance(v, (bool, np.bool_)):
+        raise TypeError(f"{name}={v!r} must be True or False, not {type(v).__name__}")
 
 
 @dataclass(frozen=True)
 class Satellite:
-    """The paper's satellite (§1): mass, principal moments of inertia, cylinder and panels."""
+    """The paper's satellite (§1): mass, principal moments of inertia, cylinder and panels.
+
+    The hull ("on board", ``on_board``): a cylinder of radius R_m and length L_m along Ox1,
+    centred at x1 = z_c_m, and two flat panels in the plane Ox1x3 (total area S_b_m2), each
+    PANEL_X1_M long along x1, centred at x1 = z_b_m, reaching from the cylinder's surface to
+    x3 = ±(R_m + S_b_m2 / (2 PANEL_X1_M)).
+    """
 
     mass_kg: float = 7800.0
     I1_kg_m2: float = 4500.0
@@ -44,28 +105,56 @@ class Satellite:
     z_b_m: float = 0.3       # x1 of the panels' centre
 
     def __post_init__(self):
+        for f in dataclasses.fields(self):
+            _real(f"satellite.{f.name}", getattr(self, f.name))
         for name in ("mass_kg", "I1_kg_m2", "I2_kg_m2", "I3_kg_m2", "R_m", "L_m"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"satellite.{name}={v} must be > 0")
-        if not (self.S_b_m2 >= 0):
+        if not (np.isfinite(self.S_b_m2) and self.S_b_m2 >= 0):
             raise ValueError(f"satellite.S_b_m2={self.S_b_m2} must be >= 0")
         I = sorted((self.I1_kg_m2, self.I2_kg_m2, self.I3_kg_m2))
         if I[0] + I[1] < I[2]:
             raise ValueError(f"satellite inertia ({self.I1_kg_m2}, {self.I2_kg_m2}, {self.I3_kg_m2}) "
                              "kg m² violates the triangle inequality I_i + I_j >= I_k")
         for name in ("z_c_m", "z_b_m"):
-            if abs(getattr(self, name)) > MAX_POINT_M:
+            if not abs(getattr(self, name)) <= MAX_POINT_M:
                 raise ValueError(f"satellite.{name}={getattr(self, name)} must be within ±{MAX_POINT_M} m")
 
     @property
     def inertia(self):
         return np.array([self.I1_kg_m2, self.I2_kg_m2, self.I3_kg_m2])
 
+    def on_board(self, points_B_m) -> np.ndarray:
+        """(P,) bool: which body points (P, 3), m, lie inside the hull (cylinder or panels)."""
+        d = np.atleast_2d(np.asarray(points_B_m, float))
+        x1, x2, x3 = d[:, 0], d[:, 1], d[:, 2]
+        eps = 1e-9
+        in_cyl = (np.abs(x1 - self.z_c_m) <= self.L_m / 2 + eps) & (np.hypot(x2, x3) <= self.R_m + eps)
+        reach = self.R_m + self.S_b_m2 / (2 * PANEL_X1_M)
+        on_panel = ((np.abs(x1 - self.z_b_m) <= PANEL_X1_M / 2 + eps) & (np.abs(x2) <= PANEL_HALF_THICKNESS_M)
+                    & (np.abs(x3) <= reach + eps) & (self.S_b_m2 > 0))
+        return in_cyl | on_panel
+
 
 @dataclass(frozen=True)
 class Params:
-    """Everything a run depends on; defaults are the paper's solar run on orbit I."""
+    """Everything a run depends on; defaults are the paper's solar run on orbit I.
+
+    Allowed values (checked on construction; TypeError for a wrong type, ValueError for a value
+    out of range, each naming the field):
+
+    * ``points_B_m``: a non-empty sequence of (x1, x2, x3), m, each within ``MAX_POINT_M`` of the
+      centre of mass.  A point outside the hull (``Satellite.on_board``) gives an
+      ``OffBoardWarning`` and is kept: formula (1) holds at any point rigidly attached to the
+      body (an instrument on a boom), but such a point is more often a slip of units, so it is
+      said aloud rather than refused.
+    * ``omega0_deg_s``: three finite numbers with |ω(0)| <= ``OMEGA0_MAX_DEG_S`` = 1 deg/s, the
+      model's small deliberate initial rate error (the paper's 0.01 deg/s per axis); larger
+      rates are a tumbling satellite the controlled modes were not designed to capture.
+    * ``epoch_utc`` and the run's end epoch within timescales.EPOCH_MIN_UTC … EPOCH_MAX_UTC.
+    * ``step_first_rev_s``, ``step_after_s``: > 0 and not longer than the run (``run_duration_s``).
+    """
 
     orbit: str | InitialState = "I"
     mode: str = "solar"
@@ -88,37 +177,101 @@ class Params:
     rtol: float = 1e-9                           # attitude integrator (orbit: trajectory.ORBIT_RTOL)
 
     def __post_init__(self):
+        set_ = lambda name, v: object.__setattr__(self, name, v)  # normalised copies (frozen)
+        # types first, every field by name
+        if not isinstance(self.orbit, (str, InitialState)):
+            raise TypeError(f"orbit={self.orbit!r} must be 'I', 'II' or an InitialState, "
+                            f"not {type(self.orbit).__name__}")
         if isinstance(self.orbit, str) and self.orbit not in ORBITS:
             raise ValueError(f"orbit={self.orbit!r} is not one of {sorted(ORBITS)} or an InitialState")
-        if not isinstance(self.orbit, (str, InitialState)):
-            raise ValueError(f"orbit={self.orbit!r} must be 'I', 'II' or an InitialState")
+        if not isinstance(self.mode, str):
+            raise TypeError(f"mode={self.mode!r} must be one of {MODES}, not {type(self.mode).__name__}")
         if self.mode not in MODES:
             raise ValueError(f"mode={self.mode!r} is not one of {MODES}")
-        if self.xi_1_s is not None and not (np.isfinite(self.xi_1_s) and 0 < self.xi_1_s <= 10):
+        xi = _real("xi_1_s", self.xi_1_s, none_ok=True)
+        if xi is not None and not (np.isfinite(xi) and 0 < xi <= 10):
             raise ValueError(f"xi_1_s={self.xi_1_s} must satisfy 0 < xi <= 10 1/s")
-        pts = np.asarray(self.points_B_m, dtype=float)
-        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
-            raise ValueError(f"points_B_m={self.points_B_m!r} must be a sequence of (x1, x2, x3) in m")
-        far = np.linalg.norm(pts, axis=1) > MAX_POINT_M
-        if np.any(far) or not np.all(np.isfinite(pts)):
-            bad = pts[far][0] if np.any(far) else pts[~np.isfinite(pts).all(1)][0]
-            raise ValueError(f"points_B_m: point {tuple(float(v) for v in bad)} is outside |d| <= {MAX_POINT_M} m")
-        if tuple(self.orbital_signs) not in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+        if not isinstance(self.satellite, Satellite):
+            raise TypeError(f"satellite={self.satellite!r} must be a Satellite, not {type(self.satellite).__name__}")
+        set_("points_B_m", self._checked_points())
+        signs = _vector("orbital_signs", self.orbital_signs, 2)
+        if signs not in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
             raise ValueError(f"orbital_signs={self.orbital_signs!r} must be (±1, ±1)")
-        if not all(np.isfinite(self.omega0_deg_s)) or len(self.omega0_deg_s) != 3:
-            raise ValueError(f"omega0_deg_s={self.omega0_deg_s!r} must be three finite numbers")
-        if self.duration_s is not None and not (np.isfinite(self.duration_s) and self.duration_s > 0):
+        set_("orbital_signs", tuple(int(s) for s in signs))
+        w0 = _vector("omega0_deg_s", self.omega0_deg_s, 3)
+        if not math.hypot(*w0) <= OMEGA0_MAX_DEG_S:
+            raise ValueError(f"omega0_deg_s={w0} has |ω(0)| = {math.hypot(*w0):.4g} deg/s; allowed "
+                             f"|ω(0)| <= {OMEGA0_MAX_DEG_S:g} deg/s (a small initial rate error; the paper's "
+                             "is 0.01 deg/s per axis)")
+        set_("omega0_deg_s", w0)
+        if self.epoch_utc is not None:
+            if not isinstance(self.epoch_utc, (str, _dt.datetime, np.datetime64)):
+                raise TypeError(f"epoch_utc={self.epoch_utc!r} must be an ISO 8601 string (or datetime), "
+                                f"not {type(self.epoch_utc).__name__}")
+            try:
+                parse_utc(self.epoch_utc)
+            except ValueError as exc:
+                raise ValueError(f"epoch_utc: {exc}") from None
+        lo_km, hi_km = self.initial_state.height_range_km()
+        if lo_km < tr.GOST_MIN_KM or hi_km > tr.GOST_MAX_KM:
+            raise ValueError(tr.height_range_message(self.initial_state, lo_km, hi_km,
+                                                     "the attitude model's aerodynamic torque always needs it"))
+        dur = _real("duration_s", self.duration_s, none_ok=True)
+        if dur is not None and not (np.isfinite(dur) and dur > 0):
             raise ValueError(f"duration_s={self.duration_s} must be > 0")
         for name in ("step_first_rev_s", "step_after_s"):
-            v = getattr(self, name)
+            v = _real(name, getattr(self, name))
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}={v} must be > 0")
-            if self.duration_s is not None and v > self.duration_s:
-                raise ValueError(f"{name}={v} is larger than duration_s={self.duration_s}")
-        if self.c0_m2_kg is not None and not (np.isfinite(self.c0_m2_kg) and self.c0_m2_kg >= 0):
+        if not isinstance(self.indices, tr.AtmosphereIndices):
+            raise TypeError(f"indices={self.indices!r} must be a trajectory.AtmosphereIndices, "
+                            f"not {type(self.indices).__name__}")
+        c0 = _real("c0_m2_kg", self.c0_m2_kg, none_ok=True)
+        if c0 is not None and not (np.isfinite(c0) and c0 >= 0):
             raise ValueError(f"c0_m2_kg={self.c0_m2_kg} must be >= 0")
-        if not (1e-13 <= self.rtol <= 1e-6):
+        if isinstance(self.n_max, (bool, np.bool_)) or not isinstance(self.n_max, numbers.Integral):
+            raise TypeError(f"n_max={self.n_max!r} must be an integer, not {type(self.n_max).__name__}")
+        if not 0 <= self.n_max <= 360:
+            raise ValueError(f"n_max={self.n_max} is outside the allowed range 0..360 (EGM96's degrees)")
+        for name in ("gravity_gradient", "aero", "control", "printed_law_8"):
+            _flag(name, getattr(self, name))
+        rtol = _real("rtol", self.rtol)
+        if not (1e-13 <= rtol <= 1e-6):
             raise ValueError(f"rtol={self.rtol} must be within 1e-13..1e-6")
+        # the run as a whole: its steps against its length, its end inside the epochs' range
+        total = self.run_duration_s
+        what = "duration_s" if dur is not None else "the default duration (one revolution + 2 days)"
+        for name in ("step_first_rev_s", "step_after_s"):
+            v = getattr(self, name)
+            if v > total:
+                raise ValueError(f"{name}={v:g} s is larger than {what} = {total:g} s; "
+                                 f"allowed 0 < {name} <= {total:g} s")
+        start = parse_utc(self.initial_state.epoch_utc)
+        room_s = (parse_utc(EPOCH_MAX_UTC) - start).total_seconds()
+        if total > room_s:
+            raise ValueError(f"duration_s={total:g} s runs past {EPOCH_MAX_UTC}, the end of the models' "
+                             f"range of validity (timescales.EPOCH_MAX_UTC); allowed duration_s <= "
+                             f"{room_s:.6g} s from the epoch {start.isoformat()}Z")
+        off = ~self.satellite.on_board(self.points_B_m)
+        if np.any(off):
+            p = self.points_B_m[int(np.argmax(off))]
+            warnings.warn(f"points_B_m: point {p} m is not on board (outside the hull: cylinder "
+                          f"R = {self.satellite.R_m:g} m, L = {self.satellite.L_m:g} m, and the panels; "
+                          "see Satellite.on_board); b there is that of a point rigidly attached to the body",
+                          OffBoardWarning, stacklevel=3)
+
+    def _checked_points(self):
+        v = self.points_B_m
+        name = "points_B_m"
+        if isinstance(v, (str, bytes)) or not hasattr(v, "__len__"):
+            raise TypeError(f"{name}={v!r} must be a sequence of (x1, x2, x3) in m, not {type(v).__name__}")
+        if len(v) == 0:
+            raise ValueError(f"{name}={v!r} is empty; give at least one (x1, x2, x3) in m")
+        pts = tuple(_vector(f"{name}[{i}]", p, 3) for i, p in enumerate(v))
+        for p in pts:
+            if not math.hypot(*p) <= MAX_POINT_M:
+                raise ValueError(f"points_B_m: point {p} is outside |d| <= {MAX_POINT_M} m")
+        return pts
 
     @property
     def xi(self) -> float:
@@ -132,6 +285,18 @@ class Params:
     @property
     def orbit_name(self) -> str:
         return self.initial_state.name
+
+    @property
+    def rev_estimate_s(self) -> float:
+        """2π/ω0 from the initial state with EGM96's GM (what ``simulate`` computes, before any work)."""
+        s = self.initial_state
+        return 2 * math.pi / _mean_motion(MU_NOMINAL_M3_S2, np.array(s.r_G_m), np.array(s.v_G_m_s),
+                                          frames.OMEGA_E_RAD_S)
+
+    @property
+    def run_duration_s(self) -> float:
+        """duration_s, or the default one revolution + 2 days."""
+        return float(self.duration_s) if self.duration_s is not None else self.rev_estimate_s + 2 * DAY_S
 
     def replace(self, **changes) -> "Params":
         return dataclasses.replace(self, **changes)
@@ -172,8 +337,13 @@ class Run:
         return microaccel.microaccel(points_B_m, self.G, self.b_drag, out)
 
     def field_stats(self, points_B_m, steady=True):
-        """max|b| (P,) and b's extent per axis (P,3) at each point, over the steady part."""
+        """max|b| (P,) and b's extent per axis (P,3) at each point, over the steady part
+        (``steady=False``: the whole run).  A run no longer than one revolution has no steady
+        part: ValueError."""
         first = int(np.searchsorted(self.t_s, self.rev_s)) if steady else 0
+        if first >= len(self.t_s):
+            raise ValueError(f"steady=True: the run ({self.t_s[-1]:g} s) ends before the first revolution "
+                             f"({self.rev_s:.0f} s) does; use steady=False or a longer duration_s")
         return microaccel.field_stats(points_B_m, self.G, self.b_drag, first)
 
     def steady(self) -> pd.DataFrame:
@@ -262,8 +432,119 @@ def attitude_atol(rtol, I1_kg_m2):
     return np.r_[np.full(6, 1e-2 * rtol), np.full(3, 1e-2 * rtol), np.full(3, 1e5 * rtol / I1_kg_m2)]
 
 
-def simulate(params: Params) -> Run:
-    """Run the model: orbit, attitude, and the figure quantities at the output times."""
+# --- what a run costs, estimated before it starts ----------------------------------------------
+# Measured on the development machine (2 shared cores, warm numba cache, the integrators of
+# December 2026; benchmarks/bench_estimate.py re-measures them), the paper's runs over one
+# revolution + 2 days at rtol 1e-9:
+#   attitude integrator: 8.9e3 accepted steps per simulated day (solar), 1.52e3 (orbital);
+#   orbit integrator: 750 steps per day; ~40 µs per attitude step, ~60 µs per orbit step;
+#   output: ~3.5 µs and, at the peak of simulate, 1122 bytes per output row (tracemalloc:
+#   217.6 MB at 178 323 rows against 43.0 MB at 22 803 rows; the Run keeps 816 B per row);
+#   dense output: 98 floats (784 B) per attitude step, 50 floats (400 B) per orbit step.
+# DOP853 is of order 8, so the number of steps scales as rtol^(-1/8).
+STEPS_PER_DAY = {"solar": 8.9e3, "orbital": 1.52e3}
+ORBIT_STEPS_PER_DAY = 750.0
+SECONDS_PER_ATTITUDE_STEP = 40e-6
+SECONDS_PER_ORBIT_STEP = 60e-6
+SECONDS_PER_ROW = 3.5e-6
+BYTES_PER_ROW = 1200        # the measured 1122 B/row peak, rounded up
+BYTES_PER_ATTITUDE_STEP = 98 * 8
+BYTES_PER_ORBIT_STEP = 50 * 8
+MEMORY_FRACTION = 0.8       # of the memory available now that one run may plan to use
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What ``simulate(params)`` will take, estimated before it starts (see the numbers above)."""
+
+    duration_s: float
+    rows: float               # output rows (times)
+    rows_first_rev: float
+    rows_after: float
+    attitude_steps: float
+    orbit_steps: float
+    bytes_rows: float
+    bytes_dense: float
+    seconds: float
+
+    @property
+    def bytes(self) -> float:
+        return self.bytes_rows + self.bytes_dense
+
+
+def estimate(params: Params) -> Estimate:
+    """Output rows, memory (bytes) and run time (s) of ``simulate(params)``, before any work."""
+    rev, dur = params.rev_estimate_s, params.run_duration_s
+    first = math.ceil(min(rev, dur) / params.step_first_rev_s)
+    after = math.ceil(max(dur - rev, 0.0) / params.step_after_s)
+    rows = first + after + 2.0
+    days = dur / DAY_S
+    steps = days * STEPS_PER_DAY[params.mode] * (1e-9 / params.rtol) ** 0.125 + 100.0
+    orbit_steps = days * ORBIT_STEPS_PER_DAY + 100.0
+    return Estimate(dur, rows, float(first), float(after), steps, orbit_steps, rows * BYTES_PER_ROW,
+                    steps * BYTES_PER_ATTITUDE_STEP + orbit_steps * BYTES_PER_ORBIT_STEP,
+                    steps * SECONDS_PER_ATTITUDE_STEP + orbit_steps * SECONDS_PER_ORBIT_STEP
+                    + rows * SECONDS_PER_ROW)
+
+
+def _nice_up(x):
+    """The smallest of 1, 2, 5 × 10^k that is >= x."""
+    k = math.floor(math.log10(x))
+    for m in (1, 2, 5, 10):
+        if m * 10.0**k >= x * (1 - 1e-12):
+            return m * 10.0**k
+    return 10.0 ** (k + 1)
+
+
+def _gb(x):
+    return f"{x / 1e9:.3g} GB"
+
+
+def check_fits(params: Params, available_bytes: float | None = None) -> Estimate:
+    """Refuse (``DoesNotFitError``) a run that would not fit in memory; say what would fit.
+
+    The budget is MEMORY_FRACTION of the memory available now (psutil) unless given.
+    """
+    e = estimate(params)
+    if available_bytes is None:
+        import psutil
+        available_bytes = psutil.virtual_memory().available
+    budget = MEMORY_FRACTION * available_bytes
+    if e.bytes <= budget:
+        return e
+    have = f"more than the {_gb(budget)} this machine can give it now ({MEMORY_FRACTION:.0%} of {_gb(available_bytes)} available)"
+    rows_room = (budget - e.bytes_dense) / BYTES_PER_ROW - 2.0
+    if rows_room < 2 or e.bytes_dense > 0.5 * budget:   # the length itself is too much
+        per_s = e.bytes_dense / e.duration_s + BYTES_PER_ROW / params.step_after_s
+        fit = max(budget - e.rows_first_rev * BYTES_PER_ROW, 0.0) / per_s
+        raise DoesNotFitError(f"duration_s={e.duration_s:g} s needs about {_gb(e.bytes)} "
+                              f"({_gb(e.bytes_dense)} of it the integrators' dense output), {have}; "
+                              f"allowed here: duration_s <= {fit:.3g} s")
+    rev, dur = params.rev_estimate_s, e.duration_s
+    if e.rows_first_rev * BYTES_PER_ROW >= e.bytes_rows / 2:
+        name, span, other = "step_first_rev_s", min(rev, dur), e.rows_after
+    else:
+        name, span, other = "step_after_s", max(dur - rev, 0.0), e.rows_first_rev
+    room = rows_room - other
+    if room < 1:           # the other part alone does not fit: give both half the room
+        room = rows_room / 2
+    v = getattr(params, name)
+    rows_part = e.rows_first_rev if name == "step_first_rev_s" else e.rows_after
+    raise DoesNotFitError(f"{name}={v:g} s gives {rows_part:.3g} output rows, about {_gb(e.bytes)} in all, "
+                          f"{have}; allowed here: {name} >= {_nice_up(span / room):g} s "
+                          "(a coarser output step)")
+
+
+def simulate(params: Params, *, progress=None) -> Run:
+    """Run the model: orbit, attitude, and the figure quantities at the output times.
+
+    Before any work, ``check_fits`` refuses a run that would not fit in memory.  ``progress``,
+    if given, is called as ``progress(t_done_s, duration_s)`` (simulated seconds) at the start,
+    during the integration and at the end.
+    """
+    check_fits(params)
+    if progress is not None:
+        progress(0.0, params.run_duration_s)
     init = params.initial_state
     mu = tr.load_egm96(params.n_max).mu_m3_s2
     omega0 = _mean_motion(mu, np.array(init.r_G_m), np.array(init.v_G_m_s), frames.OMEGA_E_RAD_S)
@@ -291,7 +572,10 @@ def simulate(params: Params) -> Run:
     if status != integrator.STATUS_OK:
         raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "
                            f"{integrator.STATUS_TEXT[status]}")
-    return _assemble(params, orbit, dense, t_out, y, p, gost_table, omega0, rev_s, c0, nfev)
+    run = _assemble(params, orbit, dense, t_out, y, p, gost_table, omega0, rev_s, c0, nfev)
+    if progress is not None:
+        progress(duration, duration)
+    return run
 
 
 def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev):

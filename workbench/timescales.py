@@ -22,24 +22,44 @@ JD_UNIX_EPOCH = 2440587.5  # JD of 1970-01-01 00:00 UTC
 DMV_OFFSET = _dt.timedelta(hours=3)  # Moscow decree time = UTC + 3 h (paper, §1)
 
 
+# The epochs the models are meant for (every run's start and end must lie inside):
+# Meeus' low-precision Sun (sun.py) counts time from 1900 January 0.5 and quotes its 0.01°
+# for "the present" centuries; GMST IAU 1982 and the equation of the equinoxes here drop terms
+# that grow as T² away from J2000; UT1 = UTC (no ΔT, no leap-second table) is good to about a
+# second only in the era of UTC.  1900–2100 keeps all three within their stated accuracy, and
+# far inside datetime64[ns] (1678–2262), which the utc columns and Rerun timelines use.
+EPOCH_MIN_UTC = "1900-01-01T00:00:00Z"
+EPOCH_MAX_UTC = "2100-01-01T00:00:00Z"
+_EPOCH_MIN = _dt.datetime(1900, 1, 1)
+_EPOCH_MAX = _dt.datetime(2100, 1, 1)
+
+
 def parse_utc(epoch) -> _dt.datetime:
     """UTC epoch from an ISO string ('2004-02-15T01:49:26Z'), a datetime or numpy datetime64.
 
-    Naive datetimes and strings without an offset are read as UTC.
+    Naive datetimes and strings without an offset are read as UTC.  Allowed range:
+    EPOCH_MIN_UTC <= epoch <= EPOCH_MAX_UTC (1900–2100, the models' range of validity, see
+    above); outside it a ValueError naming ``epoch``.
     """
+    original = epoch
     if isinstance(epoch, np.datetime64):
+        if np.isnat(epoch):
+            raise ValueError(f"epoch={original!r} is not a date-time")
         epoch = str(epoch.astype("datetime64[us]"))
     if isinstance(epoch, str):
         text = epoch.strip().replace("Z", "+00:00").replace(" ", "T")
         try:
             epoch = _dt.datetime.fromisoformat(text)
         except ValueError:
-            raise ValueError(f"epoch={epoch!r} is not an ISO 8601 date-time "
+            raise ValueError(f"epoch={original!r} is not an ISO 8601 date-time "
                              "(e.g. '2004-02-15T01:49:26Z')") from None
     if not isinstance(epoch, _dt.datetime):
-        raise ValueError(f"epoch={epoch!r} must be an ISO string, datetime or datetime64")
+        raise ValueError(f"epoch={original!r} must be an ISO string, datetime or datetime64")
     if epoch.tzinfo is not None:
         epoch = epoch.astimezone(_dt.timezone.utc).replace(tzinfo=None)
+    if not _EPOCH_MIN <= epoch <= _EPOCH_MAX:
+        raise ValueError(f"epoch={original!r} is outside the models' range of validity "
+                         f"{EPOCH_MIN_UTC} … {EPOCH_MAX_UTC} (Meeus' Sun, GMST IAU 1982, UT1 = UTC)")
     return epoch
 
 

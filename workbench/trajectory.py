@@ -29,6 +29,18 @@ ORBIT_RTOL = 1e-12
 ORBIT_ATOL = (1e-6, 1e-6, 1e-6, 1e-9, 1e-9, 1e-9)  # m, m/s: far below the 1 mm target
 
 
+GOST_MIN_KM, GOST_MAX_KM = 120.0, 1500.0  # GOST R 25645.166-2004: the density model's height range
+
+
+def height_range_message(initial, lo_km, hi_km, remedy):
+    """Why an initial state's orbit leaves the atmosphere model's range (for ValueError)."""
+    what = (f"its perigee is at most {lo_km:.0f} km high, below" if lo_km < GOST_MIN_KM
+            else f"its apogee is at least {hi_km:.0f} km high, above")
+    return (f"orbit {initial.name}: initial state r_G_m={initial.r_G_m}, v_G_m_s={initial.v_G_m_s}: "
+            f"{what} the GOST atmosphere model's range {GOST_MIN_KM:.0f}…{GOST_MAX_KM:.0f} km "
+            f"(two-body perigee and apogee); allowed: an orbit within that range ({remedy})")
+
+
 class ReentryError(RuntimeError):
     """The orbit left the atmosphere model's domain (below 120 km); ``partial`` holds what was computed."""
 
@@ -142,6 +154,10 @@ def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n
         initial = ORBITS[initial]
     if not isinstance(initial, InitialState):
         raise ValueError(f"initial={initial!r} must be 'I', 'II' or an InitialState")
+    if drag:
+        lo_km, hi_km = initial.height_range_km()
+        if lo_km < GOST_MIN_KM or hi_km > GOST_MAX_KM:
+            raise ValueError(height_range_message(initial, lo_km, hi_km, "or propagate with drag=False"))
     if not (np.isfinite(duration_s) and duration_s > 0):
         raise ValueError(f"duration_s={duration_s} must be > 0")
     if t_out is None:
