@@ -22,6 +22,7 @@ PROGRESS_MIN_S = 3.0          # show a progress bar for runs estimated to take l
 CLI_MEMORY_SHARE = 0.5        # `run` also holds the transient's reference run and the recording's
 #                               columns beside the run itself: plan the run for half the memory
 VIEWER_GRACE_S = 1.5          # a viewer still running after this long counts as started
+VIEWERS = []                  # viewers started by --spawn (subprocess.Popen), still running
 REPRODUCE_PRODUCTS = ("solar_orientation.rrd", "orbital_orientation.rrd", "summary.md",
                       "summary.csv", "claims.csv", "figures")
 # options of `run` and the Params fields they set, so an error names both
@@ -56,7 +57,10 @@ class _Progress:
 
 class SimProgress:
     """``simulate(progress=...)``: a tqdm bar of the simulated time with an estimate of the time
-    left, shown (on stderr) only for runs estimated to take more than PROGRESS_MIN_S."""
+    left, on stderr when it is a terminal, only for runs estimated to take more than
+    PROGRESS_MIN_S (a log or a pipe gets the one-line estimate ``run`` prints instead)."""
+
+    MININTERVAL_S = 0.5   # redraw at most this often
 
     def __init__(self, label, expected_s):
         self.label, self.show, self.bar = label, expected_s > PROGRESS_MIN_S, None
@@ -64,14 +68,16 @@ class SimProgress:
     def __call__(self, t_done_s, duration_s):
         if not self.show:
             return
+        done = min(float(t_done_s), float(duration_s))
         if self.bar is None:
             from tqdm import tqdm
-            self.bar = tqdm(total=float(duration_s), desc=self.label, file=sys.stderr, leave=False,
-                            dynamic_ncols=True,
+            self.bar = tqdm(total=float(duration_s), initial=done, desc=self.label, file=sys.stderr,
+                            leave=False, dynamic_ncols=True, disable=not sys.stderr.isatty(),
+                            mininterval=self.MININTERVAL_S,
                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s simulated "
                                        "[{elapsed}<{remaining}]")
-        self.bar.n = min(float(t_done_s), self.bar.total)
-        self.bar.refresh()
+        elif done > self.bar.n:
+            self.bar.update(done - self.bar.n)
         if t_done_s >= duration_s:
             self.close()
 
@@ -217,20 +223,21 @@ def _spawn(paths):
         print("--spawn: no `rerun` viewer beside the interpreter or on PATH; open the files later "
               "with the command above")
         return
-    log = tempfile.TemporaryFile()
-    try:
-        proc = subprocess.Popen([exe, "--bind", "127.0.0.1", *map(str, paths)], start_new_session=True,
-                                stdout=subprocess.DEVNULL, stderr=log)
-    except OSError as exc:
-        print(f"--spawn: the viewer could not start ({exc})")
-        return
-    try:
-        status = proc.wait(timeout=VIEWER_GRACE_S)
-    except subprocess.TimeoutExpired:
-        print(f"viewer started ({exe}, listening on 127.0.0.1 only)")
-        return
-    log.seek(0)
-    lines = [ln for ln in log.read().decode(errors="replace").splitlines() if ln.strip()]
+    with tempfile.TemporaryFile() as log:   # the viewer's stderr, read if it dies at once
+        try:
+            proc = subprocess.Popen([exe, "--bind", "127.0.0.1", *map(str, paths)], start_new_session=True,
+                                    stdout=subprocess.DEVNULL, stderr=log)
+        except OSError as exc:
+            print(f"--spawn: the viewer could not start ({exc})")
+            return
+        try:
+            status = proc.wait(timeout=VIEWER_GRACE_S)
+        except subprocess.TimeoutExpired:
+            VIEWERS.append(proc)    # it outlives this call: keep its handle (no ResourceWarning)
+            print(f"viewer started ({exe}, listening on 127.0.0.1 only)")
+            return
+        log.seek(0)
+        lines = [ln for ln in log.read().decode(errors="replace").splitlines() if ln.strip()]
     print(f"--spawn: the viewer exited at once (status {status})"
           + (f": {lines[-1].strip()}" if lines else "") + "; open the files later with the command above")
 

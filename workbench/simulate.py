@@ -299,7 +299,11 @@ class Params:
         return float(self.duration_s) if self.duration_s is not None else self.rev_estimate_s + 2 * DAY_S
 
     def replace(self, **changes) -> "Params":
-        return dataclasses.replace(self, **changes)
+        if "points_B_m" in changes or "satellite" in changes:
+            return dataclasses.replace(self, **changes)
+        with warnings.catch_warnings():  # the points were warned about once, when they came in
+            warnings.simplefilter("ignore", OffBoardWarning)
+            return dataclasses.replace(self, **changes)
 
 
 def preset(orbit: str, mode: str, **changes) -> Params:
@@ -496,6 +500,14 @@ def _nice_up(x):
     return 10.0 ** (k + 1)
 
 
+def _round_down(x, digits=2):
+    """x rounded down to ``digits`` significant digits (a limit that still holds)."""
+    if x <= 0:
+        return 0.0
+    k = math.floor(math.log10(x)) - digits + 1
+    return math.floor(x / 10.0**k) * 10.0**k
+
+
 def _gb(x):
     return f"{x / 1e9:.3g} GB"
 
@@ -516,10 +528,10 @@ def check_fits(params: Params, available_bytes: float | None = None) -> Estimate
     rows_room = (budget - e.bytes_dense) / BYTES_PER_ROW - 2.0
     if rows_room < 2 or e.bytes_dense > 0.5 * budget:   # the length itself is too much
         per_s = e.bytes_dense / e.duration_s + BYTES_PER_ROW / params.step_after_s
-        fit = max(budget - e.rows_first_rev * BYTES_PER_ROW, 0.0) / per_s
+        fit = _round_down(0.95 * max(budget - e.rows_first_rev * BYTES_PER_ROW, 0.0) / per_s)
         raise DoesNotFitError(f"duration_s={e.duration_s:g} s needs about {_gb(e.bytes)} "
                               f"({_gb(e.bytes_dense)} of it the integrators' dense output), {have}; "
-                              f"allowed here: duration_s <= {fit:.3g} s")
+                              f"allowed here: duration_s <= {fit:g} s")
     rev, dur = params.rev_estimate_s, e.duration_s
     if e.rows_first_rev * BYTES_PER_ROW >= e.bytes_rows / 2:
         name, span, other = "step_first_rev_s", min(rev, dur), e.rows_after

@@ -1,0 +1,462 @@
+"""Bad input and faults (issue 9): each case gets a clear error before any work, naming the
+field, the value and the allowed range; interrupted or failed jobs leave outputs all-old or
+all-new.  API cases: a ValueError/TypeError naming the field; CLI cases (in-process through
+``cli.main``): exit status 2 and one stderr line naming the parameter.
+
+Names added by the fixes are looked up inside the tests, so that on the code before them each
+case fails on its own rather than the module failing to import.
+"""
+import errno
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workbench import atomic, cli, claims, microaccel
+from workbench import orbit as orb
+from workbench import simulate as sim
+from workbench import trajectory as tr
+from workbench.simulate import Params, Satellite, preset, simulate
+
+MU = 3.986004415e14   # EGM96 GM (Lemoine et al. 1998)
+OMEGA_E = 7.292115e-5
+R_EQ_M = 6378137.0    # WGS-84
+
+
+def _state(name, h_km, speed_factor=1.0, incl_rad=0.9):
+    """A Greenwich state on the equator, h_km above it, speed_factor × the circular speed."""
+    r0 = R_EQ_M + h_km * 1e3
+    v = speed_factor * math.sqrt(MU / r0)
+    return (name, "2004-02-15T01:49:26Z", (r0, 0.0, 0.0),
+            (0.0, -OMEGA_E * r0 + v * math.cos(incl_rad), v * math.sin(incl_rad)), 0.0)
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return simulate(preset("I", "solar", duration_s=300.0, step_first_rev_s=10.0))
+
+
+# --------------------------------------------------------------------------------------- API
+API_CASES = [
+    # (case, call, exception, text the message must contain)
+    # 10: every field by name, types
+    ("xi_1_s is a string", lambda: Params(xi_1_s="0.1"), TypeError, "xi_1_s"),
+    ("rtol is None", lambda: Params(rtol=None), TypeError, "rtol"),
+    ("ragged points_B_m", lambda: Params(points_B_m=[[1, 2, 3], [4, 5]]), ValueError, "points_B_m[1]"),
+    ("points_B_m of strings", lambda: Params(points_B_m=[["a", "b", "c"]]), TypeError, "points_B_m[0]"),
+    ("points_B_m flat", lambda: Params(points_B_m=(1.0, 2.0, 3.0)), TypeError, "points_B_m[0]"),
+    ("duration_s is a string", lambda: Params(duration_s="100"), TypeError, "duration_s"),
+    ("step_after_s is None", lambda: Params(step_after_s=None), TypeError, "step_after_s"),
+    ("c0_m2_kg is a string", lambda: Params(c0_m2_kg="0.01"), TypeError, "c0_m2_kg"),
+    ("n_max is a float", lambda: Params(n_max=2.5), TypeError, "n_max"),
+    ("n_max out of range", lambda: Params(n_max=400), ValueError, "n_max"),
+    ("aero is 1", lambda: Params(aero=1), TypeError, "aero"),
+    ("control is 'yes'", lambda: Params(control="yes"), TypeError, "control"),
+    ("mode is 3", lambda: Params(mode=3), TypeError, "mode"),
+    ("orbit is 3", lambda: Params(orbit=3), TypeError, "orbit"),
+    ("satellite is a dict", lambda: Params(satellite={"mass_kg": 1.0}), TypeError, "satellite"),
+    ("indices is None", lambda: Params(indices=None), TypeError, "indices"),
+    ("epoch_utc is a number", lambda: Params(epoch_utc=2004), TypeError, "epoch_utc"),
+    ("omega0_deg_s has 2 components", lambda: Params(omega0_deg_s=(0.01, 0.01)), ValueError, "omega0_deg_s"),
+    ("orbital_signs (1, 2)", lambda: Params(orbital_signs=(1, 2)), ValueError, "orbital_signs"),
+    ("satellite mass is a string", lambda: Satellite(mass_kg="7800"), TypeError, "satellite.mass_kg"),
+    ("satellite S_b is NaN", lambda: Satellite(S_b_m2=float("nan")), ValueError, "satellite.S_b_m2"),
+    # 2: epochs outside the models' range 1900-2100 (and datetime64[ns] 1678-2262)
+    ("epoch 2500", lambda: Params(epoch_utc="2500-02-15T01:49:26Z"), ValueError, "2100-01-01"),
+    ("epoch 1850", lambda: Params(epoch_utc="1850-02-15T01:49:26Z"), ValueError, "1900-01-01"),
+    ("run ends after 2100", lambda: Params(epoch_utc="2099-12-31T00:00:00Z", duration_s=3 * 86400.0),
+     ValueError, "duration_s"),
+    ("duration 1e12 s", lambda: Params(duration_s=1e12, c0_m2_kg=0.0), ValueError, "duration_s"),
+    # 4: the initial rate error is small (|ω(0)| <= 1 deg/s)
+    ("omega0 1e4 deg/s", lambda: Params(omega0_deg_s=(1e4, 0.0, 0.0)), ValueError, "omega0_deg_s"),
+    ("omega0 |ω| = 1.7 deg/s", lambda: Params(omega0_deg_s=(1.0, 1.0, 1.0)), ValueError, "<= 1 deg/s"),
+    # 5: a step longer than the default run names the default duration
+    ("step 1e9 s, default duration", lambda: Params(step_after_s=1e9), ValueError, "default duration"),
+    ("step_first 1e9 s, default duration", lambda: Params(step_first_rev_s=1e9), ValueError, "step_first_rev_s"),
+    # 9: initial states
+    ("hyperbolic state", lambda: orb.InitialState(*_state("hyp", 400.0, 1.5)), ValueError, "not bound"),
+    ("position with 2 components",
+     lambda: orb.InitialState("2c", "2004-02-15T01:49:26Z", (7e6, 0.0), (0.0, 7.5e3, 0.0), 0.0),
+     ValueError, "r_G_m"),
+    ("velocity not finite",
+     lambda: orb.InitialState("nan", "2004-02-15T01:49:26Z", (7e6, 0.0, 0.0), (0.0, float("nan"), 0.0), 0.0),
+     ValueError, "v_G_m_s"),
+    ("position inside the Earth",
+     lambda: orb.InitialState("in", "2004-02-15T01:49:26Z", (6e6, 0.0, 0.0), (0.0, 7.5e3, 0.0), 0.0),
+     ValueError, "inside the Earth"),
+    ("epoch of a state out of range",
+     lambda: orb.InitialState("old", "1800-01-01T00:00:00Z", (7e6, 0.0, 0.0), (0.0, 7.5e3, 0.0), 0.0),
+     ValueError, "epoch_utc"),
+    ("circular 1600 km, propagate", lambda: tr.propagate(orb.InitialState(*_state("high", 1600.0)), 600.0, 60.0),
+     ValueError, "above the GOST"),
+    ("circular 1600 km, Params", lambda: Params(orbit=orb.InitialState(*_state("high", 1600.0))),
+     ValueError, "1500"),
+    ("perigee at 60 km", lambda: tr.propagate(orb.InitialState(*_state("low", 300.0, 0.985)), 600.0, 60.0),
+     ValueError, "below the GOST"),
+    # 1: body points of b_at / field_stats / microaccel must be (N, 3) and finite
+    ("b_at 2 coordinates", lambda r: r.b_at([[1.0, 2.0]]), ValueError, "points_B_m"),
+    ("b_at two 2-coordinate points", lambda r: r.b_at([[1.0, 2.0], [5.0, 6.0]]), ValueError, "points_B_m"),
+    ("b_at 4 coordinates", lambda r: r.b_at([[1.0, 2.0, 3.0, 4.0]]), ValueError, "points_B_m"),
+    ("b_at ragged", lambda r: r.b_at([[1.0, 2.0, 3.0], [4.0, 5.0]]), ValueError, "points_B_m"),
+    ("b_at NaN", lambda r: r.b_at([[1.0, float("nan"), 0.0]]), ValueError, "finite"),
+    ("b_at single (2,)", lambda r: r.b_at([1.0, 2.0]), ValueError, "points_B_m"),
+    ("b_at wrong out", lambda r: r.b_at([[1.0, 2.0, 3.0], [0, 0, 0]], out=np.empty((3, 2, 3))), ValueError, "out"),
+    ("field_stats 2 coordinates", lambda r: r.field_stats([[1.0, 2.0]], steady=False), ValueError, "points_B_m"),
+    ("field_stats inf", lambda r: r.field_stats([[1.0, np.inf, 2.0]], steady=False), ValueError, "finite"),
+    ("field_stats steady part of a short run", lambda r: r.field_stats([[1.0, 2.0, 3.0]]), ValueError, "steady"),
+]
+
+
+@pytest.mark.parametrize("case, call, exc, text", API_CASES, ids=[c[0] for c in API_CASES])
+def test_api_bad_input_names_the_field(case, call, exc, text, request):
+    args = (request.getfixturevalue("short_run"),) if call.__code__.co_argcount else ()
+    with pytest.raises(exc) as info:
+        call(*args)
+    assert text in str(info.value)
+
+
+def test_b_at_accepts_good_points_and_matches_formula(short_run):
+    # the checks must not refuse what was right: one point, several points, an (N, 3) array
+    r = short_run
+    d = np.array([[1.0, 2.0, 3.0], [-2.5, 0.7, 0.7]])
+    b = r.b_at(d)
+    assert b.shape == (len(r.t_s), 2, 3)
+    np.testing.assert_allclose(r.b_at(d[0]), b[:, 0], rtol=1e-12, atol=1e-18)
+    # b(d) is affine in d: b(d1) + b(d2) - b(0) = b(d1 + d2), an independent property of (1)
+    b0 = r.b_at([0.0, 0.0, 0.0])
+    np.testing.assert_allclose(b[:, 0] + b[:, 1] - b0, r.b_at(d[0] + d[1]), rtol=0, atol=1e-18)
+
+
+def test_single_point_microaccel_checks_shape():
+    G, bd = np.zeros((2, 3, 3)), np.zeros((2, 3))
+    with pytest.raises(ValueError, match="points_B_m"):
+        microaccel.microaccel([1.0, 2.0, 3.0, 4.0], G, bd)
+
+
+def test_epoch_range_is_documented_and_inclusive():
+    from workbench import timescales as ts
+    assert ts.parse_utc(ts.EPOCH_MIN_UTC).year == 1900 and ts.parse_utc(ts.EPOCH_MAX_UTC).year == 2100
+    assert "1900" in ts.parse_utc.__doc__ + ts.EPOCH_MIN_UTC
+    with pytest.raises(ValueError, match="epoch"):
+        ts.parse_utc("2262-04-12T00:00:00Z")   # datetime64[ns] overflow: refused, not wrapped
+
+
+def test_off_board_point_warns_on_board_points_do_not():
+    sat = Satellite()
+    # inside the cylinder (the paper's P), the cylinder's end cap edge, a panel tip; outside: 40 m,
+    # beyond the cylinder's end, off the panel's plane
+    reach = sat.R_m + sat.S_b_m2 / (2 * sim.PANEL_X1_M)
+    inside = [sim.POINT_P_B_M, (sat.z_c_m + sat.L_m / 2, 0.0, sat.R_m), (sat.z_b_m, 0.0, -reach)]
+    outside = [(40.0, 0.0, 0.0), (sat.z_c_m + sat.L_m / 2 + 0.1, 0.0, 0.0), (sat.z_b_m, 0.5, 5.0)]
+    assert sat.on_board(inside).all() and not sat.on_board(outside).any()
+    Params(points_B_m=inside)                       # no warning (warnings are errors here)
+    for p in outside:
+        with pytest.warns(sim.OffBoardWarning, match="not on board"):
+            Params(points_B_m=(sim.POINT_P_B_M, p))
+    with pytest.raises(ValueError, match="points_B_m"):
+        Params(points_B_m=((80.0, 0.0, 0.0),))      # a unit slip: refused
+
+
+def test_params_normalised_and_hashable():
+    p = Params(points_B_m=[[-2.5, 0.7, 0.7]], omega0_deg_s=[0.01, 0.0, 0.0], orbital_signs=[1, -1])
+    assert p.points_B_m == ((-2.5, 0.7, 0.7),) and p.omega0_deg_s == (0.01, 0.0, 0.0)
+    assert p.orbital_signs == (1, -1) and hash(p) == hash(p.replace())
+
+
+# ----------------------------------------------------------------- 8: fit in memory, estimate
+@pytest.mark.parametrize("kw, name", [
+    (dict(step_first_rev_s=1e-6, duration_s=6000.0), "step_first_rev_s"),
+    (dict(step_after_s=1e-3), "step_after_s"),
+    (dict(duration_s=2.5e9, c0_m2_kg=0.0, step_after_s=1e5), "duration_s"),
+])
+def test_run_that_cannot_fit_is_refused_with_a_value_that_fits(kw, name):
+    avail = 8e9   # a fixed budget: the test does not depend on this machine's free memory
+    p = Params(**kw)
+    with pytest.raises(sim.DoesNotFitError) as info:
+        sim.check_fits(p, available_bytes=avail)
+    msg = str(info.value)
+    assert msg.startswith(f"{name}=") and "GB" in msg
+    # the value the message offers must fit
+    suggested = float(msg.rsplit("<=" if name == "duration_s" else ">=", 1)[1].split()[0])
+    assert sim.check_fits(p.replace(**{name: suggested}), available_bytes=avail).bytes <= 0.8 * avail
+
+
+def test_simulate_refuses_before_any_work(monkeypatch):
+    calls = []
+    monkeypatch.setattr(tr, "propagate", lambda *a, **k: calls.append(1))
+    with pytest.raises(sim.DoesNotFitError, match="step_first_rev_s"):
+        simulate(Params(step_first_rev_s=1e-6, duration_s=6000.0))
+    assert calls == []
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(duration_s=3000.0), dict(duration_s=90000.0, step_after_s=7.0),
+                                dict(duration_s=8000.0, step_first_rev_s=0.5, mode="orbital")])
+def test_estimated_rows_match_the_output_times(kw):
+    p = Params(**kw)
+    n = len(sim.output_times(p.rev_estimate_s, p.run_duration_s, p.step_first_rev_s, p.step_after_s))
+    assert abs(sim.estimate(p).rows - n) <= 3
+
+
+def test_simulate_reports_progress_from_start_to_end():
+    seen = []
+    run = simulate(preset("II", "orbital", duration_s=200.0, step_first_rev_s=10.0),
+                   progress=lambda done, total: seen.append((done, total)))
+    assert seen[0] == (0.0, 200.0) and seen[-1] == (200.0, 200.0) and run.t_s[-1] == 200.0
+    assert all(b[0] >= a[0] for a, b in zip(seen, seen[1:]))
+
+
+class _Tty:
+    def __init__(self):
+        self.text = ""
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+    def isatty(self):
+        return True
+
+
+@pytest.mark.parametrize("expected_s, shown", [(30.0, True), (0.5, False)])
+def test_progress_bar_only_for_long_runs(monkeypatch, expected_s, shown):
+    tty = _Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    monkeypatch.setattr(cli.SimProgress, "MININTERVAL_S", 0.0)
+    bar = cli.SimProgress("orbit I, solar", expected_s)
+    for t in (0.0, 5e4, 1e5):
+        bar(t, 1e5)
+    bar.close()
+    assert ("s simulated" in tty.text) is shown
+    if shown:
+        assert "50%" in tty.text and "100000/100000" in tty.text
+
+
+# -------------------------------------------------------------------- 5: short runs, metrics
+@pytest.fixture(scope="module")
+def short_runs():
+    return {d: simulate(preset("II", "orbital", duration_s=d, step_first_rev_s=5.0, step_after_s=30.0))
+            for d in (600.0, 6000.0)}
+
+
+def test_short_run_metrics_report_only_what_the_length_supports(short_runs):
+    m600, m6000 = (claims.metrics(short_runs[d]) for d in (600.0, 6000.0))
+    # the orbital transient (~1136 s) has not ended after 600 s: NaN with a reason, not t_end
+    assert math.isnan(m600["transient_s"]) and "not settled" in m600.missing["transient_s"]
+    # just over one revolution: no steady statistics, no spectrum (was f = 1.078 f_orb)
+    for m in (m600, m6000):
+        for k in claims.STEADY_METRICS + ("f_b_over_f_orb",):
+            assert math.isnan(m[k]) and "revolution" in m.missing[k]
+    # what it supports agrees with the paper's length run's value (the transient is over by 6000 s)
+    assert 1000.0 < m6000["transient_s"] < 1300.0
+    s = claims.summary({("II", "orbital"): short_runs[6000.0]}, {("II", "orbital"): m6000})
+    assert "dominant f(b) / f_orb" in s.attrs["missing"]["orbit II, orbital"]
+
+
+# --------------------------------------------------------------- 6: atomic write never masks
+def test_atomic_cleanup_never_masks_the_original_error(tmp_path, monkeypatch):
+    def replace_fails(src, dst):
+        raise OSError(errno.EIO, "disk gone")
+
+    def unlink_erofs(self, missing_ok=False):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(os, "replace", replace_fails)
+    monkeypatch.setattr(Path, "unlink", unlink_erofs)
+    with pytest.raises(OSError) as info:
+        atomic.write_text(tmp_path / "x.txt", "hello")
+    assert info.value.errno == errno.EIO
+
+
+def _dead_pid():
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
+    dead, live = _dead_pid(), os.getpid()
+    stale = tmp_path / f".orbital_orientation.rrd.{dead}.tmp"
+    stale.write_bytes(b"x" * 100)
+    stale_dir = tmp_path / f".recordings.{dead}.tmp"
+    (stale_dir / "figures").mkdir(parents=True)
+    mine = tmp_path / f".summary.md.{live}.tmp"
+    mine.write_text("in progress")
+    other = tmp_path / ".hidden_user_file"
+    other.write_text("keep")
+    removed = atomic.remove_stale_temporaries(tmp_path)
+    assert sorted(removed) == sorted([stale, stale_dir])
+    assert mine.exists() and other.exists() and not stale.exists() and not stale_dir.exists()
+
+
+# ------------------------------------------------------- CLI: exit 2, one line, before any work
+def _no_simulation(monkeypatch):
+    def ran(*a, **k):
+        raise AssertionError("a simulation started")
+    monkeypatch.setattr(sim, "simulate", ran)
+    monkeypatch.setattr(tr, "propagate", ran)
+
+
+CLI_CASES = [
+    # (case, argv ({tmp}: a fresh folder with a_dir/ and a_file in it), text the stderr line must contain)
+    ("run --out <existing dir>", ["run", "--out", "{tmp}/a_dir"], "--out"),
+    ("run --csv <dir>", ["run", "--csv", "{tmp}/a_dir"], "--csv"),
+    ("run --out <file>/x.rrd", ["run", "--out", "{tmp}/a_file/x.rrd"], "is a file"),
+    ("reproduce --out <existing file>", ["reproduce", "--out", "{tmp}/a_file"], "--out"),
+    ("run --out in an unwritable folder", ["run", "--out", "/sys/workbench_test/x.rrd"], "cannot write"),
+    ("reproduce --out in an unwritable folder", ["reproduce", "--out", "/sys/workbench_test"], "cannot write"),
+    ("run --step 1e9", ["run", "--step", "1e9"], "--step: step_after_s=1e+09"),
+    ("run --step-first 1e-6 --duration 6000", ["run", "--step-first", "1e-6", "--duration", "6000"],
+     "step_first_rev_s >="),
+    ("run --duration 1e12 --c0 0", ["run", "--duration", "1e12", "--c0", "0"], "duration_s"),
+    ("run --n-max 500", ["run", "--n-max", "500"], "n_max"),
+]
+
+
+@pytest.mark.parametrize("case, argv, text", CLI_CASES, ids=[c[0] for c in CLI_CASES])
+def test_cli_bad_input_one_line_exit_2_before_any_work(case, argv, text, tmp_path, monkeypatch, capsys):
+    (tmp_path / "a_dir").mkdir()
+    (tmp_path / "a_file").write_text("")
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    if "/sys/" in " ".join(argv) and not Path("/sys/kernel").is_dir():
+        pytest.skip("no sysfs (a folder nobody may create files in) on this machine")
+    _no_simulation(monkeypatch)
+    t0 = time.perf_counter()
+    assert cli.main(argv) == 2, case
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and text in err[0], (case, err)
+    assert time.perf_counter() - t0 < 5.0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_dir", "a_file"]
+
+
+def test_cli_short_run_is_saved_and_reports_what_it_can(tmp_path, capsys):
+    csv = tmp_path / "short.csv"
+    assert cli.main(["run", "--orbit", "II", "--mode", "orbital", "--duration", "600", "--step-first", "10",
+                     "--csv", str(csv)]) == 0
+    out = capsys.readouterr().out
+    assert csv.stat().st_size > 0 and len(csv.read_text().splitlines()) == 61 + 1
+    assert "not measured" in out and "transient" in out
+
+
+def test_cli_off_board_point_one_warning_line(tmp_path, capsys):
+    assert cli.main(["run", "--duration", "60", "--step-first", "10", "--point", "40", "0", "0"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "warning" in err[0] and "not on board" in err[0]
+
+
+# ------------------------------------------------------------------------- 7: Ctrl-C, reproduce
+def _numba_interrupt(*a, **k):
+    """What Ctrl-C inside a numba kernel looks like: SystemError whose context is KeyboardInterrupt."""
+    try:
+        raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        raise SystemError("CPUDispatcher(<function dop853_nb>) returned a result with an exception set")
+
+
+def _interrupt(*a, **k):
+    raise KeyboardInterrupt
+
+
+def _old_set(out: Path):
+    """A previous reproduce's products (stand-ins) plus a file of the user's."""
+    (out / "figures").mkdir(parents=True)
+    files = {name: f"old {name}".encode() for name in
+             ("solar_orientation.rrd", "orbital_orientation.rrd", "summary.md", "summary.csv", "claims.csv",
+              "figures/fig1a.png", "my_run.rrd")}
+    for name, data in files.items():
+        (out / name).write_bytes(data)
+    return files
+
+
+def _snapshot(out: Path):
+    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("where, target, fn, extra", [
+    ("Ctrl-C inside numba, first run", "workbench.simulate.simulate", _numba_interrupt, ["--no-sweep"]),
+    ("Ctrl-C while recording", "workbench.recording.log_run", _interrupt, ["--no-sweep", "--no-figures"]),
+    ("Ctrl-C in the claims, figures being drawn", "workbench.claims.metrics", _interrupt, ["--no-sweep"]),
+    ("Ctrl-C writing the tables", "workbench.cli._write_tables", _interrupt, ["--no-sweep", "--no-figures"]),
+])
+def test_interrupted_reproduce_leaves_the_old_set(where, target, fn, extra, tmp_path, monkeypatch, capsys):
+    out = tmp_path / "recordings"
+    _old_set(out)
+    before = _snapshot(out)
+    monkeypatch.setattr(target, fn)
+    threads = set(threading.enumerate())
+    assert cli.main(["reproduce", "--out", str(out), *extra]) == 130, where
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "interrupted" in err[0] and "Traceback" not in err[0]
+    assert set(threading.enumerate()) <= threads          # the figure thread has stopped
+    time.sleep(0.3)                                        # nothing writes afterwards
+    assert _snapshot(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["recordings"]   # no temporary folder left
+    assert not list(out.rglob(".*.tmp"))
+
+
+def test_reproduce_swaps_in_a_new_set_keeping_other_files(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "recordings"
+    old = _old_set(out)
+    dead = _dead_pid()
+    (out / f".orbital_orientation.rrd.{dead}.tmp").write_bytes(b"stale")   # a SIGKILLed run's
+    (tmp_path / f".recordings.{dead}.tmp").mkdir()
+    assert cli.main(["reproduce", "--out", str(out), "--no-sweep", "--no-figures"]) == 0
+    new = _snapshot(out)
+    for name in ("solar_orientation.rrd", "orbital_orientation.rrd", "summary.md", "summary.csv", "claims.csv"):
+        assert new[name] != old[name] and len(new[name]) > 100
+    assert new["my_run.rrd"] == old["my_run.rrd"] and new["figures/fig1a.png"] == old["figures/fig1a.png"]
+    assert [p.name for p in tmp_path.iterdir()] == ["recordings"] and not list(out.rglob(".*.tmp"))
+
+
+def test_sigint_during_a_numba_run_exits_130_without_traceback(tmp_path):
+    # a real process and a real signal: the integrator is inside numba when it arrives
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(cli.__file__).parents[1]),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    p = subprocess.Popen([sys.executable, "-m", "workbench", "run", "--duration", "3000000", "--step", "1000",
+                          "--out", str(tmp_path / "x.rrd")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env=env, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    for line in p.stdout:                       # wait until the run has started
+        if line.startswith("running"):
+            break
+    time.sleep(1.5)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and err.strip().splitlines()[-1].endswith("interrupted")
+    assert list(tmp_path.iterdir()) == []
+
+
+# -------------------------------------------------------------------------------- 11: --spawn
+def _fake_viewer(folder: Path, body: str) -> Path:
+    exe = folder / "rerun"
+    exe.write_text(f"#!/bin/sh\necho \"$@\" > {folder / 'args'}\n{body}\n")
+    exe.chmod(0o755)
+    return exe
+
+
+@pytest.mark.parametrize("body, expect", [
+    ("echo 'viewer: cannot open display' >&2; exit 3", "exited at once (status 3): viewer: cannot open display"),
+    ("/bin/sleep 1", "viewer started"),
+])
+def test_spawn_finds_the_viewer_beside_python_binds_localhost_reports_death(
+        body, expect, tmp_path, monkeypatch, capsys):
+    exe = _fake_viewer(tmp_path, body)
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "python"))
+    monkeypatch.setenv("PATH", "/nonexistent")
+    monkeypatch.setattr(cli, "VIEWER_GRACE_S", 0.3)
+    assert cli._viewer() == str(exe)
+    cli._spawn([tmp_path / "a.rrd"])
+    while cli.VIEWERS:                          # the one started here: wait for it to end
+        cli.VIEWERS.pop().wait(timeout=10)
+    out = capsys.readouterr().out
+    assert expect in out
+    args = (tmp_path / "args").read_text().split()
+    assert args[:2] == ["--bind", "127.0.0.1"] and args[-1].endswith("a.rrd")
