@@ -286,7 +286,7 @@ def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
     dead, live = _dead_pid(), os.getpid()
     stale = tmp_path / f".orbital_orientation.rrd.{dead}.tmp"
     stale.write_bytes(b"x" * 100)
-    stale_dir = tmp_path / f".recordings.{dead}.tmp"
+    stale_dir = tmp_path / f".reproduce.{dead}.tmp"
     (stale_dir / "figures").mkdir(parents=True)
     mine = tmp_path / f".summary.md.{live}.tmp"
     mine.write_text("in progress")
@@ -398,8 +398,8 @@ def test_interrupted_reproduce_leaves_the_old_set(where, target, fn, extra, tmp_
     assert set(threading.enumerate()) <= threads          # the figure thread has stopped
     time.sleep(0.3)                                        # nothing writes afterwards
     assert _snapshot(out) == before
-    assert [p.name for p in tmp_path.iterdir()] == ["recordings"]   # no temporary folder left
-    assert not list(out.rglob(".*.tmp"))
+    assert [p.name for p in tmp_path.iterdir()] == ["recordings"]
+    assert not list(out.rglob(".*.tmp"))                  # no temporary file or folder left
 
 
 def test_reproduce_swaps_in_a_new_set_keeping_other_files(tmp_path, monkeypatch, capsys):
@@ -407,7 +407,7 @@ def test_reproduce_swaps_in_a_new_set_keeping_other_files(tmp_path, monkeypatch,
     old = _old_set(out)
     dead = _dead_pid()
     (out / f".orbital_orientation.rrd.{dead}.tmp").write_bytes(b"stale")   # a SIGKILLed run's
-    (tmp_path / f".recordings.{dead}.tmp").mkdir()
+    (out / f".reproduce.{dead}.tmp" / "figures").mkdir(parents=True)
     assert cli.main(["reproduce", "--out", str(out), "--no-sweep", "--no-figures"]) == 0
     new = _snapshot(out)
     for name in ("solar_orientation.rrd", "orbital_orientation.rrd", "summary.md", "summary.csv", "claims.csv"):
@@ -426,7 +426,7 @@ def test_sigint_during_a_numba_run_exits_130_without_traceback(tmp_path):
     for line in p.stdout:                       # wait until the run has started
         if line.startswith("running"):
             break
-    time.sleep(1.5)
+    time.sleep(0.5)                             # inside the orbit or attitude integrator (numba)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
@@ -460,3 +460,11 @@ def test_spawn_finds_the_viewer_beside_python_binds_localhost_reports_death(
     assert expect in out
     args = (tmp_path / "args").read_text().split()
     assert args[:2] == ["--bind", "127.0.0.1"] and args[-1].endswith("a.rrd")
+
+
+def test_interrupted_first_reproduce_leaves_no_folder(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "new_recordings"
+    monkeypatch.setattr("workbench.simulate.simulate", _numba_interrupt)
+    assert cli.main(["reproduce", "--out", str(out)]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

@@ -2,7 +2,7 @@
 
 Bad arguments print one line naming the argument and exit with status 2, never a traceback;
 every output path is checked before the first run starts.  Ctrl-C prints one line and exits
-with status 130; ``reproduce`` writes into a temporary folder beside its output folder and
+with status 130; ``reproduce`` writes into a temporary folder inside its output folder and
 moves the finished set in at the end, so an interrupted job leaves the previous set as it was.
 """
 from __future__ import annotations
@@ -277,9 +277,12 @@ def reproduce(args) -> int:
     from .simulate import PAPER_RUNS, preset
 
     out = check_output_folder("--out", args.out)
-    for folder in (out, out / "figures", out.absolute().parent):   # left by killed runs
+    for folder in (out, out / "figures"):   # left by killed runs
         atomic.remove_stale_temporaries(folder)
-    staging = atomic.temporary_name(out.absolute())   # beside out: same file system, renames
+    created = not out.exists()
+    # the set is made in out/.reproduce.<pid>.tmp/ (inside out: one file system, so the final
+    # moves are renames even when out is a mount point) and moved in when complete
+    staging = atomic.temporary_name(out / "reproduce")
     atomic.discard(staging)
     staging.mkdir(parents=True)
     cancel = threading.Event()
@@ -322,6 +325,8 @@ def reproduce(args) -> int:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
         atomic.discard(staging)
+        if created and not any(out.iterdir()):
+            out.rmdir()            # a first run that did not finish leaves no empty folder
     solar, orbital = out / "solar_orientation.rrd", out / "orbital_orientation.rrd"
     print()
     print(text)

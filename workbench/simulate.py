@@ -438,20 +438,21 @@ def attitude_atol(rtol, I1_kg_m2):
 
 # --- what a run costs, estimated before it starts ----------------------------------------------
 # Measured on the development machine (2 shared cores, warm numba cache, the integrators of
-# December 2026; benchmarks/bench_estimate.py re-measures them), the paper's runs over one
-# revolution + 2 days at rtol 1e-9:
-#   attitude integrator: 8.9e3 accepted steps per simulated day (solar), 1.52e3 (orbital);
-#   orbit integrator: 750 steps per day; ~40 µs per attitude step, ~60 µs per orbit step;
-#   output: ~3.5 µs and, at the peak of simulate, 1122 bytes per output row (tracemalloc:
-#   217.6 MB at 178 323 rows against 43.0 MB at 22 803 rows; the Run keeps 816 B per row);
+# December 2026; benchmarks/bench_estimate.py re-measures them), orbit I over 2–4 days at rtol 1e-9:
+#   attitude integrator: 8.9e3–9.0e3 accepted steps per simulated day (solar), 1.52e3 (orbital);
+#   orbit integrator: 750 steps per day; 15–30 µs per attitude step (noisy: shared cores),
+#   3–9 µs per output row; the orbit's steps (60 µs each) include the 1-revolution c0 propagation;
+#   memory at the peak of simulate: 1058–1136 bytes per output row (tracemalloc: 217.6 MB at
+#   178 323 rows against 43.0 MB at 22 803 rows; the Run keeps 816 B per row);
 #   dense output: 98 floats (784 B) per attitude step, 50 floats (400 B) per orbit step.
-# DOP853 is of order 8, so the number of steps scales as rtol^(-1/8).
+# The estimate errs on the long side (1.3–1.5× the measured wall time).  DOP853 is of order 8,
+# so the number of steps scales as rtol^(-1/8).
 STEPS_PER_DAY = {"solar": 8.9e3, "orbital": 1.52e3}
 ORBIT_STEPS_PER_DAY = 750.0
-SECONDS_PER_ATTITUDE_STEP = 40e-6
+SECONDS_PER_ATTITUDE_STEP = 20e-6
 SECONDS_PER_ORBIT_STEP = 60e-6
-SECONDS_PER_ROW = 3.5e-6
-BYTES_PER_ROW = 1200        # the measured 1122 B/row peak, rounded up
+SECONDS_PER_ROW = 5e-6
+BYTES_PER_ROW = 1200        # the measured 1058–1136 B/row peak, rounded up
 BYTES_PER_ATTITUDE_STEP = 98 * 8
 BYTES_PER_ORBIT_STEP = 50 * 8
 MEMORY_FRACTION = 0.8       # of the memory available now that one run may plan to use
