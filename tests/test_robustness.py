@@ -380,9 +380,9 @@ def _snapshot(out: Path):
     return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
 
 
+# (Ctrl-C while recording: tests/test_cli.py::test_interrupted_reproduce_keeps_earlier_results)
 @pytest.mark.parametrize("where, target, fn, extra", [
     ("Ctrl-C inside numba, first run", "workbench.simulate.simulate", _numba_interrupt, ["--no-sweep"]),
-    ("Ctrl-C while recording", "workbench.recording.log_run", _interrupt, ["--no-sweep", "--no-figures"]),
     ("Ctrl-C in the claims, figures being drawn", "workbench.claims.metrics", _interrupt, ["--no-sweep"]),
     ("Ctrl-C writing the tables", "workbench.cli._write_tables", _interrupt, ["--no-sweep", "--no-figures"]),
 ])
