@@ -6,6 +6,7 @@ and the continuous (dense) solution for any other instant, plus derived quantiti
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,6 +59,10 @@ class AtmosphereIndices:
     Ap: float = 12.0
 
     def __post_init__(self):
+        for name in ("F107", "F81", "Ap"):
+            v = getattr(self, name)
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+                raise TypeError(f"indices.{name}={v!r} must be a real number, not {type(v).__name__}")
         for name in ("F107", "F81"):
             v = getattr(self, name)
             if not (np.isfinite(v) and 0 < v <= 400):
