@@ -431,8 +431,8 @@ def test_sigint_during_a_numba_run_exits_130_without_traceback(tmp_path):
     time.sleep(0.5)                             # inside the orbit or attitude integrator (numba)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=120)
-    assert p.returncode == 130, err
-    assert "Traceback" not in err and err.strip().splitlines()[-1].endswith("interrupted")
+    assert p.returncode == 130, (p.returncode, out, err)
+    assert "Traceback" not in err and err.strip().splitlines()[-1].endswith("interrupted"), err
     assert list(tmp_path.iterdir()) == []
 
 
