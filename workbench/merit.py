@@ -1,0 +1,343 @@
+"""Figures of merit of microgravity practice (docs/model.md §13): pure functions on float64 arrays.
+
+The quasi-steady regime (below ~0.01 Hz) is judged in practice (NASA PIMS quasi-steady products;
+the ISS requirement of SSP 41000 as cited in the ISS microgravity literature) by
+* |b| against time: maximum, median, 95th percentile, percent of time below 1 µg, the longest
+  quiet interval;
+* the part of b perpendicular to the orbital-average vector (ISS: ≤ 0.2 µg);
+* the volume of the compartment that complies (ISS: ≥ 50 % of the rack locations);
+and, for a satellite whose attitude is held by wheels, how fast the wheels fill up and how much
+Sun the arrays see.  1 µg = 9.80665e-6 m/s² (standard gravity, CGPM 1901); the paper's own
+threshold is 1e-5 m/s² (≈ 1.02 µg).
+
+Convention for time (the runs' output step is 1 s through the first revolution and 10 s after):
+**a series is linear in time between its samples, and every statistic is a measure of time**.
+The fraction of time at or below a threshold counts the exact crossing instants of the
+piecewise-linear signal, the longest quiet interval is measured between crossings, the median and
+the 95th percentile are quantiles of that time-weighted distribution, and averages are trapezoid
+integrals divided by the span.  A 10-s sample therefore weighs ten times a 1-s one; on a uniform
+grid the statistics are the usual ones.  "At or below" (≤) because a requirement is *met* at
+equality.
+
+Everything after the first revolution (the transient of the initial attitude error) is the
+"steady part" (the paper's figures "в, г"); ``run_merit`` applies that window.
+
+No pandas here below ``run_merit``, which reads a ``simulate.Run`` duck-typed (it imports nothing
+from simulate).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import microaccel
+
+MICRO_G_M_S2 = 9.80665e-6      # 1 µg: standard gravity g_n = 9.80665 m/s² (3rd CGPM, 1901)
+PAPER_THRESHOLD_M_S2 = 1e-5    # the paper's level of "small" micro-acceleration (§1)
+ISS_PERP_LIMIT_M_S2 = 0.2 * MICRO_G_M_S2  # ISS quasi-steady requirement: ⊥ part ≤ 0.2 µg
+THRESHOLDS_M_S2 = {"1ug": MICRO_G_M_S2, "1e-5": PAPER_THRESHOLD_M_S2}
+EARTH_RADIUS_M = 6378137.0     # WGS-84 equatorial radius: the shadow's sphere (docs/model.md §13)
+DAY_S = 86400.0
+DEFAULT_H_CAPACITY_NMS = 1000.0  # an assumed wheel capacity, a parameter (the paper gives none)
+
+
+# ---------------------------------------------------------------------------
+# time series on a non-uniform grid (piecewise linear)
+# ---------------------------------------------------------------------------
+
+def _check_series(t_s, y):
+    t = np.asarray(t_s, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    if t.ndim != 1 or len(t) < 2:
+        raise ValueError(f"t_s must be a 1-D array of at least 2 times, got shape {t.shape}")
+    if y.shape[0] != len(t):
+        raise ValueError(f"series of length {y.shape[0]} does not match t_s of length {len(t)}")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("t_s must be strictly increasing")
+    return t, y
+
+
+def _below_lengths(t, y, thr):
+    """Per interval [t_k, t_k+1]: the time during which the linear interpolant is <= thr."""
+    a, c = y[:-1], y[1:]
+    dt = np.diff(t)
+    lo, hi = np.minimum(a, c), np.maximum(a, c)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        part = np.where(hi > lo, (thr - lo) / (hi - lo), 1.0)
+    return dt * np.clip(np.where(hi <= thr, 1.0, np.where(lo > thr, 0.0, part)), 0.0, 1.0)
+
+
+def time_fraction_below(t_s, y, threshold):
+    """Fraction of the span [t_0, t_N-1] during which y (linear between samples) is <= threshold."""
+    t, y = _check_series(t_s, y)
+    return float(_below_lengths(t, y, float(threshold)).sum() / (t[-1] - t[0]))
+
+
+def longest_interval_below(t_s, y, threshold):
+    """Longest uninterrupted time (s) during which y (linear between samples) stays <= threshold.
+
+    Intervals are joined through samples that are below; a sample above the threshold breaks the
+    chain (its neighbouring intervals contribute only their parts up to the crossings).
+    """
+    t, y = _check_series(t_s, y)
+    thr = float(threshold)
+    lengths = _below_lengths(t, y, thr)
+    breaks = np.cumsum(y[1:-1] > thr)          # samples 1..N-2 above: chain breaks
+    chain = np.concatenate([[0], breaks])     # chain id of interval k
+    return float(np.bincount(chain, weights=lengths).max()) if len(lengths) else 0.0
+
+
+def time_quantile(t_s, y, q):
+    """The q-quantile (0 <= q <= 1) of y weighted by time: the least x with
+    time_fraction_below(t, y, x) >= q (y linear between samples).  Solved by bisection."""
+    t, y = _check_series(t_s, y)
+    q = float(q)
+    if not (0.0 <= q <= 1.0):
+        raise ValueError(f"q={q} must be within 0..1")
+    lo, hi = float(y.min()), float(y.max())
+    span = t[-1] - t[0]
+    for _ in range(200):
+        if hi - lo <= 1e-13 * max(abs(hi), abs(lo), 1e-300):
+            break
+        mid = 0.5 * (lo + hi)
+        if _below_lengths(t, y, mid).sum() / span >= q:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def time_mean(t_s, x):
+    """Time average (trapezoid) of x (N,) or (N, k) over [t_0, t_N-1]."""
+    t, x = _check_series(t_s, x)
+    return np.trapezoid(x, t, axis=0) / (t[-1] - t[0])
+
+
+def window(t_s, x, t0, t1):
+    """The samples of x (N,) or (N, k) within [t0, t1], with values interpolated linearly at
+    t0 and t1 added, so that time statistics over the window are exact for the interpolant."""
+    t, x = _check_series(t_s, x)
+    if not (t[0] <= t0 < t1 <= t[-1]):
+        raise ValueError(f"window [{t0}, {t1}] is not inside the series' span [{t[0]}, {t[-1]}]")
+    inside = (t > t0) & (t < t1)
+    X = x.reshape(len(t), -1)
+    ends = np.array([[np.interp(te, t, X[:, j]) for j in range(X.shape[1])] for te in (t0, t1)])
+    tw = np.concatenate([[t0], t[inside], [t1]])
+    xw = np.concatenate([ends[:1], X[inside], ends[1:]])
+    return tw, xw.reshape((len(tw),) + x.shape[1:])
+
+
+def magnitude_stats(t_s, b_norm, thresholds=THRESHOLDS_M_S2):
+    """|b| statistics: max, median and 95th percentile (time-weighted), and for each named
+    threshold the fraction of time at or below it and the longest interval at or below it (s)."""
+    t, y = _check_series(t_s, b_norm)
+    out = {"b_max_m_s2": float(y.max()),
+           "b_median_m_s2": time_quantile(t, y, 0.5),
+           "b_p95_m_s2": time_quantile(t, y, 0.95)}
+    for name, thr in thresholds.items():
+        out[f"frac_le_{name}"] = time_fraction_below(t, y, thr)
+        out[f"longest_le_{name}_s"] = longest_interval_below(t, y, thr)
+    return out
+
+
+# ---------------------------------------------------------------------------
+# orbit average and the perpendicular part
+# ---------------------------------------------------------------------------
+
+def revolution_edges(t_start, t_end, rev_s):
+    """Edges of the whole revolutions [t_start + k·rev, t_start + (k+1)·rev] inside [t_start, t_end]."""
+    if not rev_s > 0:
+        raise ValueError(f"rev_s={rev_s} must be > 0")
+    k = int(math.floor((t_end - t_start) / rev_s * (1 + 1e-12)))
+    return t_start + rev_s * np.arange(k + 1)
+
+
+def orbit_average(t_s, b, t_start, rev_s):
+    """Per whole revolution after t_start: the time-average vector of b (K, 3) and the edges (K+1,).
+
+    K = 0 (an empty (0, 3) array) when the series does not hold a whole revolution after t_start.
+    """
+    t, b = _check_series(t_s, b)
+    edges = revolution_edges(t_start, t[-1], rev_s)
+    means = [time_mean(*window(t, b, e0, e1)) for e0, e1 in zip(edges[:-1], edges[1:])]
+    return np.array(means).reshape(-1, 3), edges
+
+
+def perpendicular_stats(t_s, b, t_start, rev_s, limit_m_s2=ISS_PERP_LIMIT_M_S2):
+    """The ISS requirement's "component perpendicular to the orbital-average vector".
+
+    Per whole revolution k with average b̄_k and ê_k = b̄_k/|b̄_k|:
+    * b⊥ = |b − (b·ê_k) ê_k| = |b × ê_k|: the component of b perpendicular to b̄_k.  It equals the
+      perpendicular component of b − b̄_k (b̄_k has none), which is the requirement's quantity;
+    * |b − b̄_k|: the whole deviation from the average, perpendicular and along it.
+    Returns max b⊥, max |b − b̄|, the time fraction with b⊥ <= limit (over the whole revolutions),
+    the mean of b̄_k (3,) and |mean b̄| — NaN when there is no whole revolution after t_start.
+    """
+    t, b = _check_series(t_s, b)
+    means, edges = orbit_average(t, b, t_start, rev_s)
+    nan = float("nan")
+    if len(means) == 0:
+        return {"perp_max_m_s2": nan, "dev_max_m_s2": nan, "frac_perp_le_limit": nan,
+                "bbar_m_s2": np.full(3, nan), "bbar_norm_m_s2": nan, "n_revolutions": 0}
+    perp_max = dev_max = below = 0.0
+    for m, e0, e1 in zip(means, edges[:-1], edges[1:]):
+        tw, bw = window(t, b, e0, e1)
+        e = m / np.linalg.norm(m)
+        perp = np.linalg.norm(np.cross(bw, e), axis=1)
+        perp_max = max(perp_max, float(perp.max()))
+        dev_max = max(dev_max, float(np.linalg.norm(bw - m, axis=1).max()))
+        below += _below_lengths(tw, perp, float(limit_m_s2)).sum()
+    bbar = means.mean(axis=0)
+    return {"perp_max_m_s2": perp_max, "dev_max_m_s2": dev_max,
+            "frac_perp_le_limit": float(below / (edges[-1] - edges[0])),
+            "bbar_m_s2": bbar, "bbar_norm_m_s2": float(np.linalg.norm(bbar)),
+            "n_revolutions": len(means)}
+
+
+# ---------------------------------------------------------------------------
+# the working compartment
+# ---------------------------------------------------------------------------
+
+def compartment_grid(R_m, L_m, z_c_m, spacing_m=0.25):
+    """Cell centres of a cubic grid (spacing_m) that lie inside the cylinder of radius R_m and
+    length L_m along x1 centred at x1 = z_c_m (the hull of simulate.Satellite): (P, 3), m.
+
+    The grid is centred on the cylinder's centre; every point stands for the same cell volume,
+    so a count of points is a volume fraction.
+    """
+    for name, v in (("R_m", R_m), ("L_m", L_m), ("spacing_m", spacing_m)):
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"{name}={v} must be > 0")
+    if spacing_m > min(R_m, L_m / 2):
+        raise ValueError(f"spacing_m={spacing_m} must be <= min(R_m, L_m/2) = {min(R_m, L_m / 2)}")
+    n1 = int(math.floor(L_m / spacing_m))
+    nr = int(math.floor(2 * R_m / spacing_m))
+    x1 = z_c_m + (np.arange(n1) - (n1 - 1) / 2) * spacing_m
+    x2 = (np.arange(nr) - (nr - 1) / 2) * spacing_m
+    X1, X2, X3 = np.meshgrid(x1, x2, x2, indexing="ij")
+    pts = np.column_stack([X1.ravel(), X2.ravel(), X3.ravel()])
+    return pts[pts[:, 1] ** 2 + pts[:, 2] ** 2 <= R_m**2]
+
+
+def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2):
+    """Over grid points (P, 3) of equal cell volume, from b(d) = G d + b_drag (rows >= first):
+    per threshold the fraction of the volume where max|b| <= threshold all the time, and the
+    quietest point (least max|b|) with its max|b|."""
+    pts = np.asarray(points_B_m, dtype=np.float64)
+    mx, _ = microaccel.field_stats(pts, G, b_drag, first)
+    out = {f"vol_frac_le_{name}": float(np.mean(mx <= thr)) for name, thr in thresholds.items()}
+    k = int(np.argmin(mx))
+    out.update({"quietest_x1_m": float(pts[k, 0]), "quietest_x2_m": float(pts[k, 1]),
+                "quietest_x3_m": float(pts[k, 2]), "quietest_b_max_m_s2": float(mx[k])})
+    return out, mx
+
+
+# ---------------------------------------------------------------------------
+# wheels and arrays
+# ---------------------------------------------------------------------------
+
+def wheel_stats(t_s, H_Nms, capacity_Nms=DEFAULT_H_CAPACITY_NMS, t_fit_from_s=None):
+    """The gyro system's angular momentum H (N, 3), N·m·s.
+
+    * max|H| over the series;
+    * the accumulation rate: a least-squares straight line fitted to each component of H over
+      t >= t_fit_from_s (default: all), rate = |slope vector| in N·m·s/day.  Components, not |H|:
+      the periodic part averages out of a component's fit but biases a fit of the magnitude;
+    * the days (from t = 0) until |H| reaches capacity_Nms: the first sample at or above it if
+      the series already gets there, otherwise where the fitted line |a + s t| reaches it
+      (inf if it never does).
+    """
+    t, H = _check_series(t_s, H_Nms)
+    if not (np.isfinite(capacity_Nms) and capacity_Nms > 0):
+        raise ValueError(f"capacity_Nms={capacity_Nms} must be > 0")
+    Hn = np.linalg.norm(H, axis=1)
+    sel = t >= (t[0] if t_fit_from_s is None else t_fit_from_s)
+    if sel.sum() < 2:
+        raise ValueError(f"t_fit_from_s={t_fit_from_s} leaves fewer than 2 samples to fit")
+    td = t[sel] / DAY_S
+    A = np.column_stack([np.ones_like(td), td])
+    (a, s), *_ = np.linalg.lstsq(A, H[sel], rcond=None)
+    rate = float(np.linalg.norm(s))
+    hit = np.nonzero(Hn >= capacity_Nms)[0]
+    if len(hit):
+        days = float(t[hit[0]] / DAY_S)
+    else:
+        # |a + s τ|² = C²: s·s τ² + 2 a·s τ + a·a − C² = 0, the root beyond the series' end
+        qa, qb, qc = s @ s, 2 * a @ s, a @ a - capacity_Nms**2
+        disc = qb * qb - 4 * qa * qc
+        days = float((-qb + math.sqrt(disc)) / (2 * qa)) if qa > 0 and disc >= 0 else math.inf
+        days = max(days, float(t[-1] / DAY_S)) if math.isfinite(days) else days
+    return {"H_max_Nms": float(Hn.max()), "H_rate_Nms_day": rate,
+            "H_days_to_capacity": days, "H_capacity_Nms": float(capacity_Nms)}
+
+
+def in_shadow_cylindrical(r_m, s_unit, radius_m=EARTH_RADIUS_M):
+    """True where the point r (N, 3) is in the Earth's cylindrical shadow: behind the Earth
+    (r·s < 0) and within radius_m of the Earth–Sun line.  s: Earth→Sun unit vectors (N, 3).
+
+    Cylindrical shadow of a sphere: the umbra cone (half-angle 0.264°) and the penumbra
+    (±0.267° about the cylinder's edge) are ignored; at 370 km the penumbra is ~20 km wide across
+    the track, a few seconds per shadow crossing, and the cylinder's edge lies inside it.
+    """
+    r = np.asarray(r_m, dtype=np.float64)
+    s = np.asarray(s_unit, dtype=np.float64)
+    along = np.einsum("...i,...i", r, s)
+    perp2 = np.einsum("...i,...i", r, r) - along**2
+    return (along < 0) & (perp2 < radius_m**2)
+
+
+def solar_array_stats(t_s, s_B, shadow):
+    """The arrays lie in the plane Ox1x3 (normal Ox2, paper §1); s_B: Sun unit vector in body
+    axes (N, 3); shadow: (N,) bool.  Returns the time means of cos⁺ = max(s_B2, 0) (the geometric
+    power fraction, ignoring the shadow), of cos⁺ in sunlight only (the power fraction over the
+    whole time, shadow counted as zero), and the fraction of time in shadow."""
+    t, s = _check_series(t_s, s_B)
+    cos_p = np.clip(s[:, 1], 0.0, None)
+    lit = ~np.asarray(shadow, dtype=bool)
+    return {"array_cos_mean": float(time_mean(t, cos_p)),
+            "array_power_frac": float(time_mean(t, cos_p * lit)),
+            "shadow_frac": float(time_mean(t, (~lit).astype(float)))}
+
+
+# ---------------------------------------------------------------------------
+# the top layer: everything from one simulate.Run
+# ---------------------------------------------------------------------------
+
+def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_PERP_LIMIT_M_S2,
+              capacity_Nms=DEFAULT_H_CAPACITY_NMS, grid_spacing_m=0.25, grid=True):
+    """All figures of merit of a ``simulate.Run``, as a flat dict of floats (SI, units in names).
+
+    points: body points (P, 3) in m (default: the run's ``params.points_B_m``; the first is P);
+    their columns are prefixed ``pt0_``, ``pt1_``, …  The window is the steady part
+    [rev_s, end]; the perpendicular part uses the whole revolutions in it.  The compartment grid
+    (``grid=False`` skips it) covers the hull of ``params.satellite``.
+    """
+    t = np.asarray(run.t_s, dtype=np.float64)
+    first = int(np.searchsorted(t, run.rev_s))
+    if first >= len(t) - 1:
+        raise ValueError(f"the run ({t[-1]:.0f} s) ends before its first revolution "
+                         f"({run.rev_s:.0f} s) is over: no steady part to measure")
+    pts = np.atleast_2d(np.asarray(run.params.points_B_m if points is None else points, float))
+    ts = t[first:]
+    out = {}
+    for k, d in enumerate(pts):
+        b = microaccel.microaccel(d, run.G[first:], run.b_drag[first:])
+        pre = f"pt{k}_"
+        for key, v in magnitude_stats(ts, np.linalg.norm(b, axis=1), thresholds).items():
+            out[pre + key] = v
+        perp = perpendicular_stats(ts, b, ts[0], run.rev_s, perp_limit_m_s2)
+        bbar = perp.pop("bbar_m_s2")
+        out.update({pre + key: v for key, v in perp.items()})
+        out.update({f"{pre}bbar{i + 1}_m_s2": float(bbar[i]) for i in range(3)})
+    if grid:
+        sat = run.params.satellite
+        cells = compartment_grid(sat.R_m, sat.L_m, sat.z_c_m, grid_spacing_m)
+        out.update(compartment_stats(cells, run.G, run.b_drag, first, thresholds)[0])
+    df = run.df
+    H = np.column_stack([df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
+    out.update(wheel_stats(ts, H[first:], capacity_Nms))
+    s_G = np.einsum("nij,nj->ni", run.dcm_GB, run.s_B)
+    r_G, _ = run.orbit.state(t)
+    out.update(solar_array_stats(ts, run.s_B[first:], in_shadow_cylindrical(r_G[first:], s_G[first:])))
+    return out
