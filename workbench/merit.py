@@ -340,4 +340,4 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
     s_G = np.einsum("nij,nj->ni", run.dcm_GB, run.s_B)
     r_G, _ = run.orbit.state(t)
     out.update(solar_array_stats(ts, run.s_B[first:], in_shadow_cylindrical(r_G[first:], s_G[first:])))
-    return out
+    return {k: float(v) for k, v in out.items()}  # one dtype for every column of a campaign table

@@ -1,0 +1,195 @@
+"""Campaigns (workbench/campaign.py): the Dask path against the serial loop, resume, failures, keys,
+the command line's errors, and a local cluster that listens on 127.0.0.1 only."""
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from workbench import campaign as c
+from workbench import orbit_family
+from workbench.simulate import Params
+
+SHORT_S = 7000.0  # one revolution (5509 s) + a steady part of 1491 s
+
+
+def reentry_params():
+    """An initial state 110 km up: below the GOST atmosphere's 120 km floor, the run must fail."""
+    s = orbit_family.family_state("2004-03-01T00:00:00Z")
+    r = np.array(s.r_G_m)
+    r *= (6378137.0 + 110e3) / np.linalg.norm(r)
+    low = dataclasses.replace(s, name="re-entry", r_G_m=tuple(r))
+    return Params(orbit=low, mode="solar", duration_s=SHORT_S)
+
+
+@pytest.fixture(scope="module")
+def plist():
+    eps = c.epoch_range("2004-03-01", "2004-03-02", "1d")
+    return c.campaign_params(eps, modes=("solar", "orbital"), duration_s=SHORT_S) + [reentry_params()]
+
+
+@pytest.fixture(scope="module")
+def serial_table(plist):
+    return c.run_campaign(plist, serial=True, progress=None)
+
+
+def same(a, b):
+    pd.testing.assert_frame_equal(a.drop(columns="wall_s").reset_index(drop=True),
+                                  b.drop(columns="wall_s").reset_index(drop=True), check_exact=True)
+
+
+def test_serial_table_is_tidy_and_records_the_failure(serial_table, plist):
+    t = serial_table
+    assert len(t) == 5 and t["key"].is_unique
+    assert list(t["status"]) == ["ok"] * 4 + ["failed"]
+    assert "Reentry" in t["error"].iloc[-1] or "120" in t["error"].iloc[-1]
+    assert list(t["mode"][:4]) == ["solar", "orbital", "solar", "orbital"]
+    assert list(t["epoch_utc"][:4]) == ["2004-03-01T00:00:00Z"] * 2 + ["2004-03-02T00:00:00Z"] * 2
+    assert t.loc[:3, "pt0_b_max_m_s2"].between(1e-7, 1e-4).all()
+    # the solar mode points Ox2, the arrays' normal, at the Sun (paper (11)); the orbital mode
+    # holds Ox2 on the orbit normal, so cos = sin φ, about 0 near φ = 0 on 1–2 March
+    assert (t.loc[(t["mode"] == "solar") & (t["status"] == "ok"), "array_cos_mean"] > 0.999).all()
+    orb = t[(t["mode"] == "orbital") & (t["status"] == "ok")]
+    np.testing.assert_allclose(orb["array_cos_mean"], np.clip(np.sin(np.radians(orb["phi0_deg"])), 0, None),
+                               atol=0.01)
+    assert np.isnan(t["pt0_b_max_m_s2"].iloc[-1])
+
+
+def test_dask_interrupted_and_resumed_with_a_killed_worker_gives_the_serial_table(plist, serial_table, tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    out = tmp_path / "camp"
+
+    class Stop(Exception):
+        pass
+
+    seen = []
+
+    def stop_after_two(row):
+        seen.append(row["key"])
+        if len(seen) == 2:
+            raise Stop
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                      silence_logs=50) as cluster, Client(cluster, set_as_default=False) as client:
+        with pytest.raises(Stop):
+            c.run_campaign(plist, out=out, scheduler=cluster.scheduler_address, progress=None,
+                           on_result=stop_after_two)
+        stored = c.read_results(out)
+        assert set(stored["key"]) == set(seen)  # both finished runs were written, nothing else
+
+        killed = []
+        resumed = []
+
+        def kill_a_busy_worker(row):
+            resumed.append(row["key"])
+            if not killed:
+                busy = [w for w, tasks in client.processing().items() if tasks] or list(client.processing())
+                pid = client.run(os.getpid, workers=[busy[0]])[busy[0]]
+                os.kill(pid, signal.SIGKILL)  # a worker process this test started
+                killed.append(pid)
+
+        table = c.run_campaign(plist, out=out, scheduler=cluster.scheduler_address, progress=None,
+                               on_result=kill_a_busy_worker)
+    assert killed
+    assert sorted(resumed) == sorted(set(table["key"]) - set(seen))  # finished runs not recomputed
+    same(table, serial_table)
+    same(c.read_results(out).set_index("key").loc[table["key"]].reset_index(), serial_table)
+    assert not list((out / "runs").glob(".*"))  # no stray temporaries
+    same(pd.read_parquet(out / "campaign.parquet"), serial_table)
+
+
+def test_default_local_cluster_and_resume_skip(plist, serial_table, tmp_path):
+    out = tmp_path / "camp"
+    lines = []
+    t1 = c.run_campaign(plist[:2], out=out, n_workers=2, progress=lambda p, r: lines.append(p.line()))
+    same(t1, serial_table.iloc[:2])
+    assert lines[-1].startswith("[2/2] done 2 (failed 0), left 0")
+    calls = []
+    t2 = c.run_campaign(plist[:2], out=out, serial=True, progress=None, on_result=calls.append)
+    assert calls == []  # everything was there: nothing recomputed
+    same(t2, t1)
+
+
+def test_failed_runs_are_not_retried_unless_asked(tmp_path):
+    out = tmp_path / "camp"
+    p = [reentry_params()]
+    c.run_campaign(p, out=out, serial=True, progress=None)
+    calls = []
+    c.run_campaign(p, out=out, serial=True, progress=None, on_result=calls.append)
+    assert calls == []
+    c.run_campaign(p, out=out, serial=True, progress=None, on_result=calls.append, retry_failed=True)
+    assert len(calls) == 1 and calls[0]["status"] == "failed"
+
+
+def test_local_cluster_listens_on_loopback_only():
+    import psutil
+
+    before = {ch.pid for ch in psutil.Process().children(recursive=True)}
+    cluster = c._local_cluster(2)
+    try:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        assert all(w.startswith("tcp://127.0.0.1:") for w in cluster.scheduler.workers)
+        assert "127.0.0.1" in cluster.dashboard_link
+        procs = [psutil.Process()] + [ch for ch in psutil.Process().children(recursive=True)
+                                      if ch.pid not in before]
+        listening = [s.laddr.ip for p in procs for s in p.net_connections(kind="inet")
+                     if s.status == psutil.CONN_LISTEN]
+        assert listening and set(listening) == {"127.0.0.1"}
+    finally:
+        cluster.close()
+
+
+def test_params_key_is_stable_across_processes():
+    p = Params(orbit=orbit_family.family_state("2004-05-01"), mode="orbital", xi_1_s=0.01, duration_s=SHORT_S)
+    k = c.params_key(p)
+    assert c.params_key(dataclasses.replace(p)) == k
+    assert c.params_key(p.replace(xi_1_s=0.0100000001)) != k
+    assert c.params_key(p.replace(mode="solar")) != k
+    code = ("from workbench import campaign as c, orbit_family as f\nfrom workbench.simulate import Params\n"
+            "print(c.params_key(Params(orbit=f.family_state('2004-05-01'), mode='orbital', xi_1_s=0.01,"
+            f" duration_s={SHORT_S!r})))")
+    env = dict(os.environ, PYTHONHASHSEED="12345")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert res.stdout.strip() == k
+
+
+def test_epoch_range_and_product():
+    e = c.epoch_range("2004-01-01", "2004-12-31", "1d")
+    assert len(e) == 366 and e[0] == "2004-01-01T00:00:00Z" and e[-1] == "2004-12-31T00:00:00Z"
+    assert c.epoch_range("2004-01-01", "2004-01-01T12:00", "6h")[-1] == "2004-01-01T12:00:00Z"
+    assert c.parse_every("90min") == 5400.0
+    pl = c.campaign_params(e[:3], modes=("solar", "orbital"), xis=(None, 0.01))
+    assert len(pl) == 12 and len({c.params_key(p) for p in pl}) == 12
+
+
+@pytest.mark.parametrize("argv, text", [
+    (["--from", "2004-02-01", "--to", "2004-01-01"], "--to=2004-01-01 00:00:00 is before --from"),
+    (["--from", "2004-01-01", "--to", "2004-02-01", "--every", "0d"], "--every='0d' must be > 0"),
+    (["--from", "2004-01-01", "--to", "2004-02-01", "--every", "1y"], "--every='1y' must be a number"),
+    (["--from", "2004-13-01", "--to", "2004-02-01"], "'2004-13-01' is not a date"),
+    (["--from", "2004-01-01", "--to", "2004-02-01", "--xi", "-1"], "--xi=-1.0 must satisfy"),
+    (["--from", "2004-01-01", "--to", "2004-02-01", "--mode", "inertial"], "invalid choice: 'inertial'"),
+    (["--from", "2004-01-01", "--to", "2030-01-01", "--every", "1s"], "epochs (> 200000)"),
+    (["--from", "2004-01-01", "--to", "2004-01-02", "--workers", "0"], "--workers=0 must be >= 1"),
+    (["--to", "2004-01-01"], "the following arguments are required: --from"),
+])
+def test_cli_errors_are_one_line_exit_2(argv, text, capsys, tmp_path):
+    assert c.campaign_main(argv + ["--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and text in err, err
+    assert not (tmp_path / "x").exists()  # nothing was done
+
+
+def test_cli_serial_campaign_writes_the_table(tmp_path, capsys):
+    out = tmp_path / "camp"
+    rc = c.campaign_main(["--from", "2004-03-01", "--to", "2004-03-01", "--mode", "orbital",
+                          "--duration", str(SHORT_S), "--serial", "--out", str(out)])
+    assert rc == 0
+    t = pd.read_parquet(out / "campaign.parquet")
+    assert len(t) == 1 and t["status"].iloc[0] == "ok" and t["mode"].iloc[0] == "orbital"
+    assert "[1/1] done 1 (failed 0), left 0" in capsys.readouterr().err
