@@ -208,3 +208,41 @@ def test_merit_imports_no_top_layer_library():
             "print(sorted(x for x in ('rerun', 'pandas', 'matplotlib') if x in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+@pytest.fixture(scope="module")
+def run_II_two_revs():
+    from workbench.simulate import Params, simulate
+    from workbench.orbit import ORBIT_II
+    from workbench.trajectory import load_egm96
+    from workbench import frames
+    mu = load_egm96(2).mu_m3_s2
+    v = frames.absolute_velocity_G(np.array(ORBIT_II.r_G_m), np.array(ORBIT_II.v_G_m_s))
+    a = 1 / (2 / np.linalg.norm(ORBIT_II.r_G_m) - v @ v / mu)
+    rev = 2 * math.pi * math.sqrt(a**3 / mu)
+    return simulate(Params(orbit="II", mode="solar", duration_s=2 * rev, step_after_s=5.0))
+
+
+def test_run_merit_on_a_real_run_against_independent_geometry(run_II_two_revs):
+    r = run_II_two_revs
+    out = m.run_merit(r)
+    steady = r.df[r.df.index >= r.rev_s]
+    # |b| at P: the sample maximum of the run's own column over the steady part
+    assert out["pt0_b_max_m_s2"] == pytest.approx(steady["b_norm_m_s2"].max(), rel=1e-12)
+    assert out["pt0_b_median_m_s2"] <= out["pt0_b_p95_m_s2"] <= out["pt0_b_max_m_s2"]
+    # solar orientation: Ox2 on the Sun (paper (11)), full geometric power
+    assert out["array_cos_mean"] > 0.9999
+    # one whole steady revolution: the cylindrical shadow fraction of a circular orbit of the mean
+    # radius at the run's φ (orbit II: −4.73°), 2·acos(√(r²−R²)/(r cos φ)) / 2π
+    rg, _ = r.orbit.state(steady.index.to_numpy())
+    rad = np.linalg.norm(rg, axis=1).mean()
+    phi = math.radians(steady["phi_deg"].mean())
+    expected = math.acos(math.sqrt(rad**2 - m.EARTH_RADIUS_M**2) / (rad * math.cos(phi))) / math.pi
+    assert out["shadow_frac"] == pytest.approx(expected, abs=3e-3)
+    assert out["array_power_frac"] == pytest.approx(1 - out["shadow_frac"], abs=1e-4)
+    # the quietest cell beats P and the volume fractions are fractions
+    assert out["quietest_b_max_m_s2"] < out["pt0_b_max_m_s2"]
+    assert 0 <= out["vol_frac_le_1ug"] <= out["vol_frac_le_1e-5"] <= 1
+    assert out["pt0_n_revolutions"] == 1.0
+    assert out["pt0_perp_max_m_s2"] <= out["pt0_dev_max_m_s2"] + 1e-15
+    assert all(isinstance(v, float) for v in out.values())

@@ -118,6 +118,9 @@ def window(t_s, x, t0, t1):
     """The samples of x (N,) or (N, k) within [t0, t1], with values interpolated linearly at
     t0 and t1 added, so that time statistics over the window are exact for the interpolant."""
     t, x = _check_series(t_s, x)
+    tol = 1e-9 * max(1.0, abs(t[-1]))  # window edges computed as t_start + k·rev round off
+    t0 = t[0] if t[0] - tol <= t0 < t[0] else t0
+    t1 = t[-1] if t[-1] < t1 <= t[-1] + tol else t1
     if not (t[0] <= t0 < t1 <= t[-1]):
         raise ValueError(f"window [{t0}, {t1}] is not inside the series' span [{t[0]}, {t[-1]}]")
     inside = (t > t0) & (t < t1)
@@ -319,14 +322,17 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
         raise ValueError(f"the run ({t[-1]:.0f} s) ends before its first revolution "
                          f"({run.rev_s:.0f} s) is over: no steady part to measure")
     pts = np.atleast_2d(np.asarray(run.params.points_B_m if points is None else points, float))
-    ts = t[first:]
+    # the steady part is exactly [rev_s, end]: from the sample before rev_s, cut by ``window``
+    lo = max(first - 1, 0)
+    t0 = max(float(run.rev_s), float(t[0]))
+    ts = t[lo:]
     out = {}
     for k, d in enumerate(pts):
-        b = microaccel.microaccel(d, run.G[first:], run.b_drag[first:])
+        tw, b = window(ts, microaccel.microaccel(d, run.G[lo:], run.b_drag[lo:]), t0, t[-1])
         pre = f"pt{k}_"
-        for key, v in magnitude_stats(ts, np.linalg.norm(b, axis=1), thresholds).items():
+        for key, v in magnitude_stats(tw, np.linalg.norm(b, axis=1), thresholds).items():
             out[pre + key] = v
-        perp = perpendicular_stats(ts, b, ts[0], run.rev_s, perp_limit_m_s2)
+        perp = perpendicular_stats(tw, b, t0, run.rev_s, perp_limit_m_s2)
         bbar = perp.pop("bbar_m_s2")
         out.update({pre + key: v for key, v in perp.items()})
         out.update({f"{pre}bbar{i + 1}_m_s2": float(bbar[i]) for i in range(3)})
@@ -336,8 +342,14 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
         out.update(compartment_stats(cells, run.G, run.b_drag, first, thresholds)[0])
     df = run.df
     H = np.column_stack([df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
-    out.update(wheel_stats(ts, H[first:], capacity_Nms))
-    s_G = np.einsum("nij,nj->ni", run.dcm_GB, run.s_B)
-    r_G, _ = run.orbit.state(t)
-    out.update(solar_array_stats(ts, run.s_B[first:], in_shadow_cylindrical(r_G[first:], s_G[first:])))
+    out.update(wheel_stats(t[first:], H[first:], capacity_Nms))
+    s_B = run.s_B[lo:]
+    s_G = np.einsum("nij,nj->ni", run.dcm_GB[lo:], s_B)
+    r_G, _ = run.orbit.state(ts)
+    shadow = in_shadow_cylindrical(r_G, s_G).astype(float)
+    tw, sw = window(ts, np.column_stack([s_B, shadow]), t0, t[-1])
+    cos_p = np.clip(sw[:, 1], 0.0, None)
+    out.update({"array_cos_mean": float(time_mean(tw, cos_p)),
+                "array_power_frac": float(time_mean(tw, cos_p * (1.0 - sw[:, 3]))),
+                "shadow_frac": float(time_mean(tw, sw[:, 3]))})
     return {k: float(v) for k, v in out.items()}  # one dtype for every column of a campaign table
