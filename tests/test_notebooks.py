@@ -104,7 +104,9 @@ NOTEBOOK_CHECKS = {
 
 
 def test_every_notebook_has_a_test():
-    assert sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")) == sorted(NOTEBOOK_CHECKS)
+    # a notebook may instead have a test file of its own, tests/test_notebook_<stem>.py
+    own = {p.name for p in NOTEBOOKS.glob("*.ipynb") if (Path(__file__).parent / f"test_notebook_{p.stem}.py").exists()}
+    assert sorted(p.name for p in NOTEBOOKS.glob("*.ipynb") if p.name not in own) == sorted(NOTEBOOK_CHECKS)
 
 
 @pytest.mark.parametrize("name", sorted(NOTEBOOK_CHECKS))
