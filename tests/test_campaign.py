@@ -192,4 +192,8 @@ def test_cli_serial_campaign_writes_the_table(tmp_path, capsys):
     assert rc == 0
     t = pd.read_parquet(out / "campaign.parquet")
     assert len(t) == 1 and t["status"].iloc[0] == "ok" and t["mode"].iloc[0] == "orbital"
-    assert "[1/1] done 1 (failed 0), left 0" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "[1/1] done 1 (failed 0), left 0" in err
+    pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert pngs == ["campaign_map_orbital_2004-03-01.png", "campaign_merit.png"]
+    assert all((out / "figures" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)

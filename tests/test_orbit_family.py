@@ -112,3 +112,12 @@ def test_bad_epochs_and_angles_are_named():
         f.family_state("2004-13-01")
     with pytest.raises(ValueError, match="1950..2100"):
         f.family_state("2200-01-01")
+
+
+def test_orbit_family_imports_no_top_layer_library():
+    import subprocess
+    import sys
+    code = ("import sys, workbench.orbit_family\n"
+            "print(sorted(x for x in ('rerun', 'pandas', 'matplotlib') if x in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

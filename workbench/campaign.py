@@ -350,6 +350,8 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="local cluster: worker processes (default one per core)")
     p.add_argument("--serial", action="store_true", help="no Dask: a plain loop in this process")
     p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
+    p.add_argument("--no-figures", action="store_true",
+                   help="skip the PNGs (OUT/figures: merit vs date, compartment maps)")
     return p
 
 
@@ -403,4 +405,20 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
     n_failed = int((table["status"] != "ok").sum())
     print(f"campaign done in {time.perf_counter() - t0:.1f} s: {len(table)} runs, {n_failed} not ok; "
           f"table {Path(args.out) / 'campaign.parquet'}", file=sys.stderr)
+    if not args.no_figures and n_failed < len(table):
+        paths = write_figures(table, plist, Path(args.out) / "figures")
+        print(f"figures: {', '.join(str(p) for p in paths)}", file=sys.stderr)
     return 0 if n_failed == 0 else 1
+
+
+def write_figures(table, plist, out_dir):
+    """The merit-vs-date PNG and, per mode, the compartment map of the run with the largest share
+    of the compartment at or below 1 µg (that run simulated again here)."""
+    from . import campaign_figures
+    by_key = {params_key(p): p for p in plist}
+    ok = table[table["status"] == "ok"]
+    runs = {}
+    for mode, g in ok.groupby("mode"):
+        best = g.loc[g["vol_frac_le_1ug"].idxmax()]
+        runs[f"{mode}_{best['epoch_utc'][:10]}"] = simulate(by_key[best["key"]])
+    return campaign_figures.save_campaign_figures(table, out_dir, runs)
