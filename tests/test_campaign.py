@@ -84,12 +84,13 @@ def test_dask_interrupted_and_resumed_with_a_killed_worker_gives_the_serial_tabl
 
         killed = []
         resumed = []
+        pids = client.run(os.getpid)  # worker address -> pid, asked while the workers are idle
 
         def kill_a_busy_worker(row):
             resumed.append(row["key"])
             if not killed:
-                busy = [w for w, tasks in client.processing().items() if tasks] or list(client.processing())
-                pid = client.run(os.getpid, workers=[busy[0]])[busy[0]]
+                busy = [w for w, tasks in client.processing().items() if tasks and w in pids] or list(pids)
+                pid = pids[busy[0]]
                 os.kill(pid, signal.SIGKILL)  # a worker process this test started
                 killed.append(pid)
 
