@@ -104,10 +104,23 @@ def test_dask_interrupted_and_resumed_with_a_killed_worker_gives_the_serial_tabl
     same(pd.read_parquet(out / "campaign.parquet"), serial_table)
 
 
-def test_default_local_cluster_and_resume_skip(plist, serial_table, tmp_path):
+def test_default_local_cluster_listens_on_loopback_only_and_resume_skips(plist, serial_table, tmp_path):
+    import psutil
+
     out = tmp_path / "camp"
-    lines = []
-    t1 = c.run_campaign(plist[:2], out=out, n_workers=2, progress=lambda p, r: lines.append(p.line()))
+    lines, listening = [], []
+    me = psutil.Process()
+
+    def look(p, row):  # while the campaign's own cluster is up: every listening socket of ours
+        lines.append(p.line())
+        if not listening:
+            procs = [me] + me.children(recursive=True)
+            listening.extend(s.laddr.ip for pr in procs for s in pr.net_connections(kind="inet")
+                             if s.status == psutil.CONN_LISTEN)
+
+    t1 = c.run_campaign(plist[:2], out=out, n_workers=2, progress=look)
+    # scheduler, its HTTP server, 2 nannies, 2 workers: all on the loopback interface
+    assert len(listening) >= 5 and set(listening) == {"127.0.0.1"}, listening
     same(t1, serial_table.iloc[:2])
     assert lines[-1].startswith("[2/2] done 2 (failed 0), left 0")
     calls = []
@@ -125,24 +138,6 @@ def test_failed_runs_are_not_retried_unless_asked(tmp_path):
     assert calls == []
     c.run_campaign(p, out=out, serial=True, progress=None, on_result=calls.append, retry_failed=True)
     assert len(calls) == 1 and calls[0]["status"] == "failed"
-
-
-def test_local_cluster_listens_on_loopback_only():
-    import psutil
-
-    before = {ch.pid for ch in psutil.Process().children(recursive=True)}
-    cluster = c._local_cluster(2)
-    try:
-        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        assert all(w.startswith("tcp://127.0.0.1:") for w in cluster.scheduler.workers)
-        assert "127.0.0.1" in cluster.dashboard_link
-        procs = [psutil.Process()] + [ch for ch in psutil.Process().children(recursive=True)
-                                      if ch.pid not in before]
-        listening = [s.laddr.ip for p in procs for s in p.net_connections(kind="inet")
-                     if s.status == psutil.CONN_LISTEN]
-        assert listening and set(listening) == {"127.0.0.1"}
-    finally:
-        cluster.close()
 
 
 def test_params_key_is_stable_across_processes():

@@ -1,4 +1,4 @@
-"""notebooks/campaign_2004.ipynb runs top to bottom (quick: four epochs; CI: the year on Dask), and
+"""notebooks/campaign_2004.ipynb runs top to bottom (quick: three epochs; CI: the year on Dask), and
 what it shows holds on its own table.  Uses the runner of test_notebooks.py."""
 import math
 
@@ -15,7 +15,7 @@ PROBE = ('{"n": len(table), "not_ok": int((table["status"] != "ok").sum()),'
 
 def test_campaign_notebook(tmp_path, pytestconfig):
     c = execute("campaign_2004.ipynb", PROBE, tmp_path, _full(pytestconfig))
-    assert c["not_ok"] == 0 and c["n"] >= 8
+    assert c["not_ok"] == 0 and c["n"] >= 6
     # φ over the year: bounded by ±(i + ε), and it nearly reaches the bound both ways
     bound = c["inc_deg"] + 23.44
     assert -bound <= c["phi_min"] < -(bound - 3) and bound - 3 < c["phi_max"] <= bound
