@@ -306,7 +306,10 @@ def _run_dask(pending, todo, scheduler, n_workers, merit_kwargs, finish):
                 if fut.status == "finished":
                     finish(fut.result())
                 else:  # the task itself never raises: this is the infrastructure's failure
-                    exc = fut.exception()
+                    try:
+                        exc = fut.exception()
+                    except Exception as e:  # e.g. a cancelled future
+                        exc = e
                     finish({"key": k, **_describe(todo[k]), "params_json": params_json(todo[k]),
                             "status": "lost", "error": f"{type(exc).__name__}: {exc}",
                             "wall_s": float("nan")})
