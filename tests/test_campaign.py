@@ -193,3 +193,36 @@ def test_cli_serial_campaign_writes_the_table(tmp_path, capsys):
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert pngs == ["campaign_map_orbital_2004-03-01.png", "campaign_merit.png"]
     assert all((out / "figures" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)
+
+
+def test_a_run_lost_with_its_worker_is_reported_not_stored_and_resumed(tmp_path):
+    import threading
+
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    out = tmp_path / "camp"
+    p = [Params(orbit="II", mode="solar", duration_s=30000.0)]  # long enough to be caught running
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                         silence_logs=50) as cluster, Client(cluster, set_as_default=False) as client:
+        pid = list(client.run(os.getpid).values())[0]
+        killed = threading.Event()
+
+        def kill_when_running():
+            for _ in range(3000):
+                if any(client.processing().values()):
+                    os.kill(pid, signal.SIGKILL)  # the worker process this test started
+                    killed.set()
+                    return
+                threading.Event().wait(0.01)
+
+        th = threading.Thread(target=kill_when_running)
+        th.start()
+        table = c.run_campaign(p, out=out, scheduler=cluster.scheduler_address, progress=None)
+        th.join()
+    assert killed.is_set()
+    assert list(table["status"]) == ["lost"] and "KilledWorker" in table["error"].iloc[0]
+    assert c.read_results(out).empty  # a lost run is not a finished one
+    again = c.run_campaign(p, out=out, serial=True, progress=None)
+    assert list(again["status"]) == ["ok"]
