@@ -44,7 +44,6 @@ import numpy as np
 import pandas as pd
 
 from . import atomic, merit, orbit_family
-from .orbit import InitialState
 from .simulate import MODES, Params, simulate
 from .timescales import parse_utc
 
@@ -341,7 +340,7 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--every", default="1d", help="epoch step: 1d, 12h, 90min, 3600s (default 1d)")
     p.add_argument("--mode", nargs="+", default=list(MODES), choices=list(MODES), help="attitude mode(s)")
     p.add_argument("--xi", type=float, nargs="+", default=None,
-                   help="gain(s) ξ, 1/s (default: 0.2 solar, 0.005 orbital)")
+                   help="gain(s) ξ, 1/s, each with every mode (default: 0.2 solar, 0.005 orbital)")
     p.add_argument("--u", type=float, default=0.0, dest="u_deg",
                    help="argument of latitude at each epoch, deg (default 0: the ascending node)")
     p.add_argument("--duration", type=float, default=None, help="run length, s (default one revolution + 2 days)")
