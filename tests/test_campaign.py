@@ -173,6 +173,7 @@ def test_epoch_range_and_product():
     (["--from", "2004-01-01", "--to", "2030-01-01", "--every", "1s"], "epochs (> 200000)"),
     (["--from", "2004-01-01", "--to", "2004-01-02", "--workers", "0"], "--workers=0 must be >= 1"),
     (["--to", "2004-01-01"], "the following arguments are required: --from"),
+    (["--from", "2004-01-01", "--to", "2004-01-02", "--scheduler", "my cluster"], "--scheduler='my cluster' must be"),
 ])
 def test_cli_errors_are_one_line_exit_2(argv, text, capsys, tmp_path):
     assert c.campaign_main(argv + ["--out", str(tmp_path / "x")]) == 2

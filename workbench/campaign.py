@@ -322,6 +322,9 @@ def _run_dask(pending, todo, scheduler, n_workers, merit_kwargs, finish):
 # command line: python -m workbench campaign …
 # ---------------------------------------------------------------------------
 
+_SCHEDULER = re.compile(r"^((tcp|tls|ucx|ws|wss)://)?(\[[0-9A-Fa-f:]+\]|[A-Za-z0-9_.\-]+):\d{1,5}$")
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -375,6 +378,8 @@ def campaign_main(argv=None, prog="python -m workbench campaign") -> int:
 def run_from_args(args, prog="python -m workbench campaign") -> int:
     """The campaign of parsed arguments (also for a subparser built with ``add_arguments``)."""
     try:
+        if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
+            raise ValueError(f"--scheduler={args.scheduler!r} must be an address like tcp://HOST:PORT or HOST:PORT")
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers={args.workers} must be >= 1")
         if args.xi is not None:
