@@ -227,3 +227,10 @@ def test_a_run_lost_with_its_worker_is_reported_not_stored_and_resumed(tmp_path)
     assert c.read_results(out).empty  # a lost run is not a finished one
     again = c.run_campaign(p, out=out, serial=True, progress=None)
     assert list(again["status"]) == ["ok"]
+
+
+def test_the_campaign_subcommand_is_wired_into_the_cli(capsys):
+    from workbench import cli
+    assert cli.main(["campaign", "--from", "2004-05-01", "--to", "2004-01-01", "--mode", "solar"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--to" in err[0] and "before" in err[0]

@@ -424,6 +424,13 @@ def build_parser():
     ru.add_argument("--n-max", type=int, default=16, help="geopotential degree and order")
     ru.add_argument("--out", default=None, help="write a Rerun recording here (.rrd)")
     ru.add_argument("--csv", default=None, help="write the run's table here (.csv)")
+    from . import campaign as _campaign
+    cp = sub.add_parser("campaign", help="many runs over the orbit family, reduced to figures of merit, on Dask",
+                        description="A campaign over the orbit family: every epoch × mode × ξ, reduced to "
+                                    "the figures of merit of microgravity practice; results in "
+                                    "OUT/runs/*.parquet (resumable) and OUT/campaign.parquet, PNGs in "
+                                    "OUT/figures.")
+    _campaign.add_arguments(cp)
     return parser
 
 
@@ -450,6 +457,9 @@ def main(argv=None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("always", OffBoardWarning)
             warnings.showwarning = _one_line_warning
+            if args.command == "campaign":
+                from . import campaign
+                return campaign.run_from_args(args, f"{parser.prog} campaign")
             if args.command == "reproduce":
                 return reproduce(args)
             if args.command == "orbits":
