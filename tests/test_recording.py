@@ -1,15 +1,32 @@
-"""Rerun recordings: bit-exact round trip on both timelines, the embedded blueprint, atomic writes."""
+"""Rerun recordings: bit-exact round trip on both timelines, the embedded blueprint read back
+(y ranges, one scale per quantity for both orbits, units in titles), atomic writes."""
+import math
+import re
+
 import numpy as np
 import pytest
 import rerun as rr
+from scipy.spatial.transform import Rotation
 
-from workbench import recording
+from workbench import claims, recording
 from workbench.simulate import preset, simulate
+
+# the recording's series, in entity order, as run.df columns and the factor to the logged unit
+COLUMNS = (["gamma_deg", "delta_prime_deg", "beta_deg", "theta_deg", "omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
+           + ["b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2"]
+           + ["H1_Nms", "H2_Nms", "H3_Nms", "H_norm_Nms", "Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm", "Hdot_norm_Nm"])
+UNITS = ["deg"] * 4 + ["deg/s"] * 3 + ["µm/s²"] * 4 + ["N·m·s"] * 4 + ["N·m"] * 4
+FACTOR = np.array([1.0] * 7 + [1e6] * 4 + [1.0] * 8)        # b: m/s² -> µm/s²
 
 
 @pytest.fixture(scope="module")
 def runs():
-    return [simulate(preset("I", "solar", duration_s=7000.0)), simulate(preset("II", "solar", duration_s=7000.0))]
+    return [simulate(preset("I", "solar", duration_s=9000.0)), simulate(preset("II", "solar", duration_s=9000.0))]
+
+
+@pytest.fixture(scope="module")
+def transients(runs):
+    return [claims.metrics(r)["transient_s"] for r in runs]   # the claims' own measurement
 
 
 @pytest.fixture(scope="module")
@@ -17,26 +34,38 @@ def rrd(runs, tmp_path_factory):
     return recording.write_recording(tmp_path_factory.mktemp("rec") / "solar.rrd", runs, "solar_test")
 
 
-ENTITIES = {
-    "angles": ["gamma_deg", "delta_prime_deg", "beta_deg", "theta_deg"],
-    "omega": ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"],
-    "b": ["b1_m_s2", "b2_m_s2", "b3_m_s2"], "b/norm": ["b_norm_m_s2"],
-    "H": ["H1_Nms", "H2_Nms", "H3_Nms"], "H/norm": ["H_norm_Nms"],
-    "H_dot": ["Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm"], "H_dot/norm": ["Hdot_norm_Nm"],
-}
+@pytest.fixture(scope="module")
+def views(rrd):
+    return recording.blueprint_views(rrd)
 
 
-@pytest.mark.parametrize("entity", sorted(ENTITIES))
+def _expected(run):
+    return run.df[COLUMNS].to_numpy() * FACTOR
+
+
 @pytest.mark.parametrize("k", [0, 1])
-def test_round_trip_bit_exact_on_both_timelines(runs, rrd, entity, k):
+def test_round_trip_bit_exact_on_both_timelines(runs, rrd, k):
     run = runs[k]
     prefix = recording.run_prefix(run)
-    t_ns, values = recording.read_scalars(rrd, f"{prefix}/{entity}", timeline="t")
+    t_ns, values = recording.read_scalars(rrd, f"{prefix}/series", timeline="t")
     assert np.array_equal(t_ns, np.round(run.t_s * 1e9).astype(np.int64))
-    assert np.array_equal(values, run.df[ENTITIES[entity]].to_numpy())   # bit for bit
-    utc_ns, values_utc = recording.read_scalars(rrd, f"{prefix}/{entity}", timeline="utc")
+    assert np.array_equal(values, _expected(run))   # bit for bit (b scaled by exactly 1e6)
+    utc_ns, values_utc = recording.read_scalars(rrd, f"{prefix}/series", timeline="utc")
     assert np.array_equal(utc_ns, run.df["utc"].to_numpy().astype("datetime64[ns]").astype(np.int64))
     assert np.array_equal(values_utc, values)
+    t_phi, phi = recording.read_scalars(rrd, f"{prefix}/phi")
+    assert np.all(np.diff(t_phi)[:-1] >= 59e9) and t_phi[-1] == t_ns[-1]   # a minute apart, and the end
+    assert np.array_equal(phi[:, 0], run.df["phi_deg"].to_numpy()[np.searchsorted(t_ns, t_phi)])
+
+
+def test_an_angle_near_180_is_drawn_without_its_jump():
+    t = np.linspace(0, 1, 1000)
+    true = 180.0 + 0.03 * np.sin(40 * t)                      # δ of the orbital mode, deg
+    wrapped = (true + 180.0) % 360.0 - 180.0                  # as the table stores it: ±180° jumps
+    assert np.ptp(wrapped) > 359
+    np.testing.assert_allclose(recording._unwrap_180(wrapped), true, atol=1e-9)
+    solar = -150.0 + 5 * t                                     # no jump: left alone
+    assert np.array_equal(recording._unwrap_180(solar), solar)
 
 
 def test_one_recording_shared_by_both_orbits(rrd):
@@ -44,29 +73,174 @@ def test_one_recording_shared_by_both_orbits(rrd):
     assert [(r.application_id, r.recording_id) for r in recs] == [(recording.APP_ID, "solar_test")]
 
 
-def test_embedded_blueprint_has_the_paper_layout(runs, rrd):
-    views = recording.blueprint_views(rrd)
-    names = {v["name"] for v in views}
-    for run in runs:
-        t = recording.run_title(run)
-        for panel in ("γ, δ′, β, ϑ (deg)", "ω (deg/s)", "b, |b| (m/s²)", "H, |H| (N·m·s)", "Ḣ, |Ḣ| (N·m)"):
-            assert f"{t}: {panel}" in names
-        assert f"{t}: attitude in the orbital frame" in names
-        assert f"{t}: hodograph of b (µm/s², body axes)" in names
-    ts = [v for v in views if v["class"] == "TimeSeries"]
-    whole = [v for v in ts if "revolution" not in v["name"]]
-    assert len(whole) == 2 * 5 + 2 and all(v["full_range"] for v in whole)   # whole run, not ±30 s
-    for part in ("— first revolution", "— after the first revolution"):  # the paper's а/б, в/г
-        assert sum(v["name"].endswith(part) for v in ts) == 2 * 5
-    assert {v["class"] for v in views} >= {"TimeSeries", "3D", "TextDocument"}
+def _shown(view, runs):
+    """(run index, series index) of every series a time-series view draws, from the blueprint."""
+    out = []
+    for k, run in enumerate(runs):
+        path = f"{recording.run_prefix(run)}/series"
+        if not any(path in c for c in view["contents"]) and view["origin"] != path:
+            continue
+        mask = view["visible"].get(path, [True] * len(COLUMNS))
+        out += [(k, i) for i, v in enumerate(mask) if v]
+    return out
 
 
-def test_parameters_document_is_stored(runs, rrd):
-    doc = recording.parameters_document(runs[0])
-    assert '"xi_1_s": 0.2' in doc and "rerun-sdk" in doc
+def _window(view, run, transient):
+    name, t = view["name"], run.t_s
+    if "whole run" in name:
+        return t >= transient
+    if "first revolution" in name:
+        return (t >= transient) & (t < run.rev_s)
+    if "following two days" in name:
+        return t >= run.rev_s
+    return None
+
+
+def _series_views(views):
+    return [v for v in views if v["class"] == "TimeSeries"]
+
+
+def _partner_key(view, runs):
+    key = view["name"]
+    for r in runs:
+        key = key.replace(recording.run_title(r), "RUN")
+    return re.sub(r";.*$", "", key)          # the notes (start-up peak, max|b|) are per run
+
+
+def test_steady_views_have_a_y_range_that_fits_their_data(runs, transients, views):
+    by_key = {}
+    for v in _series_views(views):
+        by_key.setdefault(_partner_key(v, runs), []).append(v)
+    checked = 0
+    for v in _series_views(views):
+        if "transient" in v["name"]:
+            assert v["y_range"] is None, v["name"]           # the transient keeps the automatic range
+            continue
+        assert v["y_range"] is not None, v["name"]
+        lo, hi = v["y_range"]
+        shown = _shown(v, runs)
+        if not shown:                                         # φ, on its own entity
+            assert v["name"].split(": ", 1)[1].startswith("φ"), v["name"]
+            continue
+        vals = np.concatenate([_expected(runs[k])[_window(v, runs[k], transients[k]), i] for k, i in shown])
+        assert lo <= vals.min() and vals.max() <= hi, v["name"]
+        # a range the two orbits' views share is measured against both orbits' data, a shared
+        # extent (levels far apart) against the larger variation
+        extent = max(np.ptp(vals), 1e-3 * abs(vals).max())
+        for w in by_key[_partner_key(v, runs)]:
+            if w is v:
+                continue
+            other = np.concatenate([_expected(runs[k])[_window(w, runs[k], transients[k]), i]
+                                    for k, i in _shown(w, runs)])
+            if w["y_range"] == v["y_range"]:
+                extent = np.ptp(np.concatenate([vals, other]))
+            else:
+                extent = max(extent, np.ptp(other))
+        assert hi - lo <= 4 * extent, v["name"]                 # the data fill it
+        checked += 1
+    assert checked >= 50
+
+
+def test_no_view_mixes_scales_more_than_100x(runs, transients, views):
+    for v in _series_views(views):
+        if v["y_range"] is None or not _shown(v, runs):
+            continue
+        spans = [np.ptp(_expected(runs[k])[_window(v, runs[k], transients[k]), i]) for k, i in _shown(v, runs)]
+        assert max(spans) <= 100 * min(spans), v["name"]
+
+
+def test_both_orbits_share_each_quantitys_scale(runs, views):
+    by_quantity = {}
+    for v in _series_views(views):
+        if "transient" not in v["name"]:
+            by_quantity.setdefault(_partner_key(v, runs), []).append(v)
+    pairs = [vs for k, vs in by_quantity.items() if k.startswith("RUN")]
+    assert len(pairs) >= 15
+    shared = 0
+    for vs in pairs:
+        assert len(vs) == 2, vs[0]["name"]
+        (a0, b0), (a1, b1) = vs[0]["y_range"], vs[1]["y_range"]
+        # one range, or (levels far apart: γ at −154° and −94°) one extent about each run's level
+        assert (a0, b0) == (a1, b1) or (math.isclose(b0 - a0, b1 - a1, rel_tol=1e-9) and (b0 < a1 or b1 < a0)), \
+            vs[0]["name"]
+        shared += (a0, b0) == (a1, b1)
+    assert shared >= len(pairs) // 2
+
+
+def test_every_view_title_carries_a_unit(views):
+    unit = re.compile(r"\((deg|deg/s|µm/s²|N·m·s|N·m)\)")
+    for v in _series_views(views):
+        assert unit.search(v["name"]), v["name"]
+    for v in views:
+        if v["class"] == "3D":
+            assert "µm/s²" in v["name"] or "(m" in v["name"], v["name"]
+
+
+def test_blueprint_has_the_papers_windows_and_a_comparison(runs, views):
+    names = [v["name"] for v in _series_views(views)]
+    for r in runs:
+        t = recording.run_title(r)
+        for window in ("first revolution (а)", "first revolution (б)", "the following two days (в)",
+                       "the following two days (г)", "transient"):
+            assert any(n.startswith(t) and window in n for n in names), (t, window)
+        assert f"{t}: hodograph of b" in " ".join(v["name"] for v in views)
+    compare = [v for v in _series_views(views) if "whole run" in v["name"]]
+    assert len(compare) == len(COLUMNS) + 1                      # every quantity and φ
+    for v in compare:
+        assert v["full_range"] and len(_shown(v, runs)) in (0, 2)   # φ lives on its own entity
+    b_first = [v for v in _series_views(views) if "b1, b2, b3, |b|" in v["name"] and "(а)" in v["name"]]
+    assert len(b_first) == 2 and all("off scale" in v["name"] and "µg" in v["name"] for v in b_first)
+    assert {v["class"] for v in views} >= {"TimeSeries", "3D", "TextDocument", "StateTimeline"}
+
+
+def test_phases_on_the_timeline(runs, rrd, transients):
+    for run, tr in zip(runs, transients):
+        chunks = list(rr.chunk.RrdReader(str(rrd)).stream().filter(
+            content=f"{recording.run_prefix(run)}/phases/motion", is_static=False))
+        rb = chunks[0].to_record_batch()
+        states = [c for c in rb.schema.names if c.endswith("state")]
+        assert rb.column(states[0]).to_pylist() == [["transient"], ["steady"]]
+        t = rb.column("t").cast("int64").to_numpy()
+        assert t[1] == round(tr * 1e9)
+
+
+def test_parameters_document_is_a_table_of_values_in_force(runs, rrd):
+    doc = recording.parameters_document(runs[0], 33.0)
+    assert "| gain ξ, 1/s | 0.2 (the paper's value) |" in doc
+    assert "| epoch (UTC), t = 0 | 2004-02-15" in doc
+    assert "| point P (body axes, m) | (-2.5, 0.7, 0.7) |" in doc
+    assert "9.80665" in doc and "µm/s²" in doc and "rerun-sdk" in doc
+    assert doc.index("Values in force") < doc.index("Raw record") < doc.index('"xi_1_s"')
     chunks = list(rr.chunk.RrdReader(str(rrd)).stream().filter(
         content=f"{recording.run_prefix(runs[0])}/parameters"))
     assert chunks
+
+
+def test_quaternions_match_scipy():
+    rng = np.random.default_rng(3)
+    R = Rotation.random(500, random_state=rng)
+    q = recording._quat_xyzw(R.as_matrix())
+    ref = R.as_quat()
+    assert np.allclose(np.abs(np.einsum("ij,ij->i", q, ref)), 1.0, atol=1e-12)   # same rotation, ±q
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_y_range_has_numbered_ticks_and_fits(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        scale = 10 ** rng.uniform(-7, 3)
+        lo = rng.uniform(-200, 200) * scale
+        x = lo + rng.uniform(0.01, 10) * scale * rng.random(50)
+        a, b = recording.y_range([x])
+        assert a <= x.min() and x.max() <= b
+        assert b - a <= 4 * np.ptp(x)
+        # at least two multiples of a power of ten inside, at most five of the finest one used
+        ok = False
+        for k in range(-12, 6):
+            d = 10.0 ** k
+            n = math.floor(b / d) - math.ceil(a / d) + 1
+            ok |= 2 <= n <= 12
+        assert ok, (x.min(), x.max(), a, b)
 
 
 def test_failed_write_keeps_the_previous_file(runs, tmp_path):
@@ -78,8 +252,8 @@ def test_failed_write_keeps_the_previous_file(runs, tmp_path):
 
     orig = recording.log_run
 
-    def failing(rec, run, prefix=None):
-        orig(rec, run, prefix)
+    def failing(rec, run, prefix=None, transient=None):
+        orig(rec, run, prefix, transient)
         raise Boom
 
     recording.log_run = failing
