@@ -38,6 +38,16 @@ def test_help_is_clear():
     assert p.returncode == 0 and "reproduce" in p.stdout and "run" in p.stdout
     p = _run_cli("run", "--help")
     assert p.returncode == 0 and "--xi" in p.stdout and "--point" in p.stdout
+    text = " ".join(p.stdout.split())                # argparse wraps lines
+    assert "(default: 10.0)" in text and "(default: 150.0)" in text   # defaults shown
+    p = _run_cli("reproduce", "--help")
+    assert "(default: recordings)" in p.stdout
+
+
+def test_terminal_tables_have_plain_pipes():
+    md = cli._markdown(pd.DataFrame({"max|b|, m/s²": [1e-5]}, index=pd.Index(["orbit I"], name="run")))
+    assert "max\\|b\\|" in md                         # escaped in the Markdown file …
+    assert "| run | max|b|, m/s² |" in cli._plain(md)   # … plain in the terminal
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +63,7 @@ def test_reproduce_writes_everything(reproduced):
         assert (out / name).stat().st_size > 0
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
     for fig in ("1", "2", "3"):
-        for letter in "abvg":
+        for letter in "abcd":                      # panels а, б, в, г
             assert f"fig{fig}{letter}.png" in pngs
     summary = pd.read_csv(out / "summary.csv", index_col=0)
     assert len(summary) == 4 and (summary["max|b|, m/s²"] <= 1e-5).all()

@@ -44,8 +44,10 @@ def test_panels_have_the_papers_axes_and_symbols(run, panel, n_axes, labels):
     xlabel = fig.axes[-1].get_xlabel()
     assert xlabel == ("t (min)" if panel in "аб" else "t (h)")
     ylabels = " ".join(ax.get_ylabel() for ax in fig.axes)
-    for unit in (["deg", "deg/s", "m/s²"] if n_axes == 6 else ["N·m·s", "N·m"]):
+    for unit in (["deg", "deg/s", "µm/s²"] if n_axes == 6 else ["N·m·s", "N·m"]):
         assert f"({unit})" in ylabels
+    if n_axes == 6:
+        assert "µm/s²" in title
 
 
 def test_orbital_mode_draws_delta_not_delta_prime():
@@ -55,7 +57,7 @@ def test_orbital_mode_draws_delta_not_delta_prime():
     assert figures.figure(r, "а")._suptitle.get_text().startswith("Fig. 3, panel а — orbit II, orbital")
 
 
-@pytest.mark.parametrize("latin, cyrillic", [("a", "а"), ("b", "б"), ("v", "в"), ("g", "г")])
+@pytest.mark.parametrize("latin, cyrillic", [("a", "а"), ("b", "б"), ("c", "в"), ("d", "г"), ("v", "в"), ("g", "г")])
 def test_latin_aliases(run, latin, cyrillic):
     a, c = figures.figure(run, latin), figures.figure(run, cyrillic)
     assert a._suptitle.get_text() == c._suptitle.get_text()
@@ -71,7 +73,7 @@ def test_b_norm_line_is_the_dataframe_column(run, panel, window, scale):
         assert sel.sum() <= figures.MAX_POINTS      # short enough not to be decimated
     line = _line(figures.figure(run, panel), "|b|")
     np.testing.assert_array_equal(line.get_xdata(), t[sel] / scale)
-    np.testing.assert_array_equal(line.get_ydata(), run.df["b_norm_m_s2"].to_numpy()[sel])
+    np.testing.assert_array_equal(line.get_ydata(), run.df["b_norm_m_s2"].to_numpy()[sel] * 1e6)   # µm/s²
 
 
 def test_first_revolution_is_full_resolution(run):
@@ -109,7 +111,7 @@ def test_long_panels_are_decimated():
     assert line.get_ydata().max() == after.max() and line.get_ydata().min() == after.min()
 
 
-@pytest.mark.parametrize("panel", ["д", "A", "ab", "", None, 1])
+@pytest.mark.parametrize("panel", ["д", "A", "ab", "e", "", None, 1])
 def test_unknown_panel_is_rejected(run, panel):
     with pytest.raises(ValueError, match="panel"):
         figures.figure(run, panel)
@@ -119,7 +121,7 @@ def test_save_paper_figures_writes_valid_pngs(run, tmp_path):
     out = tmp_path / "figs"
     runs = {("II", "solar"): run, ("I", "orbital"): run}
     paths = figures.save_paper_figures(runs, out)
-    expected = [f"fig2{c}.png" for c in "abvg"] + [f"orbitI_orbital_{c}.png" for c in "abvg"]
+    expected = [f"fig2{c}.png" for c in "abcd"] + [f"orbitI_orbital_{c}.png" for c in "abcd"]
     assert [p.name for p in paths] == expected
     assert all(isinstance(p, Path) and p.parent == out for p in paths)
     assert sorted(p.name for p in out.iterdir()) == sorted(expected)   # no temp files left
@@ -145,10 +147,44 @@ def test_interrupted_save_keeps_the_old_png_and_leaves_no_temp(run, tmp_path, mo
     with pytest.raises(KeyboardInterrupt):
         figures.save_paper_figures({("II", "solar"): run}, tmp_path)
     assert (tmp_path / "fig2a.png").read_bytes() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == [f"fig2{c}.png" for c in "abgv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"fig2{c}.png" for c in "abcd"]
 
 
 def test_no_pyplot_and_no_global_figures():
     code = ("import sys, workbench.figures; "
             "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("panel, cols", [("а", ["b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2"]),
+                                         ("б", ["Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm", "Hdot_norm_Nm"])])
+def test_first_revolution_shows_the_steady_level(run, panel, cols):
+    """The start-up spike (~300 µm/s², ~3 N·m) runs off scale; the limits fit the data after the
+    transient (ω within 1 % of its initial error: ~30 s here)."""
+    fig = figures.figure(run, panel)
+    ax = fig.axes[5] if panel == "а" else fig.axes[1]
+    factor = 1e6 if panel == "а" else 1.0
+    t = run.t_s
+    late = run.df.loc[(t >= 60.0) & (t < run.rev_s), cols].to_numpy() * factor     # well after it
+    lo, hi = ax.get_ylim()
+    assert lo <= late.min() and late.max() <= hi
+    assert hi - lo <= 1.5 * np.ptp(late)
+    spike = run.df.loc[t < 60.0, cols].to_numpy().max() * factor
+    assert spike > 10 * hi                                       # the spike is off scale …
+    assert any("off scale" in txt.get_text() for txt in ax.texts)  # … and the axes say so
+
+
+def test_b_has_a_microgravity_axis_and_no_offset_ticks(run):
+    fig = figures.figure(run, "а")
+    fig.canvas.draw()
+    ug = [a for a in fig.axes[5].child_axes if "µg" in a.get_ylabel()]
+    assert len(ug) == 1
+    lo, hi = fig.axes[5].get_ylim()
+    ulo, uhi = ug[0].get_ylim()
+    np.testing.assert_allclose([ulo, uhi], [lo / 9.80665, hi / 9.80665])      # 1 µg = 9.80665 µm/s²
+    for p in "абвг":
+        f = figures.figure(run, p)
+        f.canvas.draw()
+        for ax in f.axes:
+            assert ax.yaxis.get_major_formatter().get_offset() in ("", None) or "e" in \
+                ax.yaxis.get_major_formatter().get_offset() and "+" not in ax.yaxis.get_major_formatter().get_offset()

@@ -42,6 +42,11 @@ def _markdown(df, floatfmt=".4g"):
     return "\n".join(lines)
 
 
+def _plain(markdown: str) -> str:
+    """A Markdown table as the terminal shows it: '|' inside cells unescaped (|b|, not \\|b\\|)."""
+    return markdown.replace("\\|", "|")
+
+
 def _write_tables(out_dir: Path, summary, report):
     from . import atomic
     atomic.write_text(out_dir / "summary.csv", summary.to_csv())
@@ -99,10 +104,10 @@ def reproduce(args) -> int:
     for orbit, mode in PAPER_RUNS:
         runs[(orbit, mode)] = step(f"orbit {orbit}, {mode} orientation: orbit + attitude + b",
                                    simulate, preset(orbit, mode))
-    solar = step("recording recordings/solar_orientation.rrd", recording.write_recording,
+    solar = step(f"recording {out / 'solar_orientation.rrd'}", recording.write_recording,
                  out / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
                  "solar_orientation", title="solar orientation: orbits I and II")
-    orbital = step("recording recordings/orbital_orientation.rrd", recording.write_recording,
+    orbital = step(f"recording {out / 'orbital_orientation.rrd'}", recording.write_recording,
                    out / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
                    "orbital_orientation", title="orbital orientation: orbits II and I")
     pool = fig_job = None
@@ -127,9 +132,11 @@ def reproduce(args) -> int:
     report = claims.claims_report(runs, sweeps, mets)
     text = _write_tables(out, summary, report)
     print()
-    print(text)
+    print(_plain(text))
     n_ok = int(report.holds.sum())
     print(f"{n_ok} of {len(report)} claims hold (see {out / 'summary.md'}, {out / 'claims.csv'}).")
+    for _, row in report[~report.holds].iterrows():
+        print(f"    does not hold: {row['claim']} ({row['run']}): {row['measured']}, wanted {row['criterion']}")
     print(f"done in {time.perf_counter() - t0:.1f} s. Look at the runs with:")
     print(f"    rerun {solar}\n    rerun {orbital}")
     if args.spawn:
@@ -155,7 +162,7 @@ def run_one(args) -> int:
     r = simulate(params)
     print(f"simulated {r.t_s[-1]:.0f} s in {time.perf_counter() - t0:.1f} s")
     summary = claims.summary({(params.orbit_name, params.mode): r})
-    print(_markdown(summary))
+    print(_plain(_markdown(summary)))
     if args.out:
         path = recording.write_recording(args.out, [r], recording_id=Path(args.out).stem)
         print(f"recording: rerun {path}")
@@ -181,30 +188,30 @@ def build_parser():
                         description="Run the paper's four runs (orbits I and II in solar orientation, "
                                     "orbits II and I in orbital orientation); write two Rerun recordings, "
                                     "the figures 1а–3г as PNG, a summary and the claims report.")
-    rp.add_argument("--out", default=str(RECORDINGS), help="output folder (default: recordings)")
+    rp.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
     rp.add_argument("--spawn", action="store_true", help="open the Rerun viewer when done")
     rp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rp.add_argument("--no-sweep", action="store_true", help="skip the ξ sweeps of the claims report")
     sub.add_parser("orbits", help="orbits I and II alone: a table of φ(0), altitudes, periods, densities")
     ru = sub.add_parser("run", help="one run with any parameter overridden",
                         description="One run of the model; prints its summary, optionally writes a recording.")
-    ru.add_argument("--orbit", default="I", choices=["I", "II"])
-    ru.add_argument("--mode", default="solar", choices=["solar", "orbital"])
+    ru.add_argument("--orbit", default="I", choices=["I", "II"], help="(default: %(default)s)")
+    ru.add_argument("--mode", default="solar", choices=["solar", "orbital"], help="(default: %(default)s)")
     ru.add_argument("--xi", type=float, default=None, help="gain ξ, 1/s (default 0.2 solar, 0.005 orbital)")
     ru.add_argument("--point", type=float, nargs=3, action="append", metavar=("X1", "X2", "X3"),
                     help="body point for b, m (repeatable; default the paper's P = -2.5 0.7 0.7)")
     ru.add_argument("--duration", type=float, default=None, help="s (default one revolution + 2 days)")
-    ru.add_argument("--step", type=float, default=10.0, help="output step after the first revolution, s")
-    ru.add_argument("--step-first", type=float, default=1.0, help="output step in the first revolution, s")
-    ru.add_argument("--F107", type=float, default=150.0, help="daily solar flux, sfu")
-    ru.add_argument("--F81", type=float, default=150.0, help="81-day mean flux, sfu")
-    ru.add_argument("--Ap", type=float, default=12.0, help="daily geomagnetic index")
-    ru.add_argument("--c0", type=float, default=None, help="orbit ballistic coefficient, m²/kg")
+    ru.add_argument("--step", type=float, default=10.0, help="output step after the first revolution, s (default: %(default)s)")
+    ru.add_argument("--step-first", type=float, default=1.0, help="output step in the first revolution, s (default: %(default)s)")
+    ru.add_argument("--F107", type=float, default=150.0, help="daily solar flux, sfu (default: %(default)s)")
+    ru.add_argument("--F81", type=float, default=150.0, help="81-day mean flux, sfu (default: %(default)s)")
+    ru.add_argument("--Ap", type=float, default=12.0, help="daily geomagnetic index (default: %(default)s)")
+    ru.add_argument("--c0", type=float, default=None, help="orbit ballistic coefficient, m²/kg (default: S_v/m of the nominal attitude)")
     ru.add_argument("--signs", type=_signed, nargs=2, default=[1, 1], metavar=("S1", "S2"),
-                    help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2")
-    ru.add_argument("--n-max", type=int, default=16, help="geopotential degree and order")
-    ru.add_argument("--out", default=None, help="write a Rerun recording here (.rrd)")
-    ru.add_argument("--csv", default=None, help="write the run's table here (.csv)")
+                    help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2 (default: 1 1)")
+    ru.add_argument("--n-max", type=int, default=16, help="geopotential degree and order (default: %(default)s)")
+    ru.add_argument("--out", default=None, help="write a Rerun recording here (.rrd; default: none)")
+    ru.add_argument("--csv", default=None, help="write the run's table here (.csv; default: none)")
     return parser
 
 

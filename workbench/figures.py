@@ -8,7 +8,15 @@ Each run has four panels:
 * "в", "г" — the same as "а", "б" over the rest of the run (the following two days, t from one
   revolution to the end), time in hours since the run's epoch.
 
-The Latin aliases "a", "b", "v", "g" are accepted for the panels and are used in file names.
+The Latin letters "a", "b", "c", "d" (in the paper's order) are accepted for the panels and are
+used in file names: ``fig1a.png`` … ``fig1d.png`` are Fig. 1а–г.  ("v", "g", the transliterations
+used before, are still accepted.)
+
+Units and scales.  b is drawn in µm/s² (m/s² × 1e6) with a µg axis beside it (1 µg =
+9.80665e-6 m/s²).  In the first-revolution panels а, б the y limits of ω, b, Ḣ and of the angles
+come from the data after the transient (``transient_s``), so that the steady level is readable;
+the start-up spike runs off scale and a note on the axes says how high it goes.  Tick labels
+never use an offset (no "+1.798e2").
 
 Drawing uses :class:`matplotlib.figure.Figure` objects with an Agg canvas attached directly:
 no ``pyplot``, no ``matplotlib.use()``, no numbered figures in a global registry, so the module
@@ -42,8 +50,42 @@ from . import atomic
 PAPER_FIGURES = {("I", "solar"): "1", ("II", "solar"): "2", ("II", "orbital"): "3"}
 
 PANELS = ("а", "б", "в", "г")                     # Cyrillic, as in the paper
-LATIN = {"а": "a", "б": "b", "в": "v", "г": "g"}  # for file names
-_ALIASES = {**{p: p for p in PANELS}, **{v: k for k, v in LATIN.items()}}
+LATIN = {"а": "a", "б": "b", "в": "c", "г": "d"}  # for file names, in the paper's order
+_ALIASES = {**{p: p for p in PANELS}, **{v: k for k, v in LATIN.items()}, "v": "в", "g": "г"}
+UM_S2_PER_M_S2 = 1e6
+G0_M_S2 = 9.80665          # standard gravity (CGPM 1901): 1 µg = 9.80665e-6 m/s² = 9.80665 µm/s²
+MARGIN = 0.08              # y limits from the steady data: its extent plus this fraction each side
+
+_TRANSIENTS: dict = {}
+
+
+def transient_s(run) -> float:
+    """End of the transient as ``claims.metrics`` measures it: ω within 1 % of its initial
+    error from the same run started without that error (first revolution), for good.
+    Remembered per parameter set (a run is a function of its parameters)."""
+    try:
+        return _TRANSIENTS[run.params]
+    except (KeyError, TypeError):
+        pass
+    from .analysis import transient_end
+    from .claims import _omega_target_B
+    from .simulate import simulate
+
+    p = run.params
+    span = min(run.rev_s, float(run.t_s[-1]))
+    if span < 10 * p.step_first_rev_s:
+        value = float(run.t_s[0])
+    else:
+        ref = simulate(p.replace(omega0_deg_s=tuple(np.degrees(_omega_target_B(run))), duration_s=span))
+        cols = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
+        n = min(len(ref.df), len(run.df))
+        dev = np.linalg.norm(np.radians(run.df[cols].to_numpy()[:n] - ref.df[cols].to_numpy()[:n]), axis=1)
+        value = transient_end(run.t_s[:n], dev)
+    try:
+        _TRANSIENTS[run.params] = value
+    except TypeError:
+        pass
+    return value
 
 MAX_POINTS = 5000   # per line on the two-day panels
 DPI = 120
@@ -105,7 +147,7 @@ def _title(run, panel: str) -> str:
     head = f"Fig. {num}, panel {panel}" if num else f"Panel {panel} (no figure in the paper)"
     what = ("transient (first revolution)" if panel in "аб"
             else "the following two days (after the first revolution)")
-    subject = ("attitude and micro-acceleration" if panel in "ав"
+    subject = ("attitude, angular velocity and micro-acceleration b at P (µm/s²)" if panel in "ав"
                else "angular momentum of the gyro system")
     return f"{head} — orbit {orbit}, {MODE_TEXT.get(mode, mode)}: {what}\n{subject}"
 
@@ -136,6 +178,27 @@ def _style(ax):
     fmt = ax.yaxis.get_major_formatter()
     if hasattr(fmt, "set_powerlimits"):
         fmt.set_powerlimits((-3, 4))
+        fmt.set_useOffset(False)       # "−168.0", never "+1.68e2" above the axis
+
+
+def _steady_limits(ax, t, ys, t_from, unit):
+    """y limits from the samples at t >= t_from (plus MARGIN); a note when earlier ones go off scale."""
+    late = t >= t_from
+    if not late.any():
+        return
+    vals = np.concatenate([np.asarray(y)[late] for y in ys])
+    vals = vals[np.isfinite(vals)]
+    if len(vals) == 0:
+        return
+    lo, hi = float(vals.min()), float(vals.max())
+    pad = MARGIN * max(hi - lo, 1e-9 * max(abs(lo), abs(hi)), 1e-300)
+    ax.set_ylim(lo - pad, hi + pad)
+    early = np.concatenate([np.asarray(y)[~late] for y in ys])
+    early = early[np.isfinite(early)]
+    if len(early) and (early.max() > hi + pad or early.min() < lo - pad):
+        peak = early[np.argmax(np.abs(early))]
+        ax.text(0.005, 0.96, f"start-up peak {peak:.3g} {unit} off scale", transform=ax.transAxes,
+                ha="left", va="top", fontsize=8, color="0.3")
 
 
 def _vector(ax, t, df, cols, labels, norm_col, norm_label, decimate):
@@ -153,6 +216,8 @@ def figure(run, panel) -> Figure:
     panel = _panel(panel)
     df, scale, xlabel, decimate = _window(run, panel)
     t = df.index.to_numpy() / scale
+    first = panel in "аб"
+    t_from = transient_s(run) / scale if first else -np.inf
     motion = panel in "ав"
     fig = Figure(figsize=(8.5, 11.0 if motion else 6.6), dpi=DPI)
     FigureCanvasAgg(fig)
@@ -164,16 +229,26 @@ def figure(run, panel) -> Figure:
         *ax_angles, ax_w, ax_b = axes
         for i, ((col, sym), ax) in enumerate(zip(_angles(run.params.mode), ax_angles)):
             y = df[col].to_numpy()
-            _plot(ax, t, y if col == "theta_deg" else _rewrap(y), decimate, lw=0.9,
-                  color=f"C{i}", label=sym)
+            y = y if col == "theta_deg" else _rewrap(y)
+            _plot(ax, t, y, decimate, lw=0.9, color=f"C{i}", label=sym)
             ax.set_ylabel(f"{sym} (deg)", fontsize=10)
             _style(ax)
+            if first:
+                _steady_limits(ax, t, [y], t_from, "deg")
         _vector(ax_w, t, df, ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"], ["ω₁", "ω₂", "ω₃"],
                 None, None, decimate)
         ax_w.set_ylabel("ω (deg/s)", fontsize=10)
-        _vector(ax_b, t, df, ["b1_m_s2", "b2_m_s2", "b3_m_s2"], ["b₁", "b₂", "b₃"],
+        um = df[["b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2"]] * UM_S2_PER_M_S2
+        _vector(ax_b, t, um, ["b1_m_s2", "b2_m_s2", "b3_m_s2"], ["b₁", "b₂", "b₃"],
                 "b_norm_m_s2", "|b|", decimate)
-        ax_b.set_ylabel("b (m/s²)", fontsize=10)
+        ax_b.set_ylabel("b (µm/s²)", fontsize=10)
+        ug = ax_b.secondary_yaxis("right", functions=(lambda x: x / G0_M_S2, lambda x: x * G0_M_S2))
+        ug.set_ylabel("µg", fontsize=10)
+        ug.tick_params(labelsize=9)
+        if first:
+            _steady_limits(ax_w, t, [df[c].to_numpy() for c in ("omega1_deg_s", "omega2_deg_s", "omega3_deg_s")],
+                           t_from, "deg/s")
+            _steady_limits(ax_b, t, [um[c].to_numpy() for c in um.columns], t_from, "µm/s²")
     else:
         ax_h, ax_d = axes
         _vector(ax_h, t, df, ["H1_Nms", "H2_Nms", "H3_Nms"], ["H₁", "H₂", "H₃"],
@@ -182,6 +257,11 @@ def figure(run, panel) -> Figure:
         _vector(ax_d, t, df, ["Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm"], ["Ḣ₁", "Ḣ₂", "Ḣ₃"],
                 "Hdot_norm_Nm", "|Ḣ|", decimate)
         ax_d.set_ylabel("Ḣ (N·m)", fontsize=10)
+        if first:
+            _steady_limits(ax_h, t, [df[c].to_numpy() for c in ("H1_Nms", "H2_Nms", "H3_Nms", "H_norm_Nms")],
+                           t_from, "N·m·s")
+            _steady_limits(ax_d, t, [df[c].to_numpy() for c in ("Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm", "Hdot_norm_Nm")],
+                           t_from, "N·m")
     axes[-1].set_xlabel(xlabel, fontsize=10)
     if len(t):
         axes[-1].set_xlim(t[0], t[-1])
@@ -205,8 +285,8 @@ def file_stem(orbit: str, mode: str) -> str:
 def save_paper_figures(runs: dict, out_dir) -> list[Path]:
     """Write the four panels of every run in ``runs`` ({(orbit, mode): Run}) as PNGs.
 
-    Names: ``fig<N><a|b|v|g>.png`` for the paper's figures (``fig1a.png`` … ``fig3g.png``),
-    ``orbit<O>_<mode>_<a|b|v|g>.png`` for the others (``orbitI_orbital_a.png`` …).  Each PNG is
+    Names: ``fig<N><a|b|c|d>.png`` for the paper's panels а–г (``fig1a.png`` … ``fig3d.png``),
+    ``orbit<O>_<mode>_<a|b|c|d>.png`` for the others (``orbitI_orbital_a.png`` …).  Each PNG is
     written to a temporary file beside it and renamed over it, so an interrupted run never
     leaves a corrupt PNG.  Returns the paths written, in order.
     """

@@ -40,8 +40,8 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
-from . import analysis
 from .atomic import atomic_target
+from .figures import transient_s   # shared with the PNG figures (no Rerun there)
 
 APP_ID = "microaccel_workbench"
 UM_S2_PER_M_S2 = 1e6        # b and its hodograph are logged in µm/s²
@@ -139,40 +139,6 @@ def entity_values(run) -> dict[str, np.ndarray]:
     v[:, 1] = _unwrap_180(v[:, 1])
     v[:, 7:11] *= UM_S2_PER_M_S2
     return {"series": v}
-
-
-_TRANSIENTS: dict = {}
-
-
-def transient_s(run) -> float:
-    """End of the transient as ``claims.metrics`` measures it: ω within 1 % of its initial
-    error from the same run started without that error (first revolution), for good.
-    Remembered per parameter set (a run is a function of its parameters)."""
-    try:
-        return _TRANSIENTS[run.params]
-    except (KeyError, TypeError):
-        pass
-    value = _transient_s(run)
-    try:
-        _TRANSIENTS[run.params] = value
-    except TypeError:
-        pass
-    return value
-
-
-def _transient_s(run) -> float:
-    from .claims import _omega_target_B
-    from .simulate import simulate
-
-    p = run.params
-    span = min(run.rev_s, float(run.t_s[-1]))
-    if span < 10 * p.step_first_rev_s:
-        return float(run.t_s[0])
-    ref = simulate(p.replace(omega0_deg_s=tuple(np.degrees(_omega_target_B(run))), duration_s=span))
-    cols = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
-    n = min(len(ref.df), len(run.df))
-    dev = np.linalg.norm(np.radians(run.df[cols].to_numpy()[:n] - ref.df[cols].to_numpy()[:n]), axis=1)
-    return analysis.transient_end(run.t_s[:n], dev)
 
 
 def _every(t_s, step_s):
