@@ -36,7 +36,8 @@ def _line(fig, label):
 def test_panels_have_the_papers_axes_and_symbols(run, panel, n_axes, labels):
     fig = figures.figure(run, panel)
     assert isinstance(fig, Figure)
-    assert len(fig.axes) == n_axes
+    main = [ax for ax in fig.axes if ax.get_lines()]          # not the µg axis beside b
+    assert n_axes <= len(main) <= n_axes + 4                   # strips split where scales differ
     assert _labels(fig) == labels
     title = fig._suptitle.get_text()
     assert title.startswith(f"Fig. 2, panel {panel} — orbit II, solar orientation")
@@ -156,30 +157,38 @@ def test_no_pyplot_and_no_global_figures():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-@pytest.mark.parametrize("panel, cols", [("а", ["b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2"]),
-                                         ("б", ["Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm", "Hdot_norm_Nm"])])
-def test_first_revolution_shows_the_steady_level(run, panel, cols):
-    """The start-up spike (~300 µm/s², ~3 N·m) runs off scale; the limits fit the data after the
-    transient (ω within 1 % of its initial error: ~30 s here)."""
+@pytest.mark.parametrize("panel, spiky", [("а", "|b|"), ("б", "|Ḣ|")])
+def test_first_revolution_shows_the_steady_level(run, panel, spiky):
+    """The start-up spike (~300 µm/s², ~3 N·m) runs off scale; every strip's limits fit its data
+    after the transient as claims.metrics measures it (~30 s here)."""
+    from workbench import claims
+    t_tr = claims.metrics(run)["transient_s"]
     fig = figures.figure(run, panel)
-    ax = fig.axes[5] if panel == "а" else fig.axes[1]
-    factor = 1e6 if panel == "а" else 1.0
-    t = run.t_s
-    late = run.df.loc[(t >= 60.0) & (t < run.rev_s), cols].to_numpy() * factor     # well after it
-    lo, hi = ax.get_ylim()
-    assert lo <= late.min() and late.max() <= hi
-    assert hi - lo <= 1.5 * np.ptp(late)
-    spike = run.df.loc[t < 60.0, cols].to_numpy().max() * factor
-    assert spike > 10 * hi                                       # the spike is off scale …
-    assert any("off scale" in txt.get_text() for txt in ax.texts)  # … and the axes say so
+    found = False
+    for ax in fig.axes:
+        lines = ax.get_lines()
+        if not lines:
+            continue
+        x = lines[0].get_xdata() * 60.0                      # s
+        late = np.concatenate([ln.get_ydata()[x >= t_tr - 1e-6] for ln in lines])
+        lo, hi = ax.get_ylim()
+        assert lo <= late.min() and late.max() <= hi, [ln.get_label() for ln in lines]
+        assert hi - lo <= 1.5 * np.ptp(late)
+        if spiky in [ln.get_label() for ln in lines]:
+            spike = max(np.abs(ln.get_ydata()[x < t_tr]).max() for ln in lines)
+            assert spike > 10 * max(abs(lo), abs(hi))                       # the spike is off scale …
+            assert any("off scale" in txt.get_text() for txt in ax.texts)   # … and the axes say so
+            found = True
+    assert found
 
 
 def test_b_has_a_microgravity_axis_and_no_offset_ticks(run):
     fig = figures.figure(run, "а")
     fig.canvas.draw()
-    ug = [a for a in fig.axes[5].child_axes if "µg" in a.get_ylabel()]
+    (ax_b,) = [a for a in fig.axes if a.get_lines() and a.get_lines()[0].get_label() == "b₁"]
+    ug = [a for a in ax_b.child_axes if "µg" in a.get_ylabel()]
     assert len(ug) == 1
-    lo, hi = fig.axes[5].get_ylim()
+    lo, hi = ax_b.get_ylim()
     ulo, uhi = ug[0].get_ylim()
     np.testing.assert_allclose([ulo, uhi], [lo / 9.80665, hi / 9.80665])      # 1 µg = 9.80665 µm/s²
     for p in "абвг":
@@ -188,3 +197,23 @@ def test_b_has_a_microgravity_axis_and_no_offset_ticks(run):
         for ax in f.axes:
             assert ax.yaxis.get_major_formatter().get_offset() in ("", None) or "e" in \
                 ax.yaxis.get_major_formatter().get_offset() and "+" not in ax.yaxis.get_major_formatter().get_offset()
+
+
+def test_orbital_omega_components_get_their_own_strips():
+    """ω₂ ≈ ω₀ = 0.065 deg/s beside ω₁, ω₃ within ±1e-4 deg/s: on one axis they would be flat."""
+    r = simulate(preset("II", "orbital", duration_s=9000.0))
+    fig = figures.figure(r, "в")
+    for ax in fig.axes:
+        ys = [ln.get_ydata() for ln in ax.get_lines()]
+        if len(ys) > 1:
+            spans = [np.ptp(y) for y in ys]
+            total = np.ptp(np.concatenate(ys))
+            assert total <= 20 * min(spans), [ln.get_label() for ln in ax.get_lines()]
+    labels = _labels(fig)
+    assert {"ω₁", "ω₂", "ω₃", "b₁", "|b|"} <= set(labels)
+
+
+def test_group_by_scale_splits_a_constructed_offset():
+    t = np.linspace(0, 10, 500)
+    a, b, c = np.sin(t), 100 + 0.001 * np.sin(t), 2 * np.cos(t)
+    assert figures.group_by_scale([a, b, c]) == [[0, 2], [1]]

@@ -22,12 +22,13 @@ Drawing uses :class:`matplotlib.figure.Figure` objects with an Agg canvas attach
 no ``pyplot``, no ``matplotlib.use()``, no numbered figures in a global registry, so the module
 works the same from a notebook (a returned Figure displays inline) and from the CLI.
 
-Layout.  "а"/"в": six stacked axes sharing x — one thin strip per angle (γ, δ′ or δ, β, ϑ),
-then ω_i, then b_i with |b|.  The angles get a strip each because their scales have nothing in
+Layout.  "а"/"в": stacked axes sharing x — one thin strip per angle (γ, δ′ or δ, β, ϑ),
+then ω_i, then b_i with |b| (a component whose span is over ``SPLIT_RATIO`` times smaller than
+its strip's, e.g. ω₁, ω₃ ≈ 0 beside ω₂ ≈ ω₀ in orbital mode, gets a strip of its own).  The angles get a strip each because their scales have nothing in
 common: in solar mode γ, δ′ ≈ −90° drifting by ~10°, while β and ϑ stay within ~0.01°; in
 orbital mode γ, β ≈ 0, δ ≈ 180°, ϑ ≈ 90°.  On a shared scale (or with ϑ alone on a twin
-axis) β's and γ's motion would be flat lines.  "б"/"г": two stacked axes, H_i with |H| and
-Ḣ_i with |Ḣ|.  An angle series that wraps at ±180° (δ in orbital mode sits near 180°) is drawn
+axis) β's and γ's motion would be flat lines.  "б"/"г": H_i with |H| and Ḣ_i with |Ḣ|, split
+by the same rule.  An angle series that wraps at ±180° (δ in orbital mode sits near 180°) is drawn
 in the 0…360° representation when that removes the jump.
 
 Decimation.  The first-revolution panels are drawn at the run's full output resolution (1 s).
@@ -201,67 +202,81 @@ def _steady_limits(ax, t, ys, t_from, unit):
                 ha="left", va="top", fontsize=8, color="0.3")
 
 
-def _vector(ax, t, df, cols, labels, norm_col, norm_label, decimate):
-    hs = [_plot(ax, t, df[c].to_numpy(), decimate, lw=0.9, label=lab, color=f"C{i}")
-          for i, (c, lab) in enumerate(zip(cols, labels))]
-    if norm_col is not None:
-        hs.append(_plot(ax, t, df[norm_col].to_numpy(), decimate, lw=1.3, color="k",
-                        label=norm_label))
-    _legend(ax, hs)
-    _style(ax)
+SPLIT_RATIO = 20.0   # a strip's span over a series' span above this: the series gets its own strip
+
+
+def group_by_scale(arrays, ratio=SPLIT_RATIO):
+    """Indices of ``arrays`` split into strips in which no series is flat beside the others:
+    greedily, in order, a series joins the first strip whose span over every member's stays
+    ≤ ``ratio`` (spans over finite values)."""
+    def span(a):
+        a = np.asarray(a)
+        a = a[np.isfinite(a)]
+        return float(a.max() - a.min()) if len(a) else 0.0
+
+    strips: list[list[int]] = []
+    for k in range(len(arrays)):
+        for strip in strips:
+            members = strip + [k]
+            total = span(np.concatenate([np.ravel(arrays[m]) for m in members]))
+            if all(total <= ratio * max(span(arrays[m]), 1e-300) for m in members):
+                strip.append(k)
+                break
+        else:
+            strips.append([k])
+    return strips
+
+
+_VECTORS = {  # quantity: (columns, labels, unit, symbol, factor)
+    "omega": (["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"], ["ω₁", "ω₂", "ω₃"], "deg/s", "ω", 1.0),
+    "b": (["b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2"], ["b₁", "b₂", "b₃", "|b|"], "µm/s²", "b", UM_S2_PER_M_S2),
+    "H": (["H1_Nms", "H2_Nms", "H3_Nms", "H_norm_Nms"], ["H₁", "H₂", "H₃", "|H|"], "N·m·s", "H", 1.0),
+    "Hdot": (["Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm", "Hdot_norm_Nm"], ["Ḣ₁", "Ḣ₂", "Ḣ₃", "|Ḣ|"], "N·m", "Ḣ", 1.0),
+}
 
 
 def figure(run, panel) -> Figure:
-    """Panel "а", "б", "в" or "г" (or "a", "b", "v", "g") of ``run``'s paper figure."""
+    """Panel "а", "б", "в" or "г" (or "a", "b", "c", "d") of ``run``'s paper figure."""
     panel = _panel(panel)
     df, scale, xlabel, decimate = _window(run, panel)
     t = df.index.to_numpy() / scale
     first = panel in "аб"
     t_from = transient_s(run) / scale if first else -np.inf
     motion = panel in "ав"
+    late = t >= t_from
+    # strips: (series as (y, label, colour, width), unit, y label, is b)
+    strips, heights = [], []
+    if motion:
+        for i, (col, sym) in enumerate(_angles(run.params.mode)):
+            y = df[col].to_numpy()
+            strips.append(([(y if col == "theta_deg" else _rewrap(y), sym, f"C{i}", 0.9)], "deg", f"{sym} (deg)", False))
+            heights.append(1.0)
+    for q in (("omega", "b") if motion else ("H", "Hdot")):
+        cols, labels, unit, sym, factor = _VECTORS[q]
+        ys = [df[c].to_numpy() * factor for c in cols]
+        for group in group_by_scale([y[late] for y in ys] if late.any() else ys):
+            series = [(ys[k], labels[k], "k" if labels[k].startswith("|") else f"C{k}",
+                       1.3 if labels[k].startswith("|") else 0.9) for k in group]
+            name = sym if len(group) == len(cols) or len(group) > 1 else labels[group[0]]
+            strips.append((series, unit, f"{name} ({unit})", q == "b"))
+            heights.append(1.8 if len(group) > 1 else 1.1)
     fig = Figure(figsize=(8.5, 11.0 if motion else 6.6), dpi=DPI)
     FigureCanvasAgg(fig)
-    if motion:
-        axes = fig.subplots(6, 1, sharex=True, gridspec_kw={"height_ratios": [1, 1, 1, 1, 1.7, 1.9]})
-    else:
-        axes = fig.subplots(2, 1, sharex=True)
-    if motion:
-        *ax_angles, ax_w, ax_b = axes
-        for i, ((col, sym), ax) in enumerate(zip(_angles(run.params.mode), ax_angles)):
-            y = df[col].to_numpy()
-            y = y if col == "theta_deg" else _rewrap(y)
-            _plot(ax, t, y, decimate, lw=0.9, color=f"C{i}", label=sym)
-            ax.set_ylabel(f"{sym} (deg)", fontsize=10)
-            _style(ax)
-            if first:
-                _steady_limits(ax, t, [y], t_from, "deg")
-        _vector(ax_w, t, df, ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"], ["ω₁", "ω₂", "ω₃"],
-                None, None, decimate)
-        ax_w.set_ylabel("ω (deg/s)", fontsize=10)
-        um = df[["b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2"]] * UM_S2_PER_M_S2
-        _vector(ax_b, t, um, ["b1_m_s2", "b2_m_s2", "b3_m_s2"], ["b₁", "b₂", "b₃"],
-                "b_norm_m_s2", "|b|", decimate)
-        ax_b.set_ylabel("b (µm/s²)", fontsize=10)
-        ug = ax_b.secondary_yaxis("right", functions=(lambda x: x / G0_M_S2, lambda x: x * G0_M_S2))
-        ug.set_ylabel("µg", fontsize=10)
-        ug.tick_params(labelsize=9)
+    axes = fig.subplots(len(strips), 1, sharex=True, gridspec_kw={"height_ratios": heights})
+    axes = list(np.atleast_1d(axes))
+    for ax, (series, unit, ylabel, is_b) in zip(axes, strips):
+        hs = [_plot(ax, t, y, decimate, lw=w, color=c, label=lab) for y, lab, c, w in series]
+        if len(series) > 1:
+            _legend(ax, hs)
+        ax.set_ylabel(ylabel, fontsize=10)
+        _style(ax)
+        if is_b:
+            ug = ax.secondary_yaxis("right", functions=(lambda x: x / G0_M_S2, lambda x: x * G0_M_S2))
+            ug.set_ylabel("µg", fontsize=10)
+            ug.tick_params(labelsize=9)
+            ug.yaxis.get_major_formatter().set_useOffset(False)
         if first:
-            _steady_limits(ax_w, t, [df[c].to_numpy() for c in ("omega1_deg_s", "omega2_deg_s", "omega3_deg_s")],
-                           t_from, "deg/s")
-            _steady_limits(ax_b, t, [um[c].to_numpy() for c in um.columns], t_from, "µm/s²")
-    else:
-        ax_h, ax_d = axes
-        _vector(ax_h, t, df, ["H1_Nms", "H2_Nms", "H3_Nms"], ["H₁", "H₂", "H₃"],
-                "H_norm_Nms", "|H|", decimate)
-        ax_h.set_ylabel("H (N·m·s)", fontsize=10)
-        _vector(ax_d, t, df, ["Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm"], ["Ḣ₁", "Ḣ₂", "Ḣ₃"],
-                "Hdot_norm_Nm", "|Ḣ|", decimate)
-        ax_d.set_ylabel("Ḣ (N·m)", fontsize=10)
-        if first:
-            _steady_limits(ax_h, t, [df[c].to_numpy() for c in ("H1_Nms", "H2_Nms", "H3_Nms", "H_norm_Nms")],
-                           t_from, "N·m·s")
-            _steady_limits(ax_d, t, [df[c].to_numpy() for c in ("Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm", "Hdot_norm_Nm")],
-                           t_from, "N·m")
+            _steady_limits(ax, t, [y for y, *_ in series], t_from, unit)
     axes[-1].set_xlabel(xlabel, fontsize=10)
     if len(t):
         axes[-1].set_xlim(t[0], t[-1])
@@ -270,9 +285,9 @@ def figure(run, panel) -> Figure:
                      ha="center", va="center")
     fig.suptitle(_title(run, panel), fontsize=11)
     if motion:
-        fig.subplots_adjust(left=0.12, right=0.97, bottom=0.05, top=0.92, hspace=0.28)
+        fig.subplots_adjust(left=0.12, right=0.90, bottom=0.05, top=0.92, hspace=0.36)   # room for the µg axis
     else:
-        fig.subplots_adjust(left=0.12, right=0.97, bottom=0.08, top=0.87, hspace=0.3)
+        fig.subplots_adjust(left=0.12, right=0.97, bottom=0.08, top=0.87, hspace=0.36)
     return fig
 
 

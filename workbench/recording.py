@@ -41,7 +41,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from .atomic import atomic_target
-from .figures import transient_s   # shared with the PNG figures (no Rerun there)
+from .figures import group_by_scale, transient_s   # shared with the PNG figures (no Rerun there)
 
 APP_ID = "microaccel_workbench"
 UM_S2_PER_M_S2 = 1e6        # b and its hodograph are logged in µm/s²
@@ -347,13 +347,15 @@ def _nice_step(span):
 
 
 def hodograph_box(run):
-    """(lower, upper) corners (µm/s²) of the box drawn around the steady hodograph of b."""
+    """(lower, upper) corners (µm/s²) of the cube drawn around the steady hodograph of b."""
     b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
     if len(b) == 0:
         b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy() * UM_S2_PER_M_S2
     lo, hi = b.min(axis=0), b.max(axis=0)
-    pad = 0.05 * max(float((hi - lo).max()), 1e-6)
-    return lo - pad, hi + pad
+    # a cube (true proportions; ticks on all three edges spread alike) around the steady tip
+    half = 0.55 * max(float((hi - lo).max()), 1e-6)
+    c = (lo + hi) / 2
+    return c - half, c + half
 
 
 def _log_hodograph(rec, run, prefix):
@@ -448,19 +450,9 @@ def _span(a):
 
 
 def _groups(series, data, ratio=SPLIT_RATIO):
-    """Split ``series`` into strips in which no series is flat beside the strip's span: greedily,
-    in order, a series joins the first strip whose span over every member's stays ≤ ``ratio``."""
-    strips: list[list[Series]] = []
-    for s in series:
-        for strip in strips:
-            members = strip + [s]
-            total = _span(np.concatenate([data[m.key] for m in members]))
-            if all(total <= ratio * max(_span(data[m.key]), 1e-300) for m in members):
-                strip.append(s)
-                break
-        else:
-            strips.append([s])
-    return strips
+    """``series`` split into strips in which no series is flat beside the others (the rule of
+    the PNG figures, ``figures.group_by_scale``)."""
+    return [[series[k] for k in g] for g in group_by_scale([data[s.key] for s in series], ratio)]
 
 
 class _Layout:
