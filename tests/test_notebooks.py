@@ -6,6 +6,7 @@ unless CI=true or --runslow, when they run in full.  The viewer is off in the qu
 notebook, one extra cell prints the quantities a test asserts on, computed from the notebook's
 own variables.
 """
+import ast
 import json
 import os
 from pathlib import Path
@@ -69,6 +70,7 @@ def check_fig3(c):
 
 
 def check_gain_sweep(c):
+    assert len(c["legend"]) == 3 and not any("_" in label for label in c["legend"]), c["legend"]  # words
     solar, orbital = c["solar"], c["orbital"]
     xs = sorted(solar, key=float)
     theta = [solar[x]["theta_max_deg"] for x in xs]
@@ -97,7 +99,10 @@ NOTEBOOK_CHECKS = {
         ' "I_x2_minus": __import__("workbench.claims", fromlist=["x"]).metrics(run_x2_minus)}',
         check_fig3),
     "gain_sweep.ipynb": (
-        '{"solar": solar_sweep.to_dict(orient="index"), "orbital": orbital_sweep.to_dict(orient="index")}',
+        '{"solar": solar_sweep.to_dict(orient="index"), "orbital": orbital_sweep.to_dict(orient="index"),'
+        ' "legend": [ln.get_label() for ax in sweep_figure(solar_table, "solar", [(["max_b_m_s2",'
+        ' "max_b_first_rev_m_s2", "theta_max_deg"], "x", True)]).axes for ln in ax.get_lines()'
+        ' if not ln.get_label().startswith("_")]}',
         check_gain_sweep),
     "model_checks.ipynb": ("checks", check_model_checks),
 }
@@ -119,3 +124,20 @@ def test_committed_notebooks_have_no_outputs(path):
     for cell in nb.cells:
         if cell.cell_type == "code":
             assert not cell.outputs and cell.execution_count is None, f"{path.name} has outputs"
+
+
+@pytest.mark.parametrize("path", sorted(NOTEBOOKS.glob("*.ipynb")), ids=lambda p: p.name)
+def test_the_inline_viewer_is_displayed_once(path):
+    """recording.show() displays the viewer itself: as a cell's last bare expression Jupyter would
+    display the returned viewer a second time."""
+    nb = nbformat.read(path, as_version=4)
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        src = "\n".join(ln for ln in cell.source.splitlines() if not ln.lstrip().startswith(("%", "!")))
+        body = ast.parse(src).body
+        if not body or not isinstance(body[-1], ast.Expr) or not isinstance(body[-1].value, ast.Call):
+            continue
+        call = ast.unparse(body[-1].value.func)
+        ends_quiet = cell.source.rstrip().split("#")[0].rstrip().endswith(";")
+        assert not (call == "recording.show" and not ends_quiet), f"{path.name}: {cell.source[:60]!r}"
