@@ -142,15 +142,11 @@ def entity_values(run) -> dict[str, np.ndarray]:
 
 
 def _every(t_s, step_s):
-    """Indices of the samples at least ``step_s`` apart (the first and the last included)."""
-    keep, last = [], -math.inf
-    for i, t in enumerate(t_s):
-        if t - last >= step_s - 1e-9:
-            keep.append(i)
-            last = t
-    if keep[-1] != len(t_s) - 1:
-        keep.append(len(t_s) - 1)
-    return np.asarray(keep)
+    """Indices of the first sample in each ``step_s`` interval of t (and the last sample)."""
+    t = np.asarray(t_s, float)
+    cell = np.floor(t / step_s + 1e-9)
+    keep = np.r_[0, np.nonzero(np.diff(cell) != 0)[0] + 1]
+    return keep if keep[-1] == len(t) - 1 else np.r_[keep, len(t) - 1]
 
 
 def _t_col(t_s):
