@@ -136,7 +136,7 @@ def test_steady_views_have_a_y_range_that_fits_their_data(runs, transients, view
                 extent = np.ptp(np.concatenate([vals, other]))
             else:
                 extent = max(extent, np.ptp(other))
-        assert hi - lo <= 4 * extent, v["name"]                 # the data fill it
+        assert hi - lo <= 4.5 * extent, v["name"]               # the data fill it
         checked += 1
     assert checked >= 50
 
@@ -233,13 +233,13 @@ def test_y_range_has_numbered_ticks_and_fits(seed):
         x = lo + rng.uniform(0.01, 10) * scale * rng.random(50)
         a, b = recording.y_range([x])
         assert a <= x.min() and x.max() <= b
-        assert b - a <= 4 * np.ptp(x)
-        # at least two multiples of a power of ten inside, at most five of the finest one used
+        assert b - a <= 4.5 * np.ptp(x)
+        # two or three multiples of some power of ten inside: numbered ticks, not too dense
         ok = False
         for k in range(-12, 6):
             d = 10.0 ** k
             n = math.floor(b / d) - math.ceil(a / d) + 1
-            ok |= 2 <= n <= 12
+            ok |= 2 <= n <= 4
         assert ok, (x.min(), x.max(), a, b)
 
 

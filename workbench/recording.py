@@ -399,7 +399,7 @@ def _x_axis(span_s=None):
 
 
 def y_range(arrays, margin=MARGIN):
-    """(lo, hi) covering every finite value of ``arrays``, widened so that it holds two to five
+    """(lo, hi) covering every finite value of ``arrays``, widened so that it holds two or three
     multiples of a power of ten (the viewer numbers its ticks at powers of ten only, so a
     range of ±8 would show the single tick "0"), plus ``margin`` of the extent each side."""
     vals = np.concatenate([np.ravel(a) for a in arrays]) if arrays else np.array([])
@@ -411,9 +411,10 @@ def y_range(arrays, margin=MARGIN):
     if span <= 1e-9 * max(abs(lo), abs(hi)) or span == 0.0:      # a constant: a small band around it
         span = max(abs(hi) * 1e-3, 1e-9)
         lo, hi = lo - span / 2, hi + span / 2
-    lo, hi = _ticked(lo, hi)
     pad = margin * (hi - lo)
-    return lo - pad, hi + pad
+    lo, hi = _ticked(lo - pad, hi + pad)
+    edge = 0.02 * (hi - lo)          # keeps a tick that falls on an end off the frame
+    return lo - edge, hi + edge
 
 
 def _multiples(lo, hi, d):
@@ -421,13 +422,14 @@ def _multiples(lo, hi, d):
 
 
 def _ticked(lo, hi):
-    """[lo, hi] widened to the nearest multiples of d until it holds 2–5 multiples of d = 10^k."""
+    """[lo, hi] widened to the nearest multiples of d until it holds 2–3 multiples of d = 10^k
+    (more would be too close together to be numbered in a strip ~80 px high)."""
     D = 10.0 ** math.ceil(math.log10(hi - lo))            # the smallest power of ten >= the span
     d = D / 10
     n = _multiples(lo, hi, d)
-    if 2 <= n <= 5:
+    if 2 <= n <= 3:
         return lo, hi
-    step = D if n > 5 else d
+    step = D if n > 3 else d
     while _multiples(lo, hi, step) < 2:                    # widen on the nearer side
         below, above = lo - math.floor(lo / step) * step, math.ceil(hi / step) * step - hi
         below = below if below > 1e-12 * step else step
