@@ -579,7 +579,7 @@ def _column(lay, i, panel, window, letter=""):
     views, shares = [], []
     if window == "first":
         views.append(_phases_view(lay, i, (0.0, lay.runs[i].rev_s)))
-        shares.append(0.6)
+        shares.append(0.9)
     angles = [_strip_view(lay, i, _quantity(series, q), window, letter)
               for q in PANEL_QUANTITIES[panel] if q in ("gamma", "delta", "beta", "theta")]
     if angles:                         # one strip per angle, two by two
