@@ -73,8 +73,9 @@ def test_reproduce_writes_everything(reproduced):
     for name, prefixes in (("solar_orientation.rrd", ["/orbit_I/solar", "/orbit_II/solar"]),
                            ("orbital_orientation.rrd", ["/orbit_II/orbital", "/orbit_I/orbital"])):
         for prefix in prefixes:
-            t, v = recording.read_scalars(out / name, f"{prefix}/b/norm")
-            assert len(t) > 20000 and (out / name).stat().st_size < 2 * 15e6   # ≤ 15 MB per run
+            t, v = recording.read_scalars(out / name, f"{prefix}/series")
+            assert len(t) > 20000 and (v[t > 5600e9, 10] <= 10.0).all()   # |b| in µm/s² after the first revolution
+            assert (out / name).stat().st_size < 250 * 2 * len(t)   # ≤ 250 B per output sample
 
 
 def test_interrupted_reproduce_keeps_earlier_results(reproduced, monkeypatch, capsys):

@@ -717,6 +717,8 @@ def read_scalars(path, entity, timeline="t"):
         ts.append(rb.column(timeline).cast(pa.int64()).to_numpy())
         lst = rb.column("Scalars:scalars")
         vs.append(lst.flatten().to_numpy().reshape(len(lst), -1))
+    if not ts:
+        raise ValueError(f"entity={entity!r}: no scalars on timeline {timeline!r} in {path}")
     t, v = np.concatenate(ts), np.concatenate(vs)
     order = np.argsort(t, kind="stable")
     return t[order], v[order]
