@@ -1,30 +1,32 @@
 """Rerun recordings of finished runs: the only module that talks to Rerun (rerun-sdk 0.41).
 
 Data.  Each run is logged column-wise (``send_columns``) into an explicit ``RecordingStream``
-under ``/orbit_<I|II>/<mode>[/<variant>]`` as a few grouped entities (every row of an entity
-carries a 16-byte row id and its timelines, so fewer entities make a smaller file):
-
-* ``attitude``: γ, δ′ (δ in orbital mode, drawn without its ±180° jump), β, ϑ (deg), ω1–ω3 (deg/s);
-* ``b``: b1, b2, b3, |b| at the point P in **µm/s²** (m/s² × 1e6), also on the ``utc`` timeline;
-* ``H``: H1–H3, |H| (N·m·s), Ḣ1–Ḣ3, |Ḣ| (N·m);
-* ``phi`` (φ, deg) every ``SLOW_STEP_S``; ``phases``: the run's phases as state lanes;
-* ``scene`` (the satellite turning in the orbital frame, the Sun, b at P) and ``hodograph``
-  (the steady hodograph of b as one static line, its current tip) every ``SCENE_STEP_S``.
+under ``/orbit_<I|II>/<mode>[/<variant>]``.  Every row of an entity carries a 16-byte row id and
+its timelines, so the 19 time series share one entity, ``series`` (order: ``series_of``):
+γ, δ′ (δ in orbital mode, drawn without its ±180° jump), β, ϑ (deg), ω1–ω3 (deg/s), b1–b3, |b|
+at the point P in **µm/s²** (m/s² × 1e6), H1–H3, |H| (N·m·s), Ḣ1–Ḣ3, |Ḣ| (N·m); each view shows
+its series through a ``visible_series`` override.  Besides: ``phi`` (φ, deg) every
+``SLOW_STEP_S``; ``phases``: the run's phases as state lanes; ``scene`` (the satellite turning in
+the orbital frame, the Sun, b at P) and ``hodograph`` (the steady hodograph of b as one static
+line in a cube with numbered ticks, its current tip) every ``SCENE_STEP_S``.  About 235 bytes
+per output sample with the blueprint (benchmarks/bench_recording.py).
 
 The time series are on the timeline ``t`` (duration since the run's epoch, on which orbits two
-weeks apart line up); ``b`` and the phases are also on ``utc``.  Runs written into one file
-share one recording id, so the viewer shows them side by side.
+weeks apart line up) and ``utc``.  Runs written into one file share one recording id, so the
+viewer shows them side by side.
 
-Blueprint.  A default blueprint in the paper's layout is embedded: the panels а/в (angles, ω,
-b) and б/г (H, Ḣ) over the whole run, the first revolution (а, б) and the following two days
-(в, г), the transient on its own, every quantity of runs of one mode overlaid, the 3D scenes and
-hodographs, and the parameters.  Every time-series view of the whole run and of the а–г
+Blueprint.  A default blueprint in the paper's layout is embedded: the whole run with every
+quantity of the runs of one mode overlaid (coloured by run) and the phases; the panels а/в
+(angles, ω, b) and б/г (H, Ḣ) over the first revolution (а, б) and the following two days
+(в, г) for the runs side by side; the transient on its own; the 3D scenes and hodographs; the
+parameters.  Every time-series view of the whole run and of the а–г
 windows has an explicit y range from its data after the transient (``transient_s``) with a
-margin, shared by the runs of one mode, so orbits I and II read on one scale and the start-up
-spike does not set it (a title says when the spike goes off scale); the transient view keeps
-the viewer's automatic range.  Series whose spans differ by more than ``SPLIT_RATIO`` get
-separate strips.  Files are written to a temporary name and renamed into place, so an
-interrupted write leaves the previous recording intact.
+margin, widened to two or three numbered ticks, and one scale for the runs of one mode (the
+same range, or the same extent where their levels lie apart), so orbits I and II read on one
+scale and the start-up spike does not set it (a title says when the spike goes off scale); the
+transient view keeps the viewer's automatic range.  Series whose spans differ by more than
+``SPLIT_RATIO`` get separate strips.  Files are written to a temporary name and renamed into
+place, so an interrupted write leaves the previous recording intact.
 """
 from __future__ import annotations
 
