@@ -234,12 +234,12 @@ def test_y_range_has_numbered_ticks_and_fits(seed):
         a, b = recording.y_range([x])
         assert a <= x.min() and x.max() <= b
         assert b - a <= 4.5 * np.ptp(x)
-        # two or three multiples of some power of ten inside: numbered ticks, not too dense
+        # two to four (five with the edge) multiples of a power of ten inside: numbered, not too dense
         ok = False
         for k in range(-12, 6):
             d = 10.0 ** k
             n = math.floor(b / d) - math.ceil(a / d) + 1
-            ok |= 2 <= n <= 4
+            ok |= 2 <= n <= 5
         assert ok, (x.min(), x.max(), a, b)
 
 

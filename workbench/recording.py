@@ -21,7 +21,7 @@ quantity of the runs of one mode overlaid (coloured by run) and the phases; the 
 (в, г) for the runs side by side; the transient on its own; the 3D scenes and hodographs; the
 parameters.  Every time-series view of the whole run and of the а–г
 windows has an explicit y range from its data after the transient (``transient_s``) with a
-margin, widened to two or three numbered ticks, and one scale for the runs of one mode (the
+margin, widened to two to four numbered ticks, and one scale for the runs of one mode (the
 same range, or the same extent where their levels lie apart), so orbits I and II read on one
 scale and the start-up spike does not set it (a title says when the spike goes off scale); the
 transient view keeps the viewer's automatic range.  Series whose spans differ by more than
@@ -401,7 +401,7 @@ def _x_axis(span_s=None):
 
 
 def y_range(arrays, margin=MARGIN):
-    """(lo, hi) covering every finite value of ``arrays``, widened so that it holds two or three
+    """(lo, hi) covering every finite value of ``arrays``, widened so that it holds two to four
     multiples of a power of ten (the viewer numbers its ticks at powers of ten only, so a
     range of ±8 would show the single tick "0"), plus ``margin`` of the extent each side."""
     vals = np.concatenate([np.ravel(a) for a in arrays]) if arrays else np.array([])
@@ -424,14 +424,14 @@ def _multiples(lo, hi, d):
 
 
 def _ticked(lo, hi):
-    """[lo, hi] widened to the nearest multiples of d until it holds 2–3 multiples of d = 10^k
+    """[lo, hi] widened to the nearest multiples of d until it holds 2–4 multiples of d = 10^k
     (more would be too close together to be numbered in a strip ~80 px high)."""
     D = 10.0 ** math.ceil(math.log10(hi - lo))            # the smallest power of ten >= the span
     d = D / 10
     n = _multiples(lo, hi, d)
-    if 2 <= n <= 3:
+    if 2 <= n <= 4:
         return lo, hi
-    step = D if n > 3 else d
+    step = D if n > 4 else d
     while _multiples(lo, hi, step) < 2:                    # widen on the nearer side
         below, above = lo - math.floor(lo / step) * step, math.ceil(hi / step) * step - hi
         below = below if below > 1e-12 * step else step
