@@ -231,7 +231,7 @@ def test_y_range_has_numbered_ticks_and_fits(seed):
         scale = 10 ** rng.uniform(-7, 3)
         lo = rng.uniform(-200, 200) * scale
         x = lo + rng.uniform(0.01, 10) * scale * rng.random(50)
-        a, b = recording.y_range([x])
+        a, b = recording.y_range([x], max_ticks=int(rng.integers(3, 5)))
         assert a <= x.min() and x.max() <= b
         assert b - a <= 4.5 * np.ptp(x)
         # two to four (five with the edge) multiples of a power of ten inside: numbered, not too dense

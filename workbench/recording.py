@@ -400,7 +400,7 @@ def _x_axis(span_s=None):
                                                 end=rr.TimeRangeBoundary.absolute(seconds=span_s[1])))
 
 
-def y_range(arrays, margin=MARGIN):
+def y_range(arrays, margin=MARGIN, max_ticks=4):
     """(lo, hi) covering every finite value of ``arrays``, widened so that it holds two to four
     multiples of a power of ten (the viewer numbers its ticks at powers of ten only, so a
     range of ±8 would show the single tick "0"), plus ``margin`` of the extent each side."""
@@ -414,7 +414,7 @@ def y_range(arrays, margin=MARGIN):
         span = max(abs(hi) * 1e-3, 1e-9)
         lo, hi = lo - span / 2, hi + span / 2
     pad = margin * (hi - lo)
-    lo, hi = _ticked(lo - pad, hi + pad)
+    lo, hi = _ticked(lo - pad, hi + pad, max_ticks)
     edge = 0.02 * (hi - lo)          # keeps a tick that falls on an end off the frame
     return lo - edge, hi + edge
 
@@ -423,15 +423,15 @@ def _multiples(lo, hi, d):
     return math.floor(hi / d + 1e-9) - math.ceil(lo / d - 1e-9) + 1
 
 
-def _ticked(lo, hi):
-    """[lo, hi] widened to the nearest multiples of d until it holds 2–4 multiples of d = 10^k
-    (more would be too close together to be numbered in a strip ~80 px high)."""
+def _ticked(lo, hi, max_ticks=4):
+    """[lo, hi] widened to the nearest multiples of d until it holds 2 to ``max_ticks`` multiples
+    of d = 10^k (more are too close together to be numbered: 3 in a strip ~70 px high)."""
     D = 10.0 ** math.ceil(math.log10(hi - lo))            # the smallest power of ten >= the span
     d = D / 10
     n = _multiples(lo, hi, d)
-    if 2 <= n <= 4:
+    if 2 <= n <= max_ticks:
         return lo, hi
-    step = D if n > 4 else d
+    step = D if n > max_ticks else d
     while _multiples(lo, hi, step) < 2:                    # widen on the nearer side
         below, above = lo - math.floor(lo / step) * step, math.ceil(hi / step) * step - hi
         below = below if below > 1e-12 * step else step
@@ -520,7 +520,7 @@ def _only(series, keys, color=None, name=None):
     return rr.SeriesLines(visible_series=vis, names=names, **kw)
 
 
-def _shared_range(lay, i, strip, window):
+def _shared_range(lay, i, strip, window, max_ticks=4):
     """Run i's y range for ``strip``: the range of the runs of its mode pooled, or, where their
     levels lie apart by more than LEVEL_RATIO times their variation (γ of orbit I at −154°, of
     orbit II at −94°), the same extent (one scale) about run i's own data."""
@@ -531,8 +531,8 @@ def _shared_range(lay, i, strip, window):
         return None
     pooled = np.concatenate(list(own.values()))
     if _span(pooled) <= LEVEL_RATIO * max(_span(v) for v in own.values()):
-        return y_range([pooled])
-    ranges = {j: y_range([v]) for j, v in own.items()}
+        return y_range([pooled], max_ticks=max_ticks)
+    ranges = {j: y_range([v], max_ticks=max_ticks) for j, v in own.items()}
     extent = max(hi - lo for lo, hi in ranges.values())
     lo, hi = ranges[i]
     c = (lo + hi) / 2
@@ -544,7 +544,7 @@ def _strip_view(lay, i, strip, window, letter=""):
     run = lay.runs[i]
     all_series = series_of(run.params.mode)
     pooled = lay.data(i, window, lay.same_mode(i))
-    rng = _shared_range(lay, i, strip, window)
+    rng = _shared_range(lay, i, strip, window, max_ticks=3 if len(strip) == 1 else 4)   # short strips
     names = ", ".join(s.label for s in strip)
     unit = strip[0].unit
     where = WINDOW_TEXT[window] + (f" ({letter})" if letter else "")
