@@ -39,7 +39,8 @@ def _line(fig, label):
 def test_panels_have_the_papers_axes_and_symbols(run, panel, n_axes, labels):
     fig = figures.figure(run, panel)
     assert isinstance(fig, Figure)
-    assert len(fig.axes) == n_axes
+    main = [ax for ax in fig.axes if ax.get_lines()]          # not the µg axis beside b
+    assert n_axes <= len(main) <= n_axes + 4                   # strips split where scales differ
     assert _labels(fig) == labels
     title = fig._suptitle.get_text()
     assert title.startswith(f"Fig. 2, panel {panel} — orbit II, solar orientation")
@@ -47,8 +48,10 @@ def test_panels_have_the_papers_axes_and_symbols(run, panel, n_axes, labels):
     xlabel = fig.axes[-1].get_xlabel()
     assert xlabel == ("t (min)" if panel in "аб" else "t (h)")
     ylabels = " ".join(ax.get_ylabel() for ax in fig.axes)
-    for unit in (["deg", "deg/s", "m/s²"] if n_axes == 6 else ["N·m·s", "N·m"]):
+    for unit in (["deg", "deg/s", "µm/s²"] if n_axes == 6 else ["N·m·s", "N·m"]):
         assert f"({unit})" in ylabels
+    if n_axes == 6:
+        assert "µm/s²" in title
 
 
 def test_orbital_mode_draws_delta_not_delta_prime():
@@ -58,7 +61,7 @@ def test_orbital_mode_draws_delta_not_delta_prime():
     assert figures.figure(r, "а")._suptitle.get_text().startswith("Fig. 3, panel а — orbit II, orbital")
 
 
-@pytest.mark.parametrize("latin, cyrillic", [("a", "а"), ("b", "б"), ("v", "в"), ("g", "г")])
+@pytest.mark.parametrize("latin, cyrillic", [("a", "а"), ("b", "б"), ("c", "в"), ("d", "г"), ("v", "в"), ("g", "г")])
 def test_latin_aliases(run, latin, cyrillic):
     a, c = figures.figure(run, latin), figures.figure(run, cyrillic)
     assert a._suptitle.get_text() == c._suptitle.get_text()
@@ -74,7 +77,7 @@ def test_b_norm_line_is_the_dataframe_column(run, panel, window, scale):
         assert sel.sum() <= figures.MAX_POINTS      # short enough not to be decimated
     line = _line(figures.figure(run, panel), "|b|")
     np.testing.assert_array_equal(line.get_xdata(), t[sel] / scale)
-    np.testing.assert_array_equal(line.get_ydata(), run.df["b_norm_m_s2"].to_numpy()[sel])
+    np.testing.assert_array_equal(line.get_ydata(), run.df["b_norm_m_s2"].to_numpy()[sel] * 1e6)   # µm/s²
 
 
 def test_first_revolution_is_full_resolution(run):
@@ -112,7 +115,7 @@ def test_long_panels_are_decimated():
     assert line.get_ydata().max() == after.max() and line.get_ydata().min() == after.min()
 
 
-@pytest.mark.parametrize("panel", ["д", "A", "ab", "", None, 1])
+@pytest.mark.parametrize("panel", ["д", "A", "ab", "e", "", None, 1])
 def test_unknown_panel_is_rejected(run, panel):
     with pytest.raises(ValueError, match="panel"):
         figures.figure(run, panel)
@@ -122,7 +125,7 @@ def test_save_paper_figures_writes_valid_pngs(run, tmp_path):
     out = tmp_path / "figs"
     runs = {("II", "solar"): run, ("I", "orbital"): run}
     paths = figures.save_paper_figures(runs, out)
-    expected = [f"fig2{c}.png" for c in "abvg"] + [f"orbitI_orbital_{c}.png" for c in "abvg"]
+    expected = [f"fig2{c}.png" for c in "abcd"] + [f"orbitI_orbital_{c}.png" for c in "abcd"]
     assert [p.name for p in paths] == expected
     assert all(isinstance(p, Path) and p.parent == out for p in paths)
     assert sorted(p.name for p in out.iterdir()) == sorted(expected)   # no temp files left
@@ -148,10 +151,72 @@ def test_interrupted_save_keeps_the_old_png_and_leaves_no_temp(run, tmp_path, mo
     with pytest.raises(KeyboardInterrupt):
         figures.save_paper_figures({("II", "solar"): run}, tmp_path)
     assert (tmp_path / "fig2a.png").read_bytes() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == [f"fig2{c}.png" for c in "abgv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"fig2{c}.png" for c in "abcd"]
 
 
 def test_no_pyplot_and_no_global_figures():
     code = ("import sys, workbench.figures; "
             "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("panel, spiky", [("а", "|b|"), ("б", "|Ḣ|")])
+def test_first_revolution_shows_the_steady_level(run, panel, spiky):
+    """The start-up spike (~300 µm/s², ~3 N·m) runs off scale; every strip's limits fit its data
+    after the transient as claims.metrics measures it (~30 s here)."""
+    from workbench import claims
+    t_tr = claims.metrics(run)["transient_s"]
+    fig = figures.figure(run, panel)
+    found = False
+    for ax in fig.axes:
+        lines = ax.get_lines()
+        if not lines:
+            continue
+        x = lines[0].get_xdata() * 60.0                      # s
+        late = np.concatenate([ln.get_ydata()[x >= t_tr - 1e-6] for ln in lines])
+        lo, hi = ax.get_ylim()
+        assert lo <= late.min() and late.max() <= hi, [ln.get_label() for ln in lines]
+        assert hi - lo <= 1.5 * np.ptp(late)
+        if spiky in [ln.get_label() for ln in lines]:
+            spike = max(np.abs(ln.get_ydata()[x < t_tr]).max() for ln in lines)
+            assert spike > 10 * max(abs(lo), abs(hi))                       # the spike is off scale …
+            assert any("off scale" in txt.get_text() for txt in ax.texts)   # … and the axes say so
+            found = True
+    assert found
+
+
+def test_b_has_a_microgravity_axis_and_no_offset_ticks(run):
+    fig = figures.figure(run, "а")
+    fig.canvas.draw()
+    (ax_b,) = [a for a in fig.axes if a.get_lines() and a.get_lines()[0].get_label() == "b₁"]
+    ug = [a for a in ax_b.child_axes if "µg" in a.get_ylabel()]
+    assert len(ug) == 1
+    lo, hi = ax_b.get_ylim()
+    ulo, uhi = ug[0].get_ylim()
+    np.testing.assert_allclose([ulo, uhi], [lo / 9.80665, hi / 9.80665])      # 1 µg = 9.80665 µm/s²
+    for p in "абвг":
+        f = figures.figure(run, p)
+        f.canvas.draw()
+        for ax in f.axes:
+            assert ax.yaxis.get_major_formatter().get_offset() in ("", None) or "e" in \
+                ax.yaxis.get_major_formatter().get_offset() and "+" not in ax.yaxis.get_major_formatter().get_offset()
+
+
+def test_orbital_omega_components_get_their_own_strips():
+    """ω₂ ≈ ω₀ = 0.065 deg/s beside ω₁, ω₃ within ±1e-4 deg/s: on one axis they would be flat."""
+    r = simulate(preset("II", "orbital", duration_s=9000.0))
+    fig = figures.figure(r, "в")
+    for ax in fig.axes:
+        ys = [ln.get_ydata() for ln in ax.get_lines()]
+        if len(ys) > 1:
+            spans = [np.ptp(y) for y in ys]
+            total = np.ptp(np.concatenate(ys))
+            assert total <= 20 * min(spans), [ln.get_label() for ln in ax.get_lines()]
+    labels = _labels(fig)
+    assert {"ω₁", "ω₂", "ω₃", "b₁", "|b|"} <= set(labels)
+
+
+def test_group_by_scale_splits_a_constructed_offset():
+    t = np.linspace(0, 10, 500)
+    a, b, c = np.sin(t), 100 + 0.001 * np.sin(t), 2 * np.cos(t)
+    assert figures.group_by_scale([a, b, c]) == [[0, 2], [1]]

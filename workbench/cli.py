@@ -194,6 +194,11 @@ def _markdown(df, floatfmt=".4g"):
     return "\n".join(lines)
 
 
+def _plain(markdown: str) -> str:
+    """A Markdown table as the terminal shows it: '|' inside cells unescaped (|b|, not \\|b\\|)."""
+    return markdown.replace("\\|", "|")
+
+
 def _write_tables(out_dir: Path, summary, report):
     from . import atomic
     atomic.write_text(out_dir / "summary.csv", summary.to_csv())
@@ -296,10 +301,10 @@ def reproduce(args) -> int:
         for orbit, mode in PAPER_RUNS:
             label = f"orbit {orbit}, {mode} orientation"
             runs[(orbit, mode)] = step(f"{label}: orbit + attitude + b", _simulate, preset(orbit, mode), label)
-        step("recording recordings/solar_orientation.rrd", recording.write_recording,
+        step(f"recording {out / 'solar_orientation.rrd'}", recording.write_recording,
              staging / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
              "solar_orientation", title="solar orientation: orbits I and II")
-        step("recording recordings/orbital_orientation.rrd", recording.write_recording,
+        step(f"recording {out / 'orbital_orientation.rrd'}", recording.write_recording,
              staging / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
              "orbital_orientation", title="orbital orientation: orbits II and I")
         fig_job = None
@@ -330,9 +335,11 @@ def reproduce(args) -> int:
             out.rmdir()            # a first run that did not finish leaves no empty folder
     solar, orbital = out / "solar_orientation.rrd", out / "orbital_orientation.rrd"
     print()
-    print(text)
+    print(_plain(text))
     n_ok = int(report.holds.sum())
     print(f"{n_ok} of {len(report)} claims hold (see {out / 'summary.md'}, {out / 'claims.csv'}).")
+    for _, row in report[~report.holds].iterrows():
+        print(f"    does not hold: {row['claim']} ({row['run']}): {row['measured']}, wanted {row['criterion']}")
     print(f"done in {time.perf_counter() - t0:.1f} s. Look at the runs with:")
     print(f"    rerun {solar}\n    rerun {orbital}")
     if args.spawn:
@@ -378,7 +385,7 @@ def run_one(args) -> int:
         atomic.write_text(args.csv, r.df.to_csv())
         print(f"table: {args.csv}")
     summary = claims.summary({(params.orbit_name, params.mode): r})
-    print(_markdown(summary))
+    print(_plain(_markdown(summary)))
     for run_name, cells in summary.attrs.get("missing", {}).items():
         for column, why in cells.items():
             print(f"      {column}: not measured, {why}")
@@ -400,30 +407,30 @@ def build_parser():
                         description="Run the paper's four runs (orbits I and II in solar orientation, "
                                     "orbits II and I in orbital orientation); write two Rerun recordings, "
                                     "the figures 1а–3г as PNG, a summary and the claims report.")
-    rp.add_argument("--out", default=str(RECORDINGS), help="output folder (default: recordings)")
+    rp.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
     rp.add_argument("--spawn", action="store_true", help="open the Rerun viewer when done")
     rp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rp.add_argument("--no-sweep", action="store_true", help="skip the ξ sweeps of the claims report")
     sub.add_parser("orbits", help="orbits I and II alone: a table of φ(0), altitudes, periods, densities")
     ru = sub.add_parser("run", help="one run with any parameter overridden",
                         description="One run of the model; prints its summary, optionally writes a recording.")
-    ru.add_argument("--orbit", default="I", choices=["I", "II"])
-    ru.add_argument("--mode", default="solar", choices=["solar", "orbital"])
+    ru.add_argument("--orbit", default="I", choices=["I", "II"], help="(default: %(default)s)")
+    ru.add_argument("--mode", default="solar", choices=["solar", "orbital"], help="(default: %(default)s)")
     ru.add_argument("--xi", type=float, default=None, help="gain ξ, 1/s (default 0.2 solar, 0.005 orbital)")
     ru.add_argument("--point", type=float, nargs=3, action="append", metavar=("X1", "X2", "X3"),
                     help="body point for b, m (repeatable; default the paper's P = -2.5 0.7 0.7)")
     ru.add_argument("--duration", type=float, default=None, help="s (default one revolution + 2 days)")
-    ru.add_argument("--step", type=float, default=10.0, help="output step after the first revolution, s")
-    ru.add_argument("--step-first", type=float, default=1.0, help="output step in the first revolution, s")
-    ru.add_argument("--F107", type=float, default=150.0, help="daily solar flux, sfu")
-    ru.add_argument("--F81", type=float, default=150.0, help="81-day mean flux, sfu")
-    ru.add_argument("--Ap", type=float, default=12.0, help="daily geomagnetic index")
-    ru.add_argument("--c0", type=float, default=None, help="orbit ballistic coefficient, m²/kg")
+    ru.add_argument("--step", type=float, default=10.0, help="output step after the first revolution, s (default: %(default)s)")
+    ru.add_argument("--step-first", type=float, default=1.0, help="output step in the first revolution, s (default: %(default)s)")
+    ru.add_argument("--F107", type=float, default=150.0, help="daily solar flux, sfu (default: %(default)s)")
+    ru.add_argument("--F81", type=float, default=150.0, help="81-day mean flux, sfu (default: %(default)s)")
+    ru.add_argument("--Ap", type=float, default=12.0, help="daily geomagnetic index (default: %(default)s)")
+    ru.add_argument("--c0", type=float, default=None, help="orbit ballistic coefficient, m²/kg (default: S_v/m of the nominal attitude)")
     ru.add_argument("--signs", type=_signed, nargs=2, default=[1, 1], metavar=("S1", "S2"),
-                    help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2")
-    ru.add_argument("--n-max", type=int, default=16, help="geopotential degree and order")
-    ru.add_argument("--out", default=None, help="write a Rerun recording here (.rrd)")
-    ru.add_argument("--csv", default=None, help="write the run's table here (.csv)")
+                    help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2 (default: 1 1)")
+    ru.add_argument("--n-max", type=int, default=16, help="geopotential degree and order (default: %(default)s)")
+    ru.add_argument("--out", default=None, help="write a Rerun recording here (.rrd; default: none)")
+    ru.add_argument("--csv", default=None, help="write the run's table here (.csv; default: none)")
     from . import campaign as _campaign
     cp = sub.add_parser("campaign", help="many runs over the orbit family, reduced to figures of merit, on Dask",
                         description="A campaign over the orbit family: every epoch × mode × ξ, reduced to "
