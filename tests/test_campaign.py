@@ -194,6 +194,11 @@ def test_cli_serial_campaign_writes_the_table(tmp_path, capsys):
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert pngs == ["campaign_map_orbital_2004-03-01.png", "campaign_merit.png"]
     assert all((out / "figures" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)
+    # the recording: the table's figures of merit on the epoch timeline, in µg where they are b
+    from workbench import recording
+    t_ns, v = recording.read_scalars(out / "campaign.rrd", "campaign/b_max_at_P_ug/orbital", timeline="epoch")
+    assert t_ns.tolist() == [np.datetime64(t["epoch_utc"].iloc[0].rstrip("Z"), "ns").astype(np.int64)]
+    assert v[0, 0] == t["pt0_b_max_m_s2"].iloc[0] / 9.80665e-6
 
 
 def test_a_run_lost_with_its_worker_is_reported_not_stored_and_resumed(tmp_path):

@@ -412,6 +412,10 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
     n_failed = int((table["status"] != "ok").sum())
     print(f"campaign done in {time.perf_counter() - t0:.1f} s: {len(table)} runs, {n_failed} not ok; "
           f"table {Path(args.out) / 'campaign.parquet'}", file=sys.stderr)
+    if n_failed < len(table):
+        from . import recording
+        rrd = recording.write_campaign_recording(Path(args.out) / "campaign.rrd", table)
+        print(f"recording: rerun {rrd}  (the figures of merit on the epoch timeline)", file=sys.stderr)
     if not args.no_figures and n_failed < len(table):
         paths = write_figures(table, plist, Path(args.out) / "figures")
         print(f"figures: {', '.join(str(p) for p in paths)}", file=sys.stderr)

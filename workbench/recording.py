@@ -810,3 +810,44 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
     viewer = rrn.Viewer(recording=rec, blueprint=blueprint_for(runs, title, transients), width=width, height=height)
     viewer.display()
     return viewer
+
+
+# --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
+CAMPAIGN_SERIES = (  # (table column, entity name, unit label, divisor)
+    ("pt0_b_max_m_s2", "b_max_at_P_ug", "max|b| at P (µg)", 9.80665e-6),
+    ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", 9.80665e-6),
+    ("pt0_frac_le_1ug", "time_le_1ug_at_P", "time with |b| ≤ 1 µg at P (share)", 1.0),
+    ("pt0_perp_max_m_s2", "perp_max_at_P_ug", "max ⊥ part at P (µg)", 9.80665e-6),
+    ("vol_frac_le_1ug", "compartment_le_1ug", "compartment ≤ 1 µg (share)", 1.0),
+    ("H_rate_Nms_day", "H_rate_Nms_day", "H accumulation (N·m·s/day)", 1.0),
+    ("H_days_to_capacity", "H_days_to_capacity", "days to wheel capacity", 1.0),
+    ("array_power_frac", "array_power_frac", "array power fraction", 1.0),
+    ("shadow_frac", "shadow_frac", "time in shadow", 1.0),
+    ("phi0_deg", "phi0_deg", "φ at the epoch (deg)", 1.0),
+)
+CAMPAIGN_MODE_COLORS = {"solar": [228, 26, 28], "orbital": [55, 126, 184]}
+
+
+def write_campaign_recording(path, table, recording_id: str = "campaign") -> Path:
+    """A campaign's figures of merit as time series on an ``epoch`` timeline (one value per run's
+    date), both modes side by side in one view per quantity; atomic replace."""
+    ok = table[table["status"] == "ok"]
+    cols = [s for s in CAMPAIGN_SERIES if s[0] in ok.columns]
+    views = [rrb.TimeSeriesView(name=label, origin=f"campaign/{name}", plot_legend=rrb.PlotLegend(visible=True))
+             for _, name, label, _ in cols]
+    bp = rrb.Blueprint(rrb.Grid(*views, name="figures of merit vs epoch"),
+                       rrb.TimePanel(timeline="epoch", state="collapsed"), collapse_panels=True)
+    with atomic_target(path) as tmp:
+        with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
+            rec.save(str(tmp), default_blueprint=bp)
+            for mode, g in ok.groupby("mode"):
+                g = g.sort_values("epoch_utc")
+                when = np.array([np.datetime64(e.rstrip("Z"), "ns") for e in g["epoch_utc"]])
+                idx = [rr.TimeColumn("epoch", timestamp=when)]
+                for col, name, label, scale in cols:
+                    ent = f"campaign/{name}/{mode}"
+                    rec.log(ent, rr.SeriesLines(names=[mode], colors=[CAMPAIGN_MODE_COLORS.get(mode, [0, 0, 0])]),
+                            static=True)
+                    rec.send_columns(ent, indexes=idx, columns=rr.Scalars.columns(
+                        scalars=np.ascontiguousarray(g[col].to_numpy(np.float64) / scale)))
+    return Path(path)
