@@ -60,7 +60,8 @@ def test_scalar_kernels_match_vector():
         lat_i, h_i = gd.geodetic_lat_height(xyz[i])
         assert abs(h_i - height[i]) < 1e-4
         assert abs(lat_i - phi[i]) < 1e-12
-        assert gd.geodetic_height_m(xyz[i]) == h_i
+        # the kernel's one Bowring step: within its bound of the converged height
+        assert abs(gd.geodetic_height_m(xyz[i]) - h_i) <= 4e-9
 
 
 def test_single_point_shape():
@@ -68,3 +69,24 @@ def test_single_point_shape():
     assert np.ndim(h) == 0 and abs(h - 360e3) < 1e-6 and lat == 0.0 and lon == 0.0
     with pytest.raises(ValueError):
         gd.geodetic_lat_lon_height(np.zeros((4, 2)))
+
+
+@pytest.mark.parametrize("h_lo_m,h_hi_m", [(0.0, 120e3), (120e3, 600e3), (600e3, 2000e3)])
+def test_one_bowring_step_within_its_bound(h_lo_m, h_hi_m):
+    """geodetic_height_m (one Bowring step) against the converged iteration and against the
+    exact heights of ERFA's closed-form forward map gd2gc, at every latitude incl. the poles:
+    within 4e-9 m, the module's stated bound (a few ulp of |r| ~ 7e6 m)."""
+    rng = np.random.default_rng(int(h_hi_m) + 3)
+    n = 4000
+    lat0 = np.concatenate([np.arcsin(rng.uniform(-1.0, 1.0, n)), np.linspace(-np.pi / 2, np.pi / 2, 721)])
+    lon0 = rng.uniform(-np.pi, np.pi, lat0.size)
+    h0 = rng.uniform(h_lo_m, h_hi_m, lat0.size)
+    xyz = erfa.gd2gc(1, lon0, lat0, h0)
+    h1 = np.array([gd.geodetic_height_m(r) for r in xyz])
+    _, _, hc = gd.geodetic_lat_lon_height(xyz)
+    assert np.max(np.abs(h1 - hc)) <= 4e-9
+    assert np.max(np.abs(h1 - h0)) <= 5e-9
+    # a trigonometric-free step is still a geodetic height: 20 km off the ellipsoid's
+    # geocentric radius at 45°, so a geocentric shortcut would fail this by kilometres
+    r45 = erfa.gd2gc(1, 0.3, np.pi / 4, 400e3)
+    assert abs(gd.geodetic_height_m(r45) - 400e3) <= 5e-9

@@ -3,10 +3,17 @@
 Constants: NIMA TR8350.2, "Department of Defense World Geodetic System 1984", 3rd ed.
 (2000, amendment 2004), Table 3.1 (defining parameters) and Table 3.3 (derived).
 
-The conversion is Bowring's (1976) parametric-latitude iteration, run to convergence
-(2-3 passes reach machine precision for heights from the surface to beyond 2000 km),
-followed by the height formula h = p cos(lat) + z sin(lat) - a*sqrt(1 - e^2 sin^2(lat)),
-which is well conditioned at every latitude including the poles.
+The conversion is Bowring's (1976) parametric-latitude iteration followed by the height
+formula h = p cos(lat) + z sin(lat) - a*sqrt(1 - e^2 sin^2(lat)), which is well conditioned at
+every latitude including the poles (an error dlat in latitude moves h by only ~h e^2 dlat^2).
+
+* ``geodetic_lat_height`` / ``geodetic_lat_lon_height`` run the iteration to convergence
+  (2-3 passes reach machine precision from the surface to beyond 2000 km).
+* ``geodetic_height_m`` (the right-hand sides' height for the atmosphere) takes ONE Bowring
+  step from the reduced latitude of the geocentric direction, written without trigonometric
+  calls (sin/cos from the tangents).  Bound, from 0 to 2000 km at every latitude: within
+  4e-9 m of the converged height and of ERFA's gc2gd (a few ulp of |r|: the truncation error of
+  one step is far below rounding there); tests/test_geodesy.py holds it.
 
 The numba kernels (`geodetic_height_m`, `geodetic_lat_height`) take and return plain floats /
 a float64 (3,) array so that they can be called from other @njit code.
@@ -71,9 +78,31 @@ def geodetic_lat_height(r_G):
 
 
 @njit(cache=True)
+def height_one_step_m(x, y, z):
+    """Height above WGS-84, m, by one Bowring step (bound in the module docstring)."""
+    a = WGS84_A_M
+    b = WGS84_B_M
+    p = np.sqrt(x * x + y * y)
+    # reduced latitude beta0 of the geocentric direction: tan beta0 = a z / (b p)
+    t = a * z
+    u = b * p
+    s = np.sqrt(t * t + u * u)
+    sb = t / s
+    cb = u / s
+    # geodetic latitude after one step: tan lat = (z + e'^2 b sin^3 beta) / (p - e^2 a cos^3 beta)
+    num = z + WGS84_EP2 * b * sb * sb * sb
+    den = p - WGS84_E2 * a * cb * cb * cb
+    k = np.sqrt(num * num + den * den)
+    sl = num / k
+    cl = den / k
+    return p * cl + z * sl - a * np.sqrt(1.0 - WGS84_E2 * sl * sl)
+
+
+@njit(cache=True)
 def geodetic_height_m(r_G):
-    """Height above the WGS-84 ellipsoid, m, of Earth-fixed position r_G (3,) in m."""
-    return _lat_height(r_G[0], r_G[1], r_G[2])[1]
+    """Height above the WGS-84 ellipsoid, m, of Earth-fixed position r_G (3,) in m (one Bowring
+    step: within 4e-9 m of the converged height from 0 to 2000 km)."""
+    return height_one_step_m(r_G[0], r_G[1], r_G[2])
 
 
 @njit(cache=True)

@@ -47,6 +47,7 @@ __all__ = [
     "parse_icgem",
     "load_egm96",
     "accel_nb",
+    "accel_xyz_nb",
     "potential_nb",
     "accel_and_potential_nb",
     "acceleration",
@@ -193,24 +194,25 @@ def load_egm96(n_max: int = 16) -> GravityModel:
 # ---------------------------------------------------------------------------
 
 
+# sqrt(k), 1/sqrt(k) for every k the recursions need up to degree 360 (+2): computed once at
+# import and frozen into the kernels as constants (no per-call table, no per-call sqrt).
+_N_SQ = 2 * 362 + 4
+_SQ = np.sqrt(np.arange(_N_SQ, dtype=np.float64))
+_ISQ = np.zeros(_N_SQ)
+_ISQ[1:] = 1.0 / _SQ[1:]
+
+
 @njit(cache=True)
 def _vw(x, y, z, R, nv):
-    """Fully normalised Cunningham functions Vbar, Wbar for 0 <= m <= n <= nv."""
+    """Fully normalised Cunningham functions Vbar, Wbar for 0 <= m <= n <= nv (for the potential)."""
     r2 = x * x + y * y + z * z
     x0 = R * x / r2
     y0 = R * y / r2
     z0 = R * z / r2
     rho = R * R / r2
-    # sqrt(k) and 1/sqrt(k) tables: every recursion factor below is a product of these,
-    # which avoids ~4 sqrt/div per (n, m) entry.
-    nk = 2 * nv + 4
-    sq = np.empty(nk)
-    isq = np.empty(nk)
-    sq[0] = 0.0
-    isq[0] = 0.0
-    for k in range(1, nk):
-        sq[k] = np.sqrt(k)
-        isq[k] = 1.0 / sq[k]
+    # every recursion factor below is a product of the sqrt(k), 1/sqrt(k) tables
+    sq = _SQ
+    isq = _ISQ
     # Only the m <= n triangle is written and read, so no zero-fill is needed.
     V = np.empty((nv + 1, nv + 1))
     W = np.empty((nv + 1, nv + 1))
@@ -238,44 +240,7 @@ def _vw(x, y, z, R, nv):
             b = c * sq[n + m - 1] * sq[n - m - 1] * isq[2 * n - 3] * rho
             V[n, m] = a * V[n - 1, m] - b * V[n - 2, m]
             W[n, m] = a * W[n - 1, m] - b * W[n - 2, m]
-    return V, W, sq, isq
-
-
-@njit(cache=True)
-def _accel_from_vw(V, W, sq, isq, mu, R, C, S, n_max):
-    ax = 0.0
-    ay = 0.0
-    az = 0.0
-    for n in range(n_max + 1):
-        # q = sqrt((2n+1)/(2n+3)) appears in every normalisation ratio N_nm / N_{n+1,k}.
-        q = sq[2 * n + 1] * isq[2 * n + 3]
-        # m = 0 (S_n0 = 0 by definition): M&G (3.33) with N_n0/N_{n+1,1} and N_n0/N_{n+1,0}.
-        c = C[n, 0]
-        f1 = q * sq[n + 1] * sq[n + 2] * isq[2]
-        ax -= c * f1 * V[n + 1, 1]
-        ay -= c * f1 * W[n + 1, 1]
-        az -= c * q * (n + 1) * V[n + 1, 0]
-        for m in range(1, n + 1):
-            c = C[n, m]
-            s = S[n, m]
-            f1 = q * sq[n + m + 1] * sq[n + m + 2]
-            f2 = q * sq[n - m + 1] * sq[n - m + 2]
-            if m == 1:
-                f2 *= sq[2]  # (2 - delta_{m-1,0}) = 1 for the m-1 = 0 neighbour
-            f3 = q * sq[n - m + 1] * sq[n + m + 1]
-            vp = V[n + 1, m + 1]
-            wp = W[n + 1, m + 1]
-            vm = V[n + 1, m - 1]
-            wm = W[n + 1, m - 1]
-            ax += 0.5 * (f2 * (c * vm + s * wm) - f1 * (c * vp + s * wp))
-            ay += 0.5 * (f2 * (s * vm - c * wm) + f1 * (s * vp - c * wp))
-            az -= f3 * (c * V[n + 1, m] + s * W[n + 1, m])
-    g = mu / (R * R)
-    out = np.empty(3)
-    out[0] = g * ax
-    out[1] = g * ay
-    out[2] = g * az
-    return out
+    return V, W
 
 
 @njit(cache=True)
@@ -289,30 +254,110 @@ def _potential_from_vw(V, W, mu, R, C, S, n_max):
 
 
 @njit(cache=True)
+def accel_xyz_nb(x, y, z, mu, R, C, S, n_max):
+    """(ax, ay, az) m/s^2 of ``accel_nb`` without any array: the hot path of the orbit RHS.
+
+    The same Cunningham recursion, walked column by column (m outer, n inner) with two rolling
+    values per column; every Vbar_{N,k}, Wbar_{N,k} is added at once to the three terms of
+    M&G (3.33) it enters (those of degree n = N-1 and orders k-1, k, k+1), so no V/W table is
+    stored.  Same terms as before, summed in another order (rounding-level differences).
+    """
+    sq = _SQ
+    isq = _ISQ
+    nv = n_max + 1
+    r2 = x * x + y * y + z * z
+    x0 = R * x / r2
+    y0 = R * y / r2
+    z0 = R * z / r2
+    rho = R * R / r2
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    vd = R / np.sqrt(r2)  # Vbar_00
+    wd = 0.0
+    for m in range(nv + 1):
+        if m == 1:
+            vd, wd = sq[3] * x0 * vd, sq[3] * y0 * vd
+        elif m > 1:
+            f = sq[2 * m + 1] * isq[2 * m]
+            vd, wd = f * (x0 * vd - y0 * wd), f * (x0 * wd + y0 * vd)
+        v2 = 0.0  # Vbar_{N-2,m}
+        w2 = 0.0
+        v1 = vd   # Vbar_{N-1,m} after the first pass
+        w1 = wd
+        for N in range(m, nv + 1):
+            if N == m:
+                v = vd
+                w = wd
+            elif N == m + 1:
+                f = sq[2 * m + 3] * z0
+                v = f * vd
+                w = f * wd
+            else:
+                c = sq[2 * N + 1] * isq[N - m] * isq[N + m]
+                a = c * sq[2 * N - 1] * z0
+                b = c * sq[N + m - 1] * sq[N - m - 1] * isq[2 * N - 3] * rho
+                v = a * v1 - b * v2
+                w = a * w1 - b * w2
+            v2, w2 = v1, w1
+            v1, w1 = v, w
+            if N == 0:
+                continue
+            n = N - 1
+            q = sq[2 * n + 1] * isq[2 * n + 3]
+            # Vbar_{n+1,m} in the z term of order m
+            if m == 0:
+                az -= C[n, 0] * q * (n + 1) * v
+            elif m <= n:
+                az -= q * sq[n - m + 1] * sq[n + m + 1] * (C[n, m] * v + S[n, m] * w)
+            # Vbar_{n+1,m} as the "m+1" neighbour of order m-1
+            if m == 1:
+                f1 = q * sq[n + 1] * sq[n + 2] * isq[2] * C[n, 0]
+                ax -= f1 * v
+                ay -= f1 * w
+            elif m >= 2:
+                k = m - 1
+                cc = C[n, k]
+                ss = S[n, k]
+                f1 = 0.5 * q * sq[n + k + 1] * sq[n + k + 2]
+                ax -= f1 * (cc * v + ss * w)
+                ay += f1 * (ss * v - cc * w)
+            # Vbar_{n+1,m} as the "m-1" neighbour of order m+1
+            if m + 1 <= n:
+                k = m + 1
+                cc = C[n, k]
+                ss = S[n, k]
+                f2 = 0.5 * q * sq[n - k + 1] * sq[n - k + 2]
+                if k == 1:
+                    f2 *= sq[2]  # (2 - delta_{m-1,0}) = 1 for the m-1 = 0 neighbour
+                ax += f2 * (cc * v + ss * w)
+                ay += f2 * (ss * v - cc * w)
+    g = mu / (R * R)
+    return g * ax, g * ay, g * az
+
+
+@njit(cache=True)
 def accel_nb(r_G, mu, R, C, S, n_max):
     """Gravitational acceleration (3,) [m/s^2], Earth-fixed frame of ``r_G`` (3,) [m].
 
     ``C``, ``S``: fully normalised (>= n_max+1 square) float64; ``mu`` [m^3/s^2], ``R`` [m].
-    No centrifugal term.  No checks (caller guarantees n_max <= C.shape[0]-1, r != 0)."""
-    V, W, sq, isq = _vw(r_G[0], r_G[1], r_G[2], R, n_max + 1)
-    return _accel_from_vw(V, W, sq, isq, mu, R, C, S, n_max)
+    No centrifugal term.  No checks (caller guarantees n_max <= C.shape[0]-1 <= 360, r != 0)."""
+    out = np.empty(3)
+    out[0], out[1], out[2] = accel_xyz_nb(r_G[0], r_G[1], r_G[2], mu, R, C, S, n_max)
+    return out
 
 
 @njit(cache=True)
 def potential_nb(r_G, mu, R, C, S, n_max):
     """Gravitational potential U [m^2/s^2], positive convention (U = mu/r + ..., a = +grad U)."""
-    V, W, sq, isq = _vw(r_G[0], r_G[1], r_G[2], R, n_max)
+    V, W = _vw(r_G[0], r_G[1], r_G[2], R, n_max)
     return _potential_from_vw(V, W, mu, R, C, S, n_max)
 
 
 @njit(cache=True)
 def accel_and_potential_nb(r_G, mu, R, C, S, n_max):
-    """``(accel_nb(...), potential_nb(...))`` sharing one V/W recursion."""
-    V, W, sq, isq = _vw(r_G[0], r_G[1], r_G[2], R, n_max + 1)
-    return (
-        _accel_from_vw(V, W, sq, isq, mu, R, C, S, n_max),
-        _potential_from_vw(V, W, mu, R, C, S, n_max),
-    )
+    """``(accel_nb(...), potential_nb(...))``."""
+    return accel_nb(r_G, mu, R, C, S, n_max), potential_nb(r_G, mu, R, C, S, n_max)
 
 
 @njit(cache=True)

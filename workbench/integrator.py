@@ -20,6 +20,7 @@ arrays whose meaning the model defines.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numba as nb
@@ -52,6 +53,8 @@ STATUS_OK = 0
 STATUS_STEP_TOO_SMALL = 1
 STATUS_NONFINITE = 2  # the right-hand side returned NaN/inf (e.g. below the atmosphere model)
 STATUS_MAX_STEPS = 3
+STATUS_PAUSED = 4   # internal: the core returned after max_new_steps (resumable)
+STATUS_FULL = 5     # internal: the dense-row buffer is full (resumable)
 STATUS_TEXT = {
     STATUS_OK: "ok",
     STATUS_STEP_TOO_SMALL: "step size became too small",
@@ -107,43 +110,36 @@ def _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3):
     _rhs(model, t + C[s] * h, ytmp, p, a1, a2, a3, K[s])
 
 
-@nb.njit(cache=True, nogil=True)  # nogil: other threads (figures, I/O) run meanwhile
-def dop853_nb(model, t0, y0, t_bound, rtol, atol, max_step, first_step, t_out,
-              p, a1, a2, a3, max_steps):
-    """Integrate from t0 to t_bound; returns (status, t_reached, y_out, n_out, rows, n_rows, nfev).
+@nb.njit(cache=True, nogil=True)  # nogil: other threads (figures, I/O, other runs) run meanwhile
+def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, k_out, y_out,
+                   p, a1, a2, a3, rows, n_rows, store_rows, max_new_steps):
+    """Advance (t, y) towards t_bound by at most ``max_new_steps`` accepted steps; resumable.
 
-    ``t_out`` must be sorted within [t0, t_bound]; y_out[k] is the state at t_out[k] for
-    k < n_out (all of them when status == STATUS_OK).
+    y (the state) and f = rhs(t, y) are updated in place; h_abs is the proposed next step.
+    Returns (status, t, h_abs, k_out, n_rows, n_steps, nfev): STATUS_OK once t = t_bound,
+    STATUS_PAUSED after max_new_steps steps, STATUS_FULL when ``rows`` (store_rows = 1) has no
+    room for the next step's row (nothing of that step done).  Calling again with the returned
+    state continues exactly as if the run had not stopped: the same steps, bit for bit (no
+    step is ever shortened to a pause).  store_rows = 0: only rows[0] is used (no history).
+    y_out[k] is the state at t_out[k] (t_out sorted), filled for k_out <= k < returned k_out.
     """
-    n = y0.size
-    width = 2 + n + N_POLY * n
-    cap = 1024
-    rows = np.empty((cap, width))
-    y_out = np.full((t_out.size, n), np.nan)
+    n = y.size
+    nfev = 0
+    n_steps = 0
     K = np.empty((N_EXT, n))
-    y = y0.copy()
-    f = np.empty(n)
-    _rhs(model, t0, y, p, a1, a2, a3, f)
-    nfev = 1
-    t = t0
-    k_out = 0
-    while k_out < t_out.size and t_out[k_out] <= t0:
-        y_out[k_out] = y0
-        k_out += 1
-    if not np.all(np.isfinite(f)):
-        return STATUS_NONFINITE, t, y_out, k_out, rows[:0], 0, nfev
-    if first_step > 0.0:
-        h_abs = first_step
-    else:
-        h_abs = _initial_step(model, t0, y0, f, t_bound, max_step, rtol, atol, p, a1, a2, a3)
-        nfev += 1
-    n_rows = 0
     y_new = np.empty(n)
     ytmp = np.empty(n)
+    while k_out < t_out.size and t_out[k_out] <= t:
+        for j in range(n):
+            y_out[k_out, j] = y[j]
+        k_out += 1
     status = STATUS_OK
     while t < t_bound:
-        if n_rows >= max_steps:
-            status = STATUS_MAX_STEPS
+        if n_steps >= max_new_steps:
+            status = STATUS_PAUSED
+            break
+        if store_rows != 0 and n_rows >= rows.shape[0]:
+            status = STATUS_FULL
             break
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         h_abs = min(h_abs, max_step)
@@ -203,14 +199,10 @@ def dop853_nb(model, t0, y0, t_bound, rtol, atol, max_step, first_step, t_out,
         for s in range(N_STAGES + 1, N_EXT):
             _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3)
         nfev += N_EXT - N_STAGES - 1
-        if n_rows == cap:
-            cap *= 2
-            grown = np.empty((cap, width))
-            grown[:n_rows] = rows[:n_rows]
-            rows = grown
-        row = rows[n_rows]
+        row = rows[n_rows if store_rows != 0 else 0]
         row[0] = t
         row[1] = h
+        finite = True
         for j in range(n):
             dy = y_new[j] - y[j]
             row[2 + j] = y[j]
@@ -222,10 +214,15 @@ def dop853_nb(model, t0, y0, t_bound, rtol, atol, max_step, first_step, t_out,
                 for q in range(N_EXT):
                     acc += D[i, q] * K[q, j]
                 row[2 + (4 + i) * n + j] = h * acc
-        if not np.all(np.isfinite(row)):
+        for v in row:
+            if not math.isfinite(v):
+                finite = False
+        if not finite:
             status = STATUS_NONFINITE
             break
-        n_rows += 1
+        if store_rows != 0:
+            n_rows += 1
+        n_steps += 1
         while k_out < t_out.size and t_out[k_out] <= t_new:
             _dense_eval(row, n, t_out[k_out], y_out[k_out])
             k_out += 1
@@ -233,7 +230,13 @@ def dop853_nb(model, t0, y0, t_bound, rtol, atol, max_step, first_step, t_out,
         for j in range(n):
             y[j] = y_new[j]
             f[j] = K[N_STAGES, j]
-    return status, t, y_out, k_out, rows[:n_rows].copy(), n_rows, nfev
+    return status, t, h_abs, k_out, n_rows, n_steps, nfev
+
+
+@nb.njit(cache=True)
+def rhs_nb(model, t, y, p, a1, a2, a3, out):
+    """The model's right-hand side (for the driver's first evaluation of each segment)."""
+    _rhs(model, t, y, p, a1, a2, a3, out)
 
 
 @dataclass(frozen=True)
@@ -266,18 +269,104 @@ class DenseSolution:
         return out[0] if np.ndim(t) == 0 else out
 
 
+def _writable(a):
+    """C-contiguous, writable float64: one array type for every call, so every kernel is
+    compiled once (a read-only array is another numba type and another compilation)."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return a if a.flags.writeable else a.copy()
+
+
+PROGRESS_EVERY_S = 0.3  # wall time between progress calls
+
+
 def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1e-9,
-          max_step=np.inf, first_step=0.0, max_steps=10_000_000):
-    """Run DOP853 for one model; returns (status, t_reached, y_out, n_out, DenseSolution, nfev)."""
-    y0 = np.ascontiguousarray(y0, dtype=np.float64)
-    t_out = np.ascontiguousarray(t_out, dtype=np.float64)
+          max_step=np.inf, first_step=0.0, max_steps=10_000_000, segments=(), progress=None,
+          keep_dense=True):
+    """Run DOP853 for one model; returns (status, t_reached, y_out, n_out, DenseSolution, nfev).
+
+    ``segments``: [(t_b, p_b), ...] with t0 < t_b < t_end increasing: from t_b on the model's
+    parameters are p_b (a right-hand side that changes at known instants, e.g. GOST's day of
+    the year at 0 h UTC).  The integration stops exactly at t_b and restarts there with f
+    re-evaluated, keeping the step size it proposed; no step straddles a break.
+    ``progress(t_done_s, t_end_s)``: called about every PROGRESS_EVERY_S of wall time (between
+    chunks of steps; the chunks change nothing: the result is bit-identical to a run without
+    progress).  An exception it raises (e.g. KeyboardInterrupt) propagates.
+    ``keep_dense=False``: no dense rows are kept (DenseSolution None), output only at t_out.
+    """
+    y = _writable(y0).copy()
+    t_out = _writable(t_out)
     if t_end is None:
         t_end = float(t_out[-1])
-    atol_v = np.broadcast_to(np.asarray(atol, dtype=np.float64), y0.shape).copy()
-    a1, a2, a3 = (np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
-    status, t_reached, y_out, n_out, rows, n_rows, nfev = dop853_nb(
-        model, float(t0), y0, float(t_end), float(rtol), atol_v, float(max_step),
-        float(first_step), t_out, np.ascontiguousarray(p, dtype=np.float64), a1, a2, a3,
-        int(max_steps))
-    dense = DenseSolution(rows, y0.size) if n_rows else None
-    return int(status), float(t_reached), y_out, int(n_out), dense, int(nfev)
+    t0, t_end = float(t0), float(t_end)
+    n = y.size
+    atol_v = np.broadcast_to(np.asarray(atol, dtype=np.float64), y.shape).copy()
+    a1, a2, a3 = (_writable(a) for a in arrays)
+    bounds = [float(tb) for tb, _ in segments] + [t_end]
+    ps = [_writable(p)] + [_writable(pb) for _, pb in segments]
+    width = 2 + n + N_POLY * n
+    rows = np.empty((1024 if keep_dense else 1, width))
+    y_out = np.full((t_out.size, n), np.nan)
+    f = np.empty(n)
+    rhs_nb(model, t0, y, ps[0], a1, a2, a3, f)
+    nfev = 1
+    t, k_out, n_rows, steps_done = t0, 0, 0, 0
+    status = STATUS_OK
+    if not np.all(np.isfinite(f)):
+        status = STATUS_NONFINITE
+        while k_out < t_out.size and t_out[k_out] <= t0:
+            y_out[k_out] = y
+            k_out += 1
+    elif first_step > 0.0:
+        h_abs = float(first_step)
+    else:
+        h_abs = float(_initial_step(model, t0, y, f, t_end, float(max_step), float(rtol), atol_v,
+                                    ps[0], a1, a2, a3))
+        nfev += 1
+    chunk = 256 if progress is not None else max_steps
+    last_report = time.perf_counter()
+    for j in range(len(bounds)):
+        if status != STATUS_OK:
+            break
+        pj = ps[j]
+        if j > 0:
+            rhs_nb(model, t, y, pj, a1, a2, a3, f)
+            nfev += 1
+            if not np.all(np.isfinite(f)):
+                status = STATUS_NONFINITE
+                break
+        while True:
+            todo = min(chunk, max_steps - steps_done)
+            if todo <= 0:
+                status = STATUS_MAX_STEPS
+                break
+            w0 = time.perf_counter()
+            status, t, h_abs, k_out, n_rows, n_steps, ne = dop853_core_nb(
+                model, t, y, f, h_abs, bounds[j], float(rtol), atol_v, float(max_step), t_out, k_out,
+                y_out, pj, a1, a2, a3, rows, n_rows, 1 if keep_dense else 0, todo)
+            nfev += ne
+            steps_done += n_steps
+            if status == STATUS_FULL:
+                # grow once to the size the run so far extrapolates to (+5 %), then by half
+                frac = (t - t0) / (t_end - t0)
+                need = int(n_rows / frac * 1.05) + 64 if frac > 0.02 else 0
+                grown = np.empty((max(need, int(rows.shape[0] * 1.5)), width))
+                grown[:n_rows] = rows[:n_rows]
+                rows = grown
+                continue
+            if status == STATUS_PAUSED:
+                now = time.perf_counter()
+                if progress is not None:
+                    per_step = max(now - w0, 1e-9) / max(n_steps, 1)
+                    chunk = int(min(max(PROGRESS_EVERY_S / per_step, 64), 10_000_000))
+                    if now - last_report >= 0.5 * PROGRESS_EVERY_S:
+                        progress(t, t_end)
+                        last_report = now
+                continue
+            break
+    if progress is not None and status == STATUS_OK:
+        progress(t, t_end)
+    dense = None
+    if keep_dense and n_rows:
+        rows.resize((n_rows, width), refcheck=False)  # in place: no second copy alive
+        dense = DenseSolution(rows, n)
+    return int(status), float(t), y_out, int(k_out), dense, int(nfev)

@@ -23,13 +23,15 @@ from . import atmosphere_gost as gost
 from .atmosphere_gost import density_nb, cos_phi_apex_nb
 from .frames import OMEGA_E_RAD_S
 from .geodesy import geodetic_height_m
-from .geopotential import accel_nb, potential_nb
+from .geopotential import accel_xyz_nb, potential_nb
 from .sun import sun_ra_dec_nb
 from .timescales import gast_rad
 
-# Parameter-vector layout of the kernel (p)
-P_MU, P_RADIUS, P_NMAX, P_OMEGA_E, P_C0, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0, P_DRAG = range(13)
-P_LEN = 13
+# Parameter-vector layout of the kernel (p).  P_DOY: GOST's day of the year d, constant within
+# one UTC day (the driver updates it at each 0 h UTC); P_YEAR: the epoch's year.
+(P_MU, P_RADIUS, P_NMAX, P_OMEGA_E, P_C0, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0, P_DRAG,
+ P_YEAR) = range(14)
+P_LEN = 14
 
 
 @dataclass(frozen=True)
@@ -58,18 +60,20 @@ def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
     """d(r, v)/dt.  a1 = C_nm, a2 = S_nm (fully normalised), a3[0] = packed GOST column."""
     r = y[0:3]
     vx, vy, vz = y[3], y[4], y[5]
-    g = accel_nb(r, p[P_MU], p[P_RADIUS], a1, a2, int(p[P_NMAX]))
+    gx, gy, gz = accel_xyz_nb(y[0], y[1], y[2], p[P_MU], p[P_RADIUS], a1, a2, int(p[P_NMAX]))
     w = p[P_OMEGA_E]
     # Coriolis −2 ω×v and centrifugal −ω×(ω×r) with ω = w ŷ3
-    ax = g[0] + 2.0 * w * vy + w * w * y[0]
-    ay = g[1] - 2.0 * w * vx + w * w * y[1]
-    az = g[2]
+    ax = gx + 2.0 * w * vy + w * w * y[0]
+    ay = gy - 2.0 * w * vx + w * w * y[1]
+    az = gz
     if p[P_DRAG] != 0.0:
         sec = p[P_SEC0] + t
         ra, dec = sun_ra_dec_nb(p[P_JD0], sec)
         gst = gast_rad(p[P_JD0], sec)
         table = a3[0]
         cphi = cos_phi_apex_nb(r, ra, dec, gst, table[gost.OFF_PHI1])
+        # p[P_DOY]: GOST's d of the instant; constant within a day, the driver restarts the
+        # integration at each 0 h UTC with the next day's d (trajectory.day_segments)
         rho = density_nb(geodetic_height_m(r) * 1e-3, cphi, p[P_DOY], p[P_F107], p[P_F81],
                          p[P_KP], p[P_F0], table)  # NaN outside 120..1500 km stops the run
         k = p[P_C0] * rho * np.sqrt(vx * vx + vy * vy + vz * vz)

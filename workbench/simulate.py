@@ -9,17 +9,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
+from . import atmosphere_gost as gost
 from . import attitude as att
 from . import frames, integrator, microaccel
 from . import orbit as _o
 from . import trajectory as tr
 from .orbit import ORBITS, InitialState
-from .sun import sun_unit_G
+from .sun import sun_knots_nb, sun_unit_G
 
 DEG = math.pi / 180.0
 MODES = ("solar", "orbital")
@@ -152,7 +154,7 @@ class Run:
     params: Params
     df: pd.DataFrame
     orbit: tr.OrbitSolution = field(repr=False)
-    dense: integrator.DenseSolution = field(repr=False)     # attitude state at any t
+    dense: integrator.DenseSolution | None = field(repr=False)  # attitude state at any t (None: not kept)
     omega0_rad_s: float = 0.0
     rev_s: float = 0.0                                        # 2π/ω0
     c0_m2_kg: float = 0.0
@@ -248,7 +250,25 @@ def _kernel_params(params: Params, orbit: tr.OrbitSolution, omega0):
     p[att.P_AERO] = float(params.aero)
     p[att.P_CONTROL] = float(params.control)
     p[att.P_LAW8_N1N2] = 2.0 if params.printed_law_8 else 1.0  # paperfix (8), see control.py
+    p[att.P_YEAR] = op[_o.P_YEAR]
+    phi1 = orbit.gost_table[gost.OFF_PHI1]
+    p[att.P_COS_PHI1], p[att.P_SIN_PHI1] = math.cos(phi1), math.sin(phi1)
+    p[att.P_SUN_T0], p[att.P_SUN_DT] = -SUN_KNOT_S, SUN_KNOT_S
     return p
+
+
+SUN_KNOT_S = 3600.0  # spacing of the Sun table's knots (bound: attitude.sun_table_nb)
+
+
+def _work_array(p, duration_s):
+    """a3 of the attitude right-hand side: row 0 its work vector, rows 1.. the Sun's knots
+    from t = −Δ to past the end (4 knots at least around any t of the run)."""
+    n = int(math.ceil(duration_s / SUN_KNOT_S)) + 4
+    a3 = np.zeros((1 + n, att.W_LEN))
+    knots = np.zeros((n, 4))
+    sun_knots_nb(p[att.P_JD0], p[att.P_SEC0], p[att.P_SUN_T0], p[att.P_SUN_DT], knots)
+    a3[1:, :4] = knots
+    return a3
 
 
 def attitude_atol(rtol, I1_kg_m2):
@@ -262,21 +282,81 @@ def attitude_atol(rtol, I1_kg_m2):
     return np.r_[np.full(6, 1e-2 * rtol), np.full(3, 1e-2 * rtol), np.full(3, 1e5 * rtol / I1_kg_m2)]
 
 
-def simulate(params: Params) -> Run:
-    """Run the model: orbit, attitude, and the figure quantities at the output times."""
+# Orbits shared between runs that differ only in the attitude (the ξ sweeps, the claims'
+# reference runs): the orbit does not depend on the attitude (docs/model.md §3), so runs with
+# the same initial state, duration, geopotential, indices and c₀ propagate it once.  Small
+# and for short runs only (a 2-day orbit is ~1 MB); thread-safe, one computation per key.
+_ORBIT_CACHE_MAX = 8
+_ORBIT_CACHE_MAX_S = 10 * DAY_S
+_orbit_cache: dict = {}
+_orbit_pending: dict = {}
+_orbit_lock = threading.Lock()
+
+
+def _shared(key, duration_s, compute):
+    if duration_s > _ORBIT_CACHE_MAX_S:
+        return compute()
+    while True:
+        with _orbit_lock:
+            if key in _orbit_cache:
+                return _orbit_cache[key]
+            event = _orbit_pending.get(key)
+            if event is None:
+                event = _orbit_pending[key] = threading.Event()
+                break
+        event.wait()
+    try:
+        value = compute()
+        with _orbit_lock:
+            if len(_orbit_cache) >= _ORBIT_CACHE_MAX:
+                _orbit_cache.pop(next(iter(_orbit_cache)))
+            _orbit_cache[key] = value
+        return value
+    finally:
+        with _orbit_lock:
+            _orbit_pending.pop(key, None)
+        event.set()
+
+
+def _orbit_for(params: Params, init, rev_s, duration, progress):
+    """(c₀, the run's orbit): c₀ from the nominal attitude over the first revolution unless given."""
+    c0 = params.c0_m2_kg
+    if c0 is None:
+        span = min(rev_s, duration)
+        first = _shared(("c0", init, span, params.n_max, params.indices), span,
+                        lambda: tr.propagate(init, span, min(60.0, span), n_max=params.n_max,
+                                             indices=params.indices, rtol=1e-10))
+        c0 = nominal_c0(params, first)
+    orbit = _shared(("orbit", init, duration, params.n_max, params.indices, c0), duration,
+                    lambda: tr.propagate(init, duration, t_out=np.array([0.0, duration]),
+                                         n_max=params.n_max, c0_m2_kg=c0, indices=params.indices,
+                                         progress=progress))
+    return c0, orbit
+
+
+KEEP_DENSE_MAX_S = 10 * DAY_S  # keep_dense=None: keep the attitude's dense rows up to this duration
+
+
+def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
+    """Run the model: orbit, attitude, and the figure quantities at the output times.
+
+    ``progress(t_done_s, duration_s)``: called about every 0.3 s of wall time during the
+    integrations (orbit, then attitude; the result does not depend on it).
+    ``keep_dense``: keep the attitude's continuous solution (``Run.dense``, 784 B per step);
+    None keeps it for runs up to KEEP_DENSE_MAX_S (10 days) and drops it (None) beyond.
+    """
     init = params.initial_state
     mu = tr.load_egm96(params.n_max).mu_m3_s2
     omega0 = _mean_motion(mu, np.array(init.r_G_m), np.array(init.v_G_m_s), frames.OMEGA_E_RAD_S)
     rev_s = 2 * math.pi / omega0
     duration = params.duration_s if params.duration_s is not None else rev_s + 2 * DAY_S
-    c0 = params.c0_m2_kg
-    if c0 is None:
-        span = min(rev_s, duration)
-        first = tr.propagate(init, span, min(60.0, span), n_max=params.n_max,
-                             indices=params.indices, rtol=1e-10)
-        c0 = nominal_c0(params, first)
-    orbit = tr.propagate(init, duration, t_out=np.array([0.0, duration]), n_max=params.n_max,
-                         c0_m2_kg=c0, indices=params.indices)
+    if keep_dense is None:
+        keep_dense = duration <= KEEP_DENSE_MAX_S
+    orbit_progress = attitude_progress = None
+    if progress is not None:  # the orbit takes about a fifth of a run's integration time
+        orbit_progress = lambda t, total: progress(0.2 * t, duration)
+        attitude_progress = lambda t, total: progress(0.2 * duration + 0.8 * t, duration)
+    c0, orbit = _orbit_for(params, init, rev_s, duration, orbit_progress)
     t_out = output_times(rev_s, duration, params.step_first_rev_s, params.step_after_s)
     # initial attitude (paper §2, §3): the ideal one, h(0) = 0, ω(0) from the parameters
     s0 = sun_unit_G(init.epoch_utc, 0.0)
@@ -285,9 +365,12 @@ def simulate(params: Params) -> Run:
     y0 = np.r_[B0[0], B0[1], np.asarray(params.omega0_deg_s) * DEG, np.zeros(3)]
     p = _kernel_params(params, orbit, omega0)
     gost_table = orbit.gost_table[None, :]
+    segments = (tr.day_segments(p, duration, att.P_DOY, att.P_YEAR, att.P_SEC0)
+                if params.aero else ())
     status, t_reached, y, n_out, dense, nfev = integrator.solve(
-        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, np.zeros((1, att.W_LEN))),
-        t_end=duration, rtol=params.rtol, atol=attitude_atol(params.rtol, params.satellite.I1_kg_m2))
+        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, _work_array(p, duration)),
+        t_end=duration, rtol=params.rtol, atol=attitude_atol(params.rtol, params.satellite.I1_kg_m2),
+        segments=segments, progress=attitude_progress, keep_dense=keep_dense)
     if status != integrator.STATUS_OK:
         raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "
                            f"{integrator.STATUS_TEXT[status]}")
@@ -295,39 +378,19 @@ def simulate(params: Params) -> Run:
 
 
 def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev):
-    w = att.attitude_terms_many_nb(t, y, p, orbit.dense.rows, gost_table)
-    b1, b2 = y[:, 0:3], y[:, 3:6]
-    dcm_GB = np.stack([b1, b2, np.cross(b1, b2)], axis=1)
-    r_G, v_G, s_G = w[:, att.W_RG:att.W_RG + 3], w[:, att.W_RG + 3:att.W_RG + 6], w[:, att.W_RG + 6:att.W_RG + 9]
-    dcm_OB = np.einsum("nki,nkj->nij", frames.dcm_GO(r_G, v_G), dcm_GB)
-    gamma, delta, beta = frames.angles_from_dcm(dcm_OB)
-    u = frames.argument_of_latitude(r_G, v_G)
-    delta_prime = (delta + u + math.pi) % (2 * math.pi) - math.pi
-    s_B = w[:, att.W_S:att.W_S + 3]
-    theta = np.arccos(np.clip(s_B[:, 1], -1.0, 1.0))
-    phi = frames.sun_orbit_angle(s_G, r_G, v_G)
-    omega = y[:, 6:9]
-    H = y[:, 9:12] * params.satellite.I1_kg_m2
-    Hdot = w[:, att.W_DH:att.W_DH + 3]
-    G, b_drag = microaccel.affine_terms(w[:, att.W_DOMEGA:att.W_DOMEGA + 3], omega,
-                                        w[:, att.W_X:att.W_X + 3], p[att.P_MU], w[:, att.W_SV],
-                                        w[:, att.W_VB:att.W_VB + 3])
-    b = microaccel.microaccel(params.points_B_m[0], G, b_drag)
-    deg = 180.0 / math.pi
+    """The run's table and arrays from the states at the output times: one fused kernel
+    (attitude.assemble_nb) writes every column; the DataFrame wraps its block without a copy."""
+    n = t.size
+    cols = np.empty((len(att.OUT_COLUMNS), n))
+    G = np.empty((n, 3, 3))
+    b_drag = np.empty((n, 3))
+    dcm_GB = np.empty((n, 3, 3))
+    dcm_OB = np.empty((n, 3, 3))
+    s_B = np.empty((n, 3))
+    point = np.array(params.points_B_m[0], dtype=np.float64)
+    att.assemble_nb(integrator._writable(t), integrator._writable(y), p, orbit.dense.rows,
+                    gost_table, point, cols, G, b_drag, dcm_GB, dcm_OB, s_B)
     utc = orbit.utc[0] + np.round(t * 1e9).astype("timedelta64[ns]")
-    cols = {
-        "utc": utc,
-        "gamma_deg": gamma * deg, "delta_deg": delta * deg, "delta_prime_deg": delta_prime * deg,
-        "beta_deg": beta * deg, "theta_deg": theta * deg, "phi_deg": phi * deg, "u_deg": u * deg,
-        "omega1_deg_s": omega[:, 0] * deg, "omega2_deg_s": omega[:, 1] * deg,
-        "omega3_deg_s": omega[:, 2] * deg,
-        "H1_Nms": H[:, 0], "H2_Nms": H[:, 1], "H3_Nms": H[:, 2],
-        "H_norm_Nms": np.linalg.norm(H, axis=1),
-        "Hdot1_Nm": Hdot[:, 0], "Hdot2_Nm": Hdot[:, 1], "Hdot3_Nm": Hdot[:, 2],
-        "Hdot_norm_Nm": np.linalg.norm(Hdot, axis=1),
-        "b1_m_s2": b[:, 0], "b2_m_s2": b[:, 1], "b3_m_s2": b[:, 2],
-        "b_norm_m_s2": np.linalg.norm(b, axis=1),
-        "rho_kg_m3": w[:, att.W_RHO],
-    }
-    df = pd.DataFrame(cols, index=pd.Index(t, name="t_s"))
+    df = pd.DataFrame(cols.T, index=pd.Index(t, name="t_s"), columns=list(att.OUT_COLUMNS), copy=False)
+    df.insert(0, "utc", utc)
     return Run(params, df, orbit, dense, omega0, rev_s, c0, G, b_drag, dcm_GB, dcm_OB, s_B, nfev)

@@ -19,7 +19,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .timescales import SECONDS_PER_DAY, gast_rad, julian_date_split
+from .timescales import SECONDS_PER_DAY, equation_of_equinoxes_rad, gast_rad, julian_date_split
 
 JD_1900 = 2415020.0  # 1900 January 0.5, Meeus' origin for T
 DEG = math.pi / 180.0
@@ -64,6 +64,21 @@ def sun_unit_G_nb(jd0, sec, out):
     out[0] = cd * math.cos(lon)
     out[1] = cd * math.sin(lon)
     out[2] = math.sin(dec)
+
+
+@nb.njit(cache=True)
+def sun_knots_nb(jd0, sec0, t0, dt, out):
+    """Knots of the Sun table read by the attitude right-hand side: row k = [u (3), Δψ cos ε]
+    at t = t0 + k dt after jd0 + sec0, u = the apparent Sun's unit vector in the true equator
+    and equinox of date, Δψ cos ε = GAST − GMST (timescales.equation_of_equinoxes_rad)."""
+    for k in range(out.shape[0]):
+        sec = sec0 + t0 + k * dt
+        ra, dec = sun_ra_dec_nb(jd0, sec)
+        cd = math.cos(dec)
+        out[k, 0] = cd * math.cos(ra)
+        out[k, 1] = cd * math.sin(ra)
+        out[k, 2] = math.sin(dec)
+        out[k, 3] = equation_of_equinoxes_rad(jd0, sec)
 
 
 def sun_unit_G(epoch, t_s=0.0):

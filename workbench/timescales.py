@@ -68,6 +68,22 @@ def day_of_year(epoch) -> int:
     return parse_utc(epoch).timetuple().tm_yday
 
 
+@nb.njit(cache=True)
+def day_of_year_nb(year0, doy0, sec):
+    """Day of the year (Jan 1 = 1, as a float) of the instant ``sec`` seconds after 0 h UTC of
+    day ``doy0`` of the Gregorian year ``year0`` (sec >= 0); crosses year ends (leap years by
+    the Gregorian rule).  The GOST semi-annual factor's d advances with it."""
+    d = doy0 + math.floor(sec / SECONDS_PER_DAY)
+    y = year0
+    while True:
+        iy = int(y)
+        n = 366.0 if (iy % 4 == 0 and (iy % 100 != 0 or iy % 400 == 0)) else 365.0
+        if d <= n:
+            return d
+        d -= n
+        y += 1.0
+
+
 def datetime64_ns(epoch) -> np.datetime64:
     """The epoch as numpy datetime64[ns] (for UTC columns and Rerun timestamps)."""
     return np.datetime64(parse_utc(epoch).isoformat(), "ns")

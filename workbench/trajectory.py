@@ -19,7 +19,8 @@ from .geopotential import GravityModel, load_egm96
 from .orbit import ORBITS, P_LEN, InitialState
 from . import orbit as _orb
 from .sun import sun_ra_dec_nb, sun_unit_G
-from .timescales import datetime64_ns, day_of_year, gast_rad, julian_date_split, parse_utc
+from .timescales import (SECONDS_PER_DAY, datetime64_ns, day_of_year, day_of_year_nb, gast_rad,
+                         julian_date_split, parse_utc)
 
 # Satellite of the paper (§1): 2RL/m, the orbital-mode S_v/m (flow along x3), m²/kg.
 # The attitude layer passes its own mode-averaged value; this is only the orbit-only default.
@@ -91,7 +92,8 @@ class OrbitSolution:
         out = np.empty(len(self.t_s))
         for i, (t, r) in enumerate(zip(self.t_s, self.r_G_m)):
             ra, dec = sun_ra_dec_nb(jd0, sec0 + t)
-            out[i] = gost.density_at_position_nb(r, ra, dec, gast_rad(jd0, sec0 + t), p[_orb.P_DOY],
+            doy = day_of_year_nb(p[_orb.P_YEAR], p[_orb.P_DOY], sec0 + t)
+            out[i] = gost.density_at_position_nb(r, ra, dec, gast_rad(jd0, sec0 + t), doy,
                                                  p[_orb.P_F107], p[_orb.P_F81], p[_orb.P_KP],
                                                  p[_orb.P_F0], self.gost_table)
         return out
@@ -118,6 +120,7 @@ def _kernel_params(epoch_utc, gravity, c0, indices, drag, omega_E):
     p[_orb.P_JD0] = jd0
     p[_orb.P_SEC0] = sec0
     p[_orb.P_DOY] = day_of_year(epoch_utc)
+    p[_orb.P_YEAR] = parse_utc(epoch_utc).year
     p[_orb.P_F107] = indices.F107
     p[_orb.P_F81] = indices.F81
     p[_orb.P_KP] = gost.kp_from_ap(indices.Ap)
@@ -126,14 +129,33 @@ def _kernel_params(epoch_utc, gravity, c0, indices, drag, omega_E):
     return p, table
 
 
+def day_segments(p, duration_s, i_doy, i_year, i_sec0):
+    """[(t_b, p_b), ...] for ``integrator.solve``: at each 0 h UTC inside the run (t_b s after
+    the epoch) GOST's day of the year d (p[i_doy]) steps to the new day's number (Jan 1 = 1,
+    year ends handled).  d is an integer in GOST R 25645.166-2004, so the density jumps there;
+    restarting the integration at the jump keeps every step smooth."""
+    sec0 = float(p[i_sec0])
+    out = []
+    k = 1
+    while k * SECONDS_PER_DAY - sec0 < duration_s:
+        t_b = k * SECONDS_PER_DAY - sec0
+        if t_b > 0.0:
+            pb = p.copy()
+            pb[i_doy] = day_of_year_nb(p[i_year], p[i_doy], k * SECONDS_PER_DAY)
+            out.append((t_b, pb))
+        k += 1
+    return out
+
+
 def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n_max=16,
               c0_m2_kg=C0_DEFAULT_M2_KG, indices=AtmosphereIndices(), drag=True,
-              rtol=None, atol=ORBIT_ATOL, omega_E=OMEGA_E_RAD_S) -> OrbitSolution:
+              rtol=None, atol=ORBIT_ATOL, omega_E=OMEGA_E_RAD_S, progress=None) -> OrbitSolution:
     """Propagate orbit 'I', 'II' or an ``InitialState`` over ``duration_s`` seconds.
 
     Output every ``step_s`` seconds from t = 0 (or at the given ``t_out``); the dense output
     covers the whole span.  Raises ``ReentryError`` (with the partial solution) if the orbit
-    falls below the GOST model's 120 km.
+    falls below the GOST model's 120 km.  ``progress(t_done_s, duration_s)``: see
+    ``integrator.solve``.
     """
     rtol = ORBIT_RTOL if rtol is None else rtol
     if isinstance(initial, str):
@@ -158,9 +180,10 @@ def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n
     gravity = load_egm96(n_max)
     p, table = _kernel_params(initial.epoch_utc, gravity, c0_m2_kg, indices, drag, omega_E)
     y0 = np.concatenate([initial.r_G_m, initial.v_G_m_s])
+    segments = day_segments(p, duration_s, _orb.P_DOY, _orb.P_YEAR, _orb.P_SEC0) if drag else ()
     status, t_reached, y, n_out, dense, nfev = integrator.solve(
         integrator.MODEL_ORBIT, y0, t_out, p, (gravity.C, gravity.S, table[None, :]),
-        t_end=duration_s, rtol=rtol, atol=np.asarray(atol))
+        t_end=duration_s, rtol=rtol, atol=np.asarray(atol), segments=segments, progress=progress)
     sol = OrbitSolution(initial.epoch_utc, t_out[:n_out], y[:n_out, :3], y[:n_out, 3:], dense,
                         gravity, p, table, nfev)
     if status != integrator.STATUS_OK:
