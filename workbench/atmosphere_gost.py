@@ -282,7 +282,10 @@ def kp_from_ap(ap):
 
 
 # --- numba kernels -----------------------------------------------------------------------------
-@njit(cache=True)
+# One compiled version (the offsets and degrees are compile-time constants at the call sites,
+# which would otherwise give one specialisation per literal); tables must be writable
+# (the numpy API below passes copies of the read-only _TABLES).
+@njit("float64(float64[::1], int64, int64, float64)", cache=True)
 def _poly(t, off, n, x):
     """sum_{k<n} t[off+k] x^k (Horner)."""
     s = t[off + n - 1]
@@ -421,7 +424,7 @@ def factors(h_km, cos_phi, doy, F107=150.0, F81=150.0, Ap=12.0) -> GostFactors:
     shape = hb.shape
     out = np.empty((7, hb.size))
     _factors_many(np.ascontiguousarray(hb).ravel(), np.ascontiguousarray(cb).ravel(),
-                  doy, F107, F81, Kp, F0_LEVELS[j], _TABLES[j], out)
+                  doy, F107, F81, Kp, F0_LEVELS[j], _TABLES[j].copy(), out)
     vals = [o.reshape(shape) if shape else float(o[0]) for o in out]
     return GostFactors(*vals, F0=float(F0_LEVELS[j]), Kp=Kp)
 
@@ -442,7 +445,7 @@ def density_at_position(r_G_m, sun_ra_rad, sun_dec_rad, gst_rad, doy, F107=150.0
     doy, F107, F81, Kp = _check_scalars(doy, F107, F81, Ap)
     j = select_column(F81)
     return float(density_at_position_nb(r, float(sun_ra_rad), float(sun_dec_rad), float(gst_rad),
-                                        doy, F107, F81, Kp, F0_LEVELS[j], _TABLES[j]))
+                                        doy, F107, F81, Kp, F0_LEVELS[j], _TABLES[j].copy()))
 
 
 # --- diagnostics (the standard's Tables 5-11 / tables §5 check values) ------------------------------
@@ -450,15 +453,15 @@ def height_factors(h_km, F0_index: int) -> dict:
     """Height polynomials at h_km for column F0_index: keys K0p, K1p, K2p, K3p, K4p, n (tables §5)."""
     h = float(h_km)
     _check_alt(np.asarray(h))
-    vals = height_polys_nb(h, _TABLES[int(F0_index)])
+    vals = height_polys_nb(h, column_table(F0_index))
     return dict(zip(("K0p", "K1p", "K2p", "K3p", "K4p", "n"), (float(v) for v in vals)))
 
 
 def semiannual_a(doy) -> float:
     """Semi-annual function A(d) of docs/model.md §9.6 (Table A)."""
-    return float(_poly(_TABLES[0], OFF_A_SEMI, 9, float(doy)))
+    return float(_poly(column_table(0), OFF_A_SEMI, 9, float(doy)))
 
 
 def kp_polynomial(Kp, F0_index: int) -> float:
     """K4'' = e5 + e6 Kp + e7 Kp^2 + e8 Kp^3 for column F0_index (docs/model.md §9.8)."""
-    return float(_poly(_TABLES[int(F0_index)], OFF_KP, 4, float(Kp)))
+    return float(_poly(column_table(F0_index), OFF_KP, 4, float(Kp)))

@@ -24,7 +24,7 @@ import numpy as np
 
 from .atmosphere_gost import density_nb
 from .control import orbital_control_nb, solar_control_nb
-from .dense import dense_eval_nb
+from .dense import N_POLY, dense_eval_nb
 from .geodesy import height_one_step_m
 from .sun import sun_ra_dec_nb
 from .timescales import day_of_year_nb, gast_rad, gmst82_rad
@@ -124,7 +124,8 @@ def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
     om1, om2, om3 = y[6], y[7], y[8]
     H1, H2, H3 = y[9] * I1, y[10] * I1, y[11] * I1
     # orbit at t from its dense output: r_G, v_G
-    dense_eval_nb(orbit_rows, 6, t, w[W_RG:W_RG + 6])
+    # n = 6 from the row width (a literal 6 would compile dense_eval_nb a second time)
+    dense_eval_nb(orbit_rows, (orbit_rows.shape[1] - 2) // (N_POLY + 1), t, w[W_RG:W_RG + 6])
     rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
     vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
     # Sun in Greenwich axes: u turned by the sidereal angle about ŷ3 (RA − GAST = longitude)

@@ -6,6 +6,7 @@ and nothing here is tuned to make a claim pass.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pandas as pd
@@ -125,11 +126,32 @@ def claims_report(runs: dict, sweeps: dict | None = None, metrics_by_run: dict |
     return pd.DataFrame(rows)
 
 
-def xi_sweep(base: Params, xis, known: dict | None = None) -> pd.DataFrame:
-    """metrics() for each ξ, indexed by ξ (1/s); ``known`` maps ξ → metrics already computed."""
+def _sweep_point(base: Params, xi):
+    # the attitude's dense rows are not needed for the metrics
+    return metrics(simulate(base.replace(xi_1_s=float(xi)), keep_dense=False))
+
+
+def xi_sweep(base: Params, xis, known: dict | None = None, *, pool=None) -> pd.DataFrame:
+    """metrics() for each ξ, indexed by ξ (1/s); ``known`` maps ξ → metrics already computed.
+
+    The runs share their orbit (simulate's orbit cache) and run side by side in threads (the
+    integrator releases the GIL): on ``pool`` (a concurrent.futures executor) if given, else on
+    two threads.  The result does not depend on how they are scheduled."""
     known = known or {}
-    out = {xi: known[xi] if xi in known else metrics(simulate(base.replace(xi_1_s=float(xi))))
-           for xi in xis}
+    todo = [xi for xi in xis if xi not in known]
+    own = pool is None and len(todo) > 1
+    if own:
+        pool = ThreadPoolExecutor(max_workers=2)
+    try:
+        if pool is None:
+            done = {xi: _sweep_point(base, xi) for xi in todo}
+        else:
+            futures = {xi: pool.submit(_sweep_point, base, xi) for xi in todo}
+            done = {xi: f.result() for xi, f in futures.items()}
+    finally:
+        if own:
+            pool.shutdown(cancel_futures=True)
+    out = {xi: known[xi] if xi in known else done[xi] for xi in xis}
     return pd.DataFrame(out).T.rename_axis("xi_1_s")
 
 

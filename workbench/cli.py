@@ -95,30 +95,44 @@ def reproduce(args) -> int:
     t0 = time.perf_counter()
     steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
     step = _Progress(steps)
-    runs = {}
-    for orbit, mode in PAPER_RUNS:
-        runs[(orbit, mode)] = step(f"orbit {orbit}, {mode} orientation: orbit + attitude + b",
-                                   simulate, preset(orbit, mode))
-    solar = step("recording recordings/solar_orientation.rrd", recording.write_recording,
-                 out / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
-                 "solar_orientation", title="solar orientation: orbits I and II")
-    orbital = step("recording recordings/orbital_orientation.rrd", recording.write_recording,
-                   out / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
-                   "orbital_orientation", title="orbital orientation: orbits II and I")
-    pool = fig_job = None
-    if not args.no_figures:  # drawn in a thread while the claims' runs (numba, no GIL) go on
-        from concurrent.futures import ThreadPoolExecutor
-
-        from . import figures
-        pool = ThreadPoolExecutor(max_workers=1)
-        fig_job = pool.submit(figures.save_paper_figures, runs, out / "figures")
-    mets = step("claims and summary", lambda: {k: claims.metrics(r) for k, r in runs.items()})
-    sweeps = {}
-    if not args.no_sweep:
-        sweeps["solar"] = step("ξ sweep, solar (orbit I)", claims.xi_sweep, preset("I", "solar"),
-                               claims.SOLAR_XI_SWEEP, {0.2: mets[("I", "solar")]})
-        sweeps["orbital"] = step("ξ sweep, orbital (orbit II)", claims.xi_sweep, preset("II", "orbital"),
-                                 claims.ORBITAL_XI_SWEEP, {0.005: mets[("II", "orbital")]})
+    # independent runs side by side on two threads (the integrator and the assembly kernel
+    # release the GIL; runs of one orbit share it through simulate's orbit cache)
+    from concurrent.futures import ThreadPoolExecutor
+    work = ThreadPoolExecutor(max_workers=2)
+    try:
+        jobs = {key: work.submit(simulate, preset(*key)) for key in PAPER_RUNS}
+        bases = {"solar": (preset("I", "solar"), claims.SOLAR_XI_SWEEP, 0.2),
+                 "orbital": (preset("II", "orbital"), claims.ORBITAL_XI_SWEEP, 0.005)}
+        # the sweeps' runs queued at once behind them: both cores stay busy meanwhile
+        point_jobs = {} if args.no_sweep else {
+            m: {xi: work.submit(claims._sweep_point, b, xi) for xi in x if xi != known}
+            for m, (b, x, known) in bases.items()}
+        runs = {}
+        for orbit, mode in PAPER_RUNS:
+            runs[(orbit, mode)] = step(f"orbit {orbit}, {mode} orientation: orbit + attitude + b",
+                                       jobs[(orbit, mode)].result)
+        pool = fig_job = None
+        if not args.no_figures:  # drawn in a thread while the claims' runs (numba, no GIL) go on
+            from . import figures
+            pool = ThreadPoolExecutor(max_workers=1)
+            fig_job = pool.submit(figures.save_paper_figures, runs, out / "figures")
+        solar = step("recording recordings/solar_orientation.rrd", recording.write_recording,
+                     out / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
+                     "solar_orientation", title="solar orientation: orbits I and II")
+        orbital = step("recording recordings/orbital_orientation.rrd", recording.write_recording,
+                       out / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
+                       "orbital_orientation", title="orbital orientation: orbits II and I")
+        met_jobs = {k: work.submit(claims.metrics, r) for k, r in runs.items()}
+        mets = step("claims and summary", lambda: {k: f.result() for k, f in met_jobs.items()})
+        sweeps = {}
+        paper_key = {"solar": ("I", "solar"), "orbital": ("II", "orbital")}
+        for m, label in (("solar", "ξ sweep, solar (orbit I)"), ("orbital", "ξ sweep, orbital (orbit II)")):
+            if m in point_jobs:
+                b, x, known = bases[m]
+                sweeps[m] = step(label, lambda: claims.xi_sweep(
+                    b, x, {known: mets[paper_key[m]], **{xi: f.result() for xi, f in point_jobs[m].items()}}))
+    finally:
+        work.shutdown(cancel_futures=True)
     if fig_job is not None:
         pngs = step("figures 1а–3г (PNG, drawn meanwhile)", fig_job.result)
         pool.shutdown()
