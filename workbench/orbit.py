@@ -58,11 +58,11 @@ ORBITS = {"I": ORBIT_I, "II": ORBIT_II}
 @nb.njit(cache=True)
 def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
     """d(r, v)/dt.  a1 = C_nm, a2 = S_nm (fully normalised), a3[0] = packed GOST column; or
-    a1 = ``geopotential.gravity_tables`` of the model (taller than wide; a2 unused): the
+    a1 = ``geopotential.gravity_tables`` of the model (not square; a2 unused): the
     precomputed factors, the path ``trajectory.propagate`` takes."""
     r = y[0:3]
     vx, vy, vz = y[3], y[4], y[5]
-    if a1.shape[0] > a1.shape[1]:
+    if a1.shape[0] != a1.shape[1]:
         gx, gy, gz = accel_tables_nb(y[0], y[1], y[2], p[P_MU], p[P_RADIUS], a1, int(p[P_NMAX]))
     else:
         gx, gy, gz = accel_xyz_nb(y[0], y[1], y[2], p[P_MU], p[P_RADIUS], a1, a2, int(p[P_NMAX]))
