@@ -292,33 +292,46 @@ def reproduce(args) -> int:
     staging.mkdir(parents=True)
     cancel = threading.Event()
     pool = None
+    # independent runs side by side on two threads (the integrator and the assembly kernel
+    # release the GIL; runs of one orbit share it through simulate's orbit cache)
+    from concurrent.futures import ThreadPoolExecutor
+    work = ThreadPoolExecutor(max_workers=2)
     try:
         t0 = time.perf_counter()
         warmup.warm_up()
         steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
         step = _Progress(steps)
+        jobs = {key: work.submit(_simulate, preset(*key), f"orbit {key[0]}, {key[1]} orientation")
+                for key in PAPER_RUNS}
+        bases = {"solar": (preset("I", "solar"), claims.SOLAR_XI_SWEEP, 0.2),
+                 "orbital": (preset("II", "orbital"), claims.ORBITAL_XI_SWEEP, 0.005)}
+        # the sweeps' runs queued at once behind them: both cores stay busy meanwhile
+        point_jobs = {} if args.no_sweep else {
+            m: {xi: work.submit(claims._sweep_point, b, xi) for xi in x if xi != known}
+            for m, (b, x, known) in bases.items()}
         runs = {}
         for orbit, mode in PAPER_RUNS:
-            label = f"orbit {orbit}, {mode} orientation"
-            runs[(orbit, mode)] = step(f"{label}: orbit + attitude + b", _simulate, preset(orbit, mode), label)
+            runs[(orbit, mode)] = step(f"orbit {orbit}, {mode} orientation: orbit + attitude + b",
+                                       jobs[(orbit, mode)].result)
+        fig_job = None
+        if not args.no_figures:  # drawn in a thread while the claims' runs (numba, no GIL) go on
+            pool = ThreadPoolExecutor(max_workers=1)
+            fig_job = pool.submit(_save_figures, runs, staging / "figures", cancel)
         step(f"recording {out / 'solar_orientation.rrd'}", recording.write_recording,
              staging / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
              "solar_orientation", title="solar orientation: orbits I and II")
         step(f"recording {out / 'orbital_orientation.rrd'}", recording.write_recording,
              staging / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
              "orbital_orientation", title="orbital orientation: orbits II and I")
-        fig_job = None
-        if not args.no_figures:  # drawn in a thread while the claims' runs (numba, no GIL) go on
-            from concurrent.futures import ThreadPoolExecutor
-            pool = ThreadPoolExecutor(max_workers=1)
-            fig_job = pool.submit(_save_figures, runs, staging / "figures", cancel)
-        mets = step("claims and summary", lambda: {k: claims.metrics(r) for k, r in runs.items()})
+        met_jobs = {k: work.submit(claims.metrics, r) for k, r in runs.items()}
+        mets = step("claims and summary", lambda: {k: f.result() for k, f in met_jobs.items()})
         sweeps = {}
-        if not args.no_sweep:
-            sweeps["solar"] = step("ξ sweep, solar (orbit I)", claims.xi_sweep, preset("I", "solar"),
-                                   claims.SOLAR_XI_SWEEP, {0.2: mets[("I", "solar")]})
-            sweeps["orbital"] = step("ξ sweep, orbital (orbit II)", claims.xi_sweep, preset("II", "orbital"),
-                                     claims.ORBITAL_XI_SWEEP, {0.005: mets[("II", "orbital")]})
+        paper_key = {"solar": ("I", "solar"), "orbital": ("II", "orbital")}
+        for m, label in (("solar", "ξ sweep, solar (orbit I)"), ("orbital", "ξ sweep, orbital (orbit II)")):
+            if m in point_jobs:
+                b, x, known = bases[m]
+                sweeps[m] = step(label, lambda: claims.xi_sweep(
+                    b, x, {known: mets[paper_key[m]], **{xi: f.result() for xi, f in point_jobs[m].items()}}))
         if fig_job is not None:
             pngs = step("figures 1а–3г (PNG, drawn meanwhile)", fig_job.result)
             print(f"      {len(pngs)} figures in {out / 'figures'}")
@@ -328,6 +341,7 @@ def reproduce(args) -> int:
         _swap_in(staging, out)
     finally:
         cancel.set()                 # an interrupted job: stop the figure thread, then clean up
+        work.shutdown(wait=True, cancel_futures=True)
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
         atomic.discard(staging)
