@@ -18,12 +18,11 @@ SHORT_S = 7000.0  # one revolution (5509 s) + a steady part of 1491 s
 
 
 def reentry_params():
-    """An initial state 110 km up: below the GOST atmosphere's 120 km floor, the run must fail."""
+    """A ballistic coefficient 50 000× the satellite's (100 m²/kg): a valid start 370 km up that
+    decays below the GOST atmosphere's 120 km floor after about 2750 s, so the run must fail."""
     s = orbit_family.family_state("2004-03-01T00:00:00Z")
-    r = np.array(s.r_G_m)
-    r *= (6378137.0 + 110e3) / np.linalg.norm(r)
-    low = dataclasses.replace(s, name="re-entry", r_G_m=tuple(r))
-    return Params(orbit=low, mode="solar", duration_s=SHORT_S)
+    return Params(orbit=dataclasses.replace(s, name="re-entry"), mode="solar", duration_s=SHORT_S,
+                  c0_m2_kg=100.0)
 
 
 @pytest.fixture(scope="module")

@@ -110,8 +110,10 @@ def test_bad_epochs_and_angles_are_named():
         f.family_state("2004-01-01", u_deg=400)
     with pytest.raises(ValueError, match="epoch='2004-13-01'"):
         f.family_state("2004-13-01")
-    with pytest.raises(ValueError, match="1950..2100"):
+    with pytest.raises(ValueError, match="epoch='2200-01-01'.*2100"):    # past the time models' range
         f.family_state("2200-01-01")
+    with pytest.raises(ValueError, match="1950..2100"):                   # before the family's
+        f.family_state("1920-01-01")
 
 
 def test_orbit_family_imports_no_top_layer_library():
