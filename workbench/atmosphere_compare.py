@@ -73,3 +73,24 @@ def density_variants(r_G_m, utc, record: sw.SpaceWeatherRecord | None = None) ->
         "gost_observed": gost_density_along(r_G_m, t, g.F107, g.F81, g.Ap),
         "msis_observed": msis.density_at_positions(r_G_m, t, record=record),
     }
+
+
+def density_at(r_G_m, utc, atmosphere="gost", space_weather="paper", indices=None) -> np.ndarray:
+    """Density, kg/m^3, of ``atmosphere`` ("gost" | "nrlmsis2.1") at positions r_G_m (N, 3) m and
+    UTC instants (N,), with the paper's constant ``indices`` (an object with F107, F81, Ap;
+    NRLMSIS takes F81 as its 81-day mean) or the "observed" ones of each instant's day."""
+    if space_weather not in ("paper", "observed"):
+        raise ValueError(f"space_weather={space_weather!r} is not one of ('paper', 'observed')")
+    t = sw.as_utc(utc)
+    F107, F81, Ap = ((indices.F107, indices.F81, indices.Ap) if indices is not None
+                     else (PAPER_F107, PAPER_F81, PAPER_AP))
+    if atmosphere == "gost":
+        if space_weather == "observed":
+            g = sw.gost_indices(t)
+            F107, F81, Ap = g.F107, g.F81, g.Ap
+        return gost_density_along(r_G_m, t, F107, F81, Ap)
+    if atmosphere == "nrlmsis2.1":
+        if space_weather == "observed":
+            return msis.density_at_positions(r_G_m, t)
+        return msis.density_at_positions(r_G_m, t, F107=F107, F107A=F81, Ap=Ap)
+    raise ValueError(f"atmosphere={atmosphere!r} is not one of ('gost', 'nrlmsis2.1')")

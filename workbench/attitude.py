@@ -23,6 +23,7 @@ import numba as nb
 import numpy as np
 
 from .atmosphere_gost import density_nb
+from .density_table import table_eval_nb
 from .control import orbital_control_nb, solar_control_nb
 from numba import types as nt
 
@@ -35,8 +36,10 @@ from .timescales import day_of_year_nb, gast_rad, gmst82_rad
 (P_I1, P_I2, P_I3, P_R, P_L, P_SB, P_ZC, P_ZB, P_MASS, P_MU, P_OMEGA_E, P_XI, P_MODE,
  P_OMEGA0, P_SIGN1, P_SIGN2, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0,
  P_GRAVITY, P_AERO, P_CONTROL, P_LAW8_N1N2, P_YEAR, P_COS_PHI1, P_SIN_PHI1,
- P_SUN_T0, P_SUN_DT) = range(32)
-P_LEN = 32
+ P_SUN_T0, P_SUN_DT, P_RHO_TABLE) = range(33)
+P_LEN = 33
+# P_RHO_TABLE = 1: the density along the orbit comes from a table of time (the gost_table argument
+# then holds density_table rows: NRLMSIS 2.1 or observed indices, docs/model.md §12.4).
 # P_YEAR: the epoch's year; P_DOY: GOST's d, the day of the instant (the driver restarts the
 # integration at each 0 h UTC with the next day's d: trajectory.day_segments);
 # P_COS_PHI1, P_SIN_PHI1: the GOST bulge lag φ1 of the column; P_SUN_T0, P_SUN_DT: the Sun
@@ -171,7 +174,12 @@ def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
     R, L, Sb = p[P_R], p[P_L], p[P_SB]
     rho = 0.0
     Ma2 = Ma3 = 0.0
-    if p[P_AERO] != 0.0:
+    if p[P_AERO] != 0.0 and p[P_RHO_TABLE] != 0.0:
+        rho = table_eval_nb(gost_table, t)
+        P1 = p[P_ZC] * (math.pi * R * R * v1a + 2.0 * R * L * v23) + p[P_ZB] * Sb * v2a
+        Ma2 = rho * v3 * P1
+        Ma3 = -rho * v2 * P1
+    elif p[P_AERO] != 0.0:
         table = gost_table[0]
         # cos φ of the bulge apex (atmosphere_gost.cos_phi_apex_nb): the Sun's Greenwich
         # direction turned east by φ1, dotted with r̂

@@ -347,6 +347,10 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--u", type=float, default=0.0, dest="u_deg",
                    help="argument of latitude at each epoch, deg (default 0: the ascending node)")
     p.add_argument("--duration", type=float, default=None, help="run length, s (default one revolution + 2 days)")
+    p.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
+                   help="density model (default: gost)")
+    p.add_argument("--space-weather", default="paper", choices=["paper", "observed"],
+                   help="the paper's constant indices or the observed ones of each day (default: paper)")
     p.add_argument("--capacity", type=float, default=merit.DEFAULT_H_CAPACITY_NMS,
                    help=f"wheel capacity, N·m·s (default {merit.DEFAULT_H_CAPACITY_NMS:g})")
     p.add_argument("--out", default="recordings/campaign", help="results folder (default recordings/campaign)")
@@ -392,7 +396,8 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
             raise ValueError(f"--capacity={args.capacity} must be > 0 N·m·s")
         epochs = epoch_range(args.start, args.stop, args.every)
         plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
-                                duration_s=args.duration)
+                                duration_s=args.duration, atmosphere=args.atmosphere,
+                                space_weather=args.space_weather)
     except ValueError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2

@@ -361,6 +361,35 @@ def reproduce(args) -> int:
     return 0
 
 
+def atmosphere(args) -> int:
+    """The paper's four runs under three atmospheres: two recordings and the comparison table."""
+    from . import atomic, recording, sensitivity, warmup
+    out = check_output_folder("--out", args.out)
+    for name in ("atmosphere_solar.rrd", "atmosphere_orbital.rrd", "atmosphere.csv", "atmosphere.md"):
+        check_output_file("--out", str(out / name))
+    warmup.warm_up()
+    t0 = time.perf_counter()
+    step = _Progress(5)
+    runs = step("12 runs: 4 cases × 3 atmospheres", sensitivity.run_variants)
+    for mode in ("solar", "orbital"):
+        rs = [runs[(o, m, v)] for (o, m) in sensitivity.PAPER_RUNS if m == mode for v in sensitivity.VARIANTS]
+        step(f"recording {out / f'atmosphere_{mode}.rrd'}", recording.write_recording,
+             out / f"atmosphere_{mode}.rrd", rs, f"atmosphere_{mode}", title=f"{mode} orientation: three atmospheres")
+    table = step("comparison", sensitivity.compare, runs)
+    changed = step("claims whose verdict changes", sensitivity.verdicts, runs)
+    atomic.write_text(out / "atmosphere.csv", table.to_csv())
+    text = ("# The paper's runs under three atmospheres\n\n"
+            + "\n".join(f"* `{k}`: {v}" for k, v in sensitivity.VARIANT_TEXT.items()) + "\n\n"
+            + _markdown(table.reset_index().assign(run=lambda d: d.orbit + ", " + d["mode"]).set_index(
+                ["run", "variant"]).drop(columns=["orbit", "mode"])) + "\n\n## Claims whose verdict changes\n\n"
+            + (_markdown(changed.set_index("claim")) if len(changed) else "none") + "\n")
+    atomic.write_text(out / "atmosphere.md", text)
+    print()
+    print(_plain(text))
+    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'atmosphere.csv'}")
+    return 0
+
+
 def run_one(args) -> int:
     from . import atomic, claims, recording, warmup
     from .simulate import Params, check_fits, estimate
@@ -374,7 +403,8 @@ def run_one(args) -> int:
     kw = dict(orbit=args.orbit, mode=args.mode, xi_1_s=args.xi, duration_s=args.duration,
               step_after_s=args.step, step_first_rev_s=args.step_first, c0_m2_kg=args.c0,
               indices=AtmosphereIndices(F107=args.F107, F81=args.F81, Ap=args.Ap),
-              orbital_signs=tuple(args.signs), n_max=args.n_max)
+              orbital_signs=tuple(args.signs), n_max=args.n_max, atmosphere=args.atmosphere,
+              space_weather=args.space_weather)
     if points:
         kw["points_B_m"] = points
     params = Params(**kw)
@@ -442,9 +472,22 @@ def build_parser():
     ru.add_argument("--c0", type=float, default=None, help="orbit ballistic coefficient, m²/kg (default: S_v/m of the nominal attitude)")
     ru.add_argument("--signs", type=_signed, nargs=2, default=[1, 1], metavar=("S1", "S2"),
                     help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2 (default: 1 1)")
+    ru.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
+                    help="density model (default: %(default)s, GOST R 25645.166-2004)")
+    ru.add_argument("--space-weather", default="paper", choices=["paper", "observed"],
+                    help="indices: the paper's constant --F107/--F81/--Ap, or the observed ones of each "
+                         "day (CelesTrak SW-All.csv) (default: %(default)s)")
     ru.add_argument("--n-max", type=int, default=16, help="geopotential degree and order (default: %(default)s)")
     ru.add_argument("--out", default=None, help="write a Rerun recording here (.rrd; default: none)")
     ru.add_argument("--csv", default=None, help="write the run's table here (.csv; default: none)")
+    ap = sub.add_parser("atmosphere", help="the paper's four runs under GOST (paper and observed indices) "
+                                           "and NRLMSIS 2.1 (observed): recordings and a comparison table",
+                        description="How much of the paper's result depends on the atmosphere: the four "
+                                    "runs under (a) GOST with the paper's indices, (b) GOST with the observed "
+                                    "indices of February 2004, (c) NRLMSIS 2.1 with the observed indices. "
+                                    "Writes atmosphere_solar.rrd, atmosphere_orbital.rrd (the variants "
+                                    "overlaid), atmosphere.csv and atmosphere.md.")
+    ap.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
     from . import campaign as _campaign
     cp = sub.add_parser("campaign", help="many runs over the orbit family, reduced to figures of merit, on Dask",
                         description="A campaign over the orbit family: every epoch × mode × ξ, reduced to "
@@ -483,6 +526,8 @@ def main(argv=None) -> int:
                 return campaign.run_from_args(args, f"{parser.prog} campaign")
             if args.command == "reproduce":
                 return reproduce(args)
+            if args.command == "atmosphere":
+                return atmosphere(args)
             if args.command == "orbits":
                 return orbits(args)
             return run_one(args)

@@ -24,6 +24,7 @@ import numpy as np
 
 from . import atmosphere_gost as gost
 from .atmosphere_gost import density_nb, cos_phi_apex_nb
+from .density_table import table_eval_nb
 from .kernel_types import F8, RO1, RO2, RW1
 from .frames import OMEGA_E_RAD_S
 from .geodesy import WGS84_A_M, WGS84_B_M, geodetic_height_m
@@ -36,8 +37,10 @@ MU_NOMINAL_M3_S2 = 3.986004415e14  # EGM96 earth_gravity_constant (Lemoine et al
 # Parameter-vector layout of the kernel (p).  P_DOY: GOST's day of the year d, constant within
 # one UTC day (the driver updates it at each 0 h UTC); P_YEAR: the epoch's year.
 (P_MU, P_RADIUS, P_NMAX, P_OMEGA_E, P_C0, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0, P_DRAG,
- P_YEAR) = range(14)
-P_LEN = 14
+ P_YEAR, P_RHO_TABLE) = range(15)
+P_LEN = 15
+# P_RHO_TABLE = 1: the density is a function of time tabulated along the previous iterate of this
+# orbit (a3 holds density_table rows; docs/model.md §12.4) instead of GOST at the position.
 
 
 @dataclass(frozen=True)
@@ -133,15 +136,18 @@ def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
     ay = gy - 2.0 * w * vx + w * w * y[1]
     az = gz
     if p[P_DRAG] != 0.0:
-        sec = p[P_SEC0] + t
-        ra, dec = sun_ra_dec_nb(p[P_JD0], sec)
-        gst = gast_rad(p[P_JD0], sec)
-        table = a3[0]
-        cphi = cos_phi_apex_nb(r, ra, dec, gst, table[gost.OFF_PHI1])
-        # p[P_DOY]: GOST's d of the instant; constant within a day, the driver restarts the
-        # integration at each 0 h UTC with the next day's d (trajectory.day_segments)
-        rho = density_nb(geodetic_height_m(r) * 1e-3, cphi, p[P_DOY], p[P_F107], p[P_F81],
-                         p[P_KP], p[P_F0], table)  # NaN outside 120..1500 km stops the run
+        if p[P_RHO_TABLE] != 0.0:
+            rho = table_eval_nb(a3, t)
+        else:
+            sec = p[P_SEC0] + t
+            ra, dec = sun_ra_dec_nb(p[P_JD0], sec)
+            gst = gast_rad(p[P_JD0], sec)
+            table = a3[0]
+            cphi = cos_phi_apex_nb(r, ra, dec, gst, table[gost.OFF_PHI1])
+            # p[P_DOY]: GOST's d of the instant; constant within a day, the driver restarts the
+            # integration at each 0 h UTC with the next day's d (trajectory.day_segments)
+            rho = density_nb(geodetic_height_m(r) * 1e-3, cphi, p[P_DOY], p[P_F107], p[P_F81],
+                             p[P_KP], p[P_F0], table)  # NaN outside 120..1500 km stops the run
         k = p[P_C0] * rho * np.sqrt(vx * vx + vy * vy + vz * vz)
         ax -= k * vx
         ay -= k * vy

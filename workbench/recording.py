@@ -83,6 +83,8 @@ def run_prefix(run) -> str:
            if not flag]
     if off:
         tags.append("no_" + "_".join(off))
+    if p.tabulated_density:   # the paper's GOST with constant indices carries no tag
+        tags.append(f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}")
     return prefix + "".join("/" + t for t in tags)
 
 
@@ -191,7 +193,10 @@ def parameters_document(run, transient: float | None = None) -> str:
         ("gain ξ, 1/s", f"{p.xi:g}" + (" (the paper's value)" if p.xi == XI_DEFAULT_1_S[p.mode] else "")),
         ("ballistic coefficient c₀, m²/kg", f"{run.c0_m2_kg:.6g}"
          + (" (given)" if p.c0_m2_kg is not None else " (S_v/m of the nominal attitude, first-revolution mean)")),
-        ("atmosphere indices F10.7, F81 (sfu), Ap", f"{ind.F107:g}, {ind.F81:g}, {ind.Ap:g}"),
+        ("atmosphere model", {"gost": "GOST R 25645.166-2004", "nrlmsis2.1": "NRLMSIS 2.1 (pymsis)"}[p.atmosphere]),
+        ("atmosphere indices F10.7, F81 (sfu), Ap",
+         f"{ind.F107:g}, {ind.F81:g}, {ind.Ap:g} (the paper's, constant)" if p.space_weather == "paper"
+         else "observed, each UTC day (CelesTrak SW-All.csv; docs/model.md §12)"),
         ("point P (body axes, m)" + (" and other points" if len(p.points_B_m) > 1 else ""), pts),
         ("ω(0), deg/s", ", ".join(f"{w:g}" for w in p.omega0_deg_s)),
         ("orbital rate ω₀, rad/s; revolution 2π/ω₀, s", f"{run.omega0_rad_s:.6e}; {run.rev_s:.1f}"),

@@ -177,6 +177,8 @@ class Params:
     control: bool = True
     printed_law_8: bool = False                  # True: (8) as printed (2 n1 n2 in m3), to compare
     rtol: float = 1e-9                           # attitude integrator (orbit: trajectory.ORBIT_RTOL)
+    atmosphere: str = "gost"                     # "gost" (GOST R 25645.166-2004) | "nrlmsis2.1"
+    space_weather: str = "paper"                 # "paper": `indices`, constant | "observed": SW-All.csv
 
     def __post_init__(self):
         set_ = lambda name, v: object.__setattr__(self, name, v)  # normalised copies (frozen)
@@ -254,6 +256,19 @@ class Params:
             raise ValueError(f"duration_s={total:g} s runs past {EPOCH_MAX_UTC}, the end of the models' "
                              f"range of validity (timescales.EPOCH_MAX_UTC); allowed duration_s <= "
                              f"{room_s:.6g} s from the epoch {start.isoformat()}Z")
+        for name, allowed in (("atmosphere", tr.ATMOSPHERES), ("space_weather", tr.SPACE_WEATHER)):
+            v = getattr(self, name)
+            if not isinstance(v, str):
+                raise TypeError(f"{name}={v!r} must be one of {allowed}, not {type(v).__name__}")
+            if v not in allowed:
+                raise ValueError(f"{name}={v!r} is not one of {allowed}")
+        if self.space_weather == "observed":   # the record must cover the run: say which date not
+            from . import spaceweather as sw  # before any work is done
+            ends = sw.utc_from_epoch(self.initial_state.epoch_utc, np.array([0.0, total]))
+            try:
+                sw.gost_indices(ends) if self.atmosphere == "gost" else sw.msis_indices(ends)
+            except ValueError as exc:
+                raise ValueError(f"space_weather='observed': {exc}") from None
         off = ~self.satellite.on_board(self.points_B_m)
         if np.any(off):
             p = self.points_B_m[int(np.argmax(off))]
@@ -294,6 +309,12 @@ class Params:
         s = self.initial_state
         return 2 * math.pi / _mean_motion(MU_NOMINAL_M3_S2, np.array(s.r_G_m), np.array(s.v_G_m_s),
                                           frames.OMEGA_E_RAD_S)
+
+    @property
+    def tabulated_density(self) -> bool:
+        """True when the density reaches the kernels as a table of time along the orbit (NRLMSIS
+        2.1, or observed indices; docs/model.md §12.4); False for GOST with constant indices."""
+        return (self.atmosphere, self.space_weather) != ("gost", "paper")
 
     @property
     def run_duration_s(self) -> float:
@@ -428,6 +449,7 @@ def _kernel_params(params: Params, orbit: tr.OrbitSolution, omega0):
     phi1 = orbit.gost_table[gost.OFF_PHI1]
     p[att.P_COS_PHI1], p[att.P_SIN_PHI1] = math.cos(phi1), math.sin(phi1)
     p[att.P_SUN_T0], p[att.P_SUN_DT] = -SUN_KNOT_S, SUN_KNOT_S
+    p[att.P_RHO_TABLE] = float(params.tabulated_density)
     return p
 
 
@@ -613,11 +635,41 @@ def _orbit_for(params: Params, init, rev_s, duration, progress):
                         lambda: tr.propagate(init, span, min(60.0, span), n_max=params.n_max,
                                              indices=params.indices, rtol=1e-10))
         c0 = nominal_c0(params, first)
-    orbit = _shared(("orbit", init, duration, params.n_max, params.indices, c0), duration,
-                    lambda: tr.propagate(init, duration, t_out=np.array([0.0, duration]),
-                                         n_max=params.n_max, c0_m2_kg=c0, indices=params.indices,
-                                         progress=progress))
-    return c0, orbit
+    key = ("orbit", init, duration, params.n_max, params.indices, c0, params.atmosphere,
+           params.space_weather)
+    if not params.tabulated_density:
+        orbit = _shared(key, duration, lambda: tr.propagate(
+            init, duration, t_out=np.array([0.0, duration]), n_max=params.n_max, c0_m2_kg=c0,
+            indices=params.indices, progress=progress))
+        return c0, orbit, None
+    return (c0, *_shared(key, duration, lambda: _orbit_with_tabulated_density(params, init, duration,
+                                                                             c0, progress)))
+
+
+ORBIT_DENSITY_ITERATIONS = 1  # re-propagations with the density of the previous iterate
+
+
+def _orbit_with_tabulated_density(params: Params, init, duration, c0, progress):
+    """(orbit, density table along it) for a density the orbit kernel cannot evaluate itself
+    (docs/model.md §12.4): propagate with GOST and the epoch day's indices, tabulate the chosen
+    model's density along that orbit as a function of time, propagate again with it; the
+    attitude then uses the density tabulated along the final orbit.  One re-propagation leaves
+    the orbit within centimetres of its own density (tests/test_atmosphere_runs.py)."""
+    start = params.indices
+    if params.space_weather == "observed":
+        from . import spaceweather as sw
+        g = sw.gost_indices(sw.utc_from_epoch(init.epoch_utc, np.array([0.0])))
+        start = tr.AtmosphereIndices(F107=float(g.F107[0]), F81=float(g.F81[0]), Ap=float(g.Ap[0]))
+    t_ends = np.array([0.0, duration])
+    orbit = tr.propagate(init, duration, t_out=t_ends, n_max=params.n_max, c0_m2_kg=c0, indices=start,
+                         progress=progress)
+    for _ in range(ORBIT_DENSITY_ITERATIONS):
+        table = tr.density_table_along(orbit, duration, params.atmosphere, params.space_weather,
+                                       params.indices)
+        orbit = tr.propagate(init, duration, t_out=t_ends, n_max=params.n_max, c0_m2_kg=c0,
+                             indices=start, progress=progress, rho_table=table)
+    return orbit, tr.density_table_along(orbit, duration, params.atmosphere, params.space_weather,
+                                         params.indices)
 
 
 KEEP_DENSE_MAX_S = 10 * DAY_S  # keep_dense=None: keep the attitude's dense rows up to this duration
@@ -646,7 +698,7 @@ def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
     if progress is not None:  # the orbit takes about a fifth of a run's integration time
         orbit_progress = lambda t, total: progress(0.2 * t, duration)
         attitude_progress = lambda t, total: progress(0.2 * duration + 0.8 * t, duration)
-    c0, orbit = _orbit_for(params, init, rev_s, duration, orbit_progress)
+    c0, orbit, rho_table = _orbit_for(params, init, rev_s, duration, orbit_progress)
     t_out = output_times(rev_s, duration, params.step_first_rev_s, params.step_after_s)
     # initial attitude (paper §2, §3): the ideal one, h(0) = 0, ω(0) from the parameters
     s0 = sun_unit_G(init.epoch_utc, 0.0)
@@ -654,7 +706,8 @@ def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
                         params.orbital_signs)
     y0 = np.r_[B0[0], B0[1], np.asarray(params.omega0_deg_s) * DEG, np.zeros(3)]
     p = _kernel_params(params, orbit, omega0)
-    gost_table = orbit.gost_table[None, :]
+    # GOST's column, or the density tabulated along the orbit (p[P_RHO_TABLE] says which)
+    gost_table = orbit.gost_table[None, :] if rho_table is None else rho_table
     segments = (tr.day_segments(p, duration, att.P_DOY, att.P_YEAR, att.P_SEC0)
                 if params.aero else ())
     status, t_reached, y, n_out, dense, nfev = integrator.solve(

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from . import atmosphere_gost as gost
-from . import integrator
+from . import density_table, integrator
 from .frames import OMEGA_E_RAD_S, sun_orbit_angle
 from .geodesy import geodetic_height_m
 from .geopotential import GravityModel, gravity_tables, load_egm96
@@ -83,6 +83,7 @@ class OrbitSolution:
     params: np.ndarray = field(repr=False)  # kernel parameter vector
     gost_table: np.ndarray = field(repr=False)
     nfev: int = 0
+    rho_table: np.ndarray | None = field(default=None, repr=False)  # density_table rows, if tabulated
 
     def state(self, t_s):
         """(r_G, v_G) at any t in the run's span, from the dense output."""
@@ -104,6 +105,9 @@ class OrbitSolution:
         return sun_orbit_angle(self.sun_G(), self.r_G_m, self.v_G_m_s, self.params[_orb.P_OMEGA_E])
 
     def density_kg_m3(self) -> np.ndarray:
+        """The density the drag used at the output times, kg/m³."""
+        if self.rho_table is not None:
+            return density_table.evaluate(self.rho_table, self.t_s)
         p = self.params
         jd0, sec0 = p[_orb.P_JD0], p[_orb.P_SEC0]
         out = np.empty(len(self.t_s))
@@ -166,13 +170,15 @@ def day_segments(p, duration_s, i_doy, i_year, i_sec0):
 
 def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n_max=16,
               c0_m2_kg=C0_DEFAULT_M2_KG, indices=AtmosphereIndices(), drag=True,
-              rtol=None, atol=ORBIT_ATOL, omega_E=OMEGA_E_RAD_S, progress=None) -> OrbitSolution:
+              rtol=None, atol=ORBIT_ATOL, omega_E=OMEGA_E_RAD_S, progress=None,
+              rho_table=None) -> OrbitSolution:
     """Propagate orbit 'I', 'II' or an ``InitialState`` over ``duration_s`` seconds.
 
     Output every ``step_s`` seconds from t = 0 (or at the given ``t_out``); the dense output
     covers the whole span.  Raises ``ReentryError`` (with the partial solution) if the orbit
     falls below the GOST model's 120 km.  ``progress(t_done_s, duration_s)``: see
-    ``integrator.solve``.
+    ``integrator.solve``.  ``rho_table``: the drag's density as a function of time
+    (``density_table`` rows, e.g. from ``density_table_along``) instead of GOST with ``indices``.
     """
     rtol = ORBIT_RTOL if rtol is None else rtol
     if isinstance(initial, str):
@@ -201,12 +207,16 @@ def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n
     gravity = load_egm96(n_max)
     p, table = _kernel_params(initial.epoch_utc, gravity, c0_m2_kg, indices, drag, omega_E)
     y0 = np.concatenate([initial.r_G_m, initial.v_G_m_s])
+    a3 = table[None, :]
+    if rho_table is not None:
+        p[_orb.P_RHO_TABLE] = 1.0
+        a3 = np.ascontiguousarray(rho_table, dtype=np.float64)
     segments = day_segments(p, duration_s, _orb.P_DOY, _orb.P_YEAR, _orb.P_SEC0) if drag else ()
     status, t_reached, y, n_out, dense, nfev = integrator.solve(
-        integrator.MODEL_ORBIT, y0, t_out, p, (gravity_tables(gravity), gravity.S, table[None, :]),
+        integrator.MODEL_ORBIT, y0, t_out, p, (gravity_tables(gravity), gravity.S, a3),
         t_end=duration_s, rtol=rtol, atol=np.asarray(atol), segments=segments, progress=progress)
     sol = OrbitSolution(initial.epoch_utc, t_out[:n_out], y[:n_out, :3], y[:n_out, 3:], dense,
-                        gravity, p, table, nfev)
+                        gravity, p, table, nfev, rho_table)
     if status != integrator.STATUS_OK:
         if status == integrator.STATUS_NONFINITE and drag:
             h_km = geodetic_height_m(dense(t_reached)[:3]) * 1e-3 if dense else float("nan")
@@ -218,3 +228,30 @@ def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n
         raise RuntimeError(f"orbit integration stopped at t = {t_reached} s: "
                            f"{integrator.STATUS_TEXT[status]}")
     return sol
+
+
+ATMOSPHERES = ("gost", "nrlmsis2.1")
+SPACE_WEATHER = ("paper", "observed")
+BREAK_LEFT_S = 1e-6  # a piece's last knot at a break is evaluated this much earlier (its own day)
+
+
+def density_table_along(orbit: OrbitSolution, duration_s, atmosphere="gost", space_weather="paper",
+                        indices=AtmosphereIndices()) -> np.ndarray:
+    """The density of ``atmosphere`` with ``space_weather`` indices along ``orbit`` over
+    [0, duration_s], as ``density_table`` rows (docs/model.md §12.4).
+
+    Pieces end at each 0 h UTC, where the daily indices and GOST's d change; the last knot of a
+    piece is evaluated BREAK_LEFT_S before the break (position and time), so the piece keeps its
+    own day's value there (relative error ≤ |dρ/dt| / ρ · 1 µs ≈ 3e-10).
+    """
+    from . import atmosphere_compare
+    from . import spaceweather as sw
+    sec0 = float(orbit.params[_orb.P_SEC0])
+    breaks = np.arange(1, int(np.ceil((sec0 + duration_s) / SECONDS_PER_DAY)) + 1) * SECONDS_PER_DAY - sec0
+    knots = [density_table.piece_knots(a, b) for a, b in density_table.pieces(duration_s, breaks)]
+    t_eval = np.concatenate([np.r_[k[:-1], k[-1] - (BREAK_LEFT_S if k[-1] < duration_s else 0.0)]
+                             for k in knots])
+    r = orbit.state(t_eval)[0]
+    rho = atmosphere_compare.density_at(r, sw.utc_from_epoch(orbit.epoch_utc, t_eval), atmosphere,
+                                        space_weather, indices)
+    return density_table.build(knots, np.split(rho, np.cumsum([len(k) for k in knots])[:-1]))
