@@ -488,13 +488,9 @@ def build_parser():
                                     "Writes atmosphere_solar.rrd, atmosphere_orbital.rrd (the variants "
                                     "overlaid), atmosphere.csv and atmosphere.md.")
     ap.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
-    from . import campaign as _campaign
-    cp = sub.add_parser("campaign", help="many runs over the orbit family, reduced to figures of merit, on Dask",
-                        description="A campaign over the orbit family: every epoch × mode × ξ, reduced to "
-                                    "the figures of merit of microgravity practice; results in "
-                                    "OUT/runs/*.parquet (resumable) and OUT/campaign.parquet, PNGs in "
-                                    "OUT/figures.")
-    _campaign.add_arguments(cp)
+    # listed here; `main` hands `campaign ...` to campaign.campaign_main, which has the options
+    sub.add_parser("campaign", help="many runs over the orbit family, reduced to figures of merit, on Dask "
+                                    "(see `python -m workbench campaign --help`)")
     return parser
 
 
@@ -514,16 +510,17 @@ def _error_line(prog, command, exc):
 
 
 def main(argv=None) -> int:
-    from .simulate import OffBoardWarning
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["campaign"]:   # its own parser (and Dask) only when asked for
+        from . import campaign
+        return campaign.campaign_main(argv[1:])
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(argv)   # bad arguments and --help end here, before the models load
+    from .simulate import OffBoardWarning
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", OffBoardWarning)
             warnings.showwarning = _one_line_warning
-            if args.command == "campaign":
-                from . import campaign
-                return campaign.run_from_args(args, f"{parser.prog} campaign")
             if args.command == "reproduce":
                 return reproduce(args)
             if args.command == "atmosphere":
