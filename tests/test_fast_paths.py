@@ -219,3 +219,26 @@ def test_runs_that_differ_in_the_attitude_share_their_orbit():
     assert a.orbit is b.orbit            # same orbit, indices, c₀: propagated once
     assert c.orbit is not a.orbit        # the solar mode's c₀ differs
     assert c.c0_m2_kg != a.c0_m2_kg
+
+
+# --- the geopotential from precomputed tables ----------------------------------------------------
+@pytest.mark.parametrize("n_max", [0, 2, 16, 70])
+def test_gravity_tables_give_the_recursion_of_accel_nb(n_max):
+    from workbench import geopotential as gp
+    m = gp.load_egm96(n_max)
+    T = gp.gravity_tables(m)
+    assert T is gp.gravity_tables(m)  # computed once per model
+    rng = np.random.default_rng(n_max)
+    for _ in range(200):
+        d = rng.normal(size=3)
+        r = d / np.linalg.norm(d) * rng.uniform(6.4e6, 8.5e6)
+        fast = np.array(gp.accel_tables_nb(*r, m.mu_m3_s2, m.radius_m, T, n_max))
+        ref = gp.accel_nb(r, m.mu_m3_s2, m.radius_m, m.C, m.S, n_max)
+        assert np.max(np.abs(fast - ref)) <= 2e-14 * np.linalg.norm(ref)
+    # the orbit right-hand side takes either form of the model
+    sol = tr.propagate("II", 600.0, 300.0, n_max=n_max)
+    y = np.r_[sol.r_G_m[1], sol.v_G_m_s[1]]
+    a, b = np.empty(6), np.empty(6)
+    orb.orbit_rhs_nb(300.0, y, sol.params, T, m.S, sol.gost_table[None, :], a)
+    orb.orbit_rhs_nb(300.0, y, sol.params, m.C, m.S, sol.gost_table[None, :], b)
+    np.testing.assert_allclose(a, b, rtol=2e-14, atol=1e-20)

@@ -48,6 +48,8 @@ __all__ = [
     "load_egm96",
     "accel_nb",
     "accel_xyz_nb",
+    "accel_tables_nb",
+    "gravity_tables",
     "potential_nb",
     "accel_and_potential_nb",
     "acceleration",
@@ -332,6 +334,120 @@ def accel_xyz_nb(x, y, z, mu, R, C, S, n_max):
                     f2 *= sq[2]  # (2 - delta_{m-1,0}) = 1 for the m-1 = 0 neighbour
                 ax += f2 * (cc * v + ss * w)
                 ay += f2 * (ss * v - cc * w)
+    g = mu / (R * R)
+    return g * ax, g * ay, g * az
+
+
+# Layout of ``gravity_tables``: row N (n_max + 2) + m holds the 8 factors of Vbar_Nm, Wbar_Nm
+(T_RA, T_RB, T_XV, T_XW, T_YV, T_YW, T_ZC, T_ZS) = range(8)
+
+
+def _build_tables(C, S, n_max):
+    nv = n_max + 1
+    k = nv + 1
+    sq, isq = _SQ, _ISQ
+    T3 = np.zeros((k, k, 8))
+    RA, RB, XV, XW, YV, YW, ZC, ZS = (T3[:, :, b] for b in range(8))
+    for m in range(nv + 1):
+        # diagonal step m-1 -> m kept in RA[m, m]; first off-diagonal factor in RA[m+1, m]
+        RA[m, m] = sq[3] if m == 1 else (sq[2 * m + 1] * isq[2 * m] if m > 1 else 0.0)
+        if m + 1 <= nv:
+            RA[m + 1, m] = sq[2 * m + 3]
+        for N in range(m + 2, nv + 1):
+            c = sq[2 * N + 1] * isq[N - m] * isq[N + m]
+            RA[N, m] = c * sq[2 * N - 1]
+            RB[N, m] = c * sq[N + m - 1] * sq[N - m - 1] * isq[2 * N - 3]
+        for N in range(max(m, 1), nv + 1):
+            n = N - 1
+            q = sq[2 * n + 1] * isq[2 * n + 3]
+            if m == 0:
+                ZC[N, m] = -C[n, 0] * q * (n + 1)
+            elif m <= n:
+                f3 = q * sq[n - m + 1] * sq[n + m + 1]
+                ZC[N, m] = -f3 * C[n, m]
+                ZS[N, m] = -f3 * S[n, m]
+            if m == 1:
+                f1 = q * sq[n + 1] * sq[n + 2] * isq[2] * C[n, 0]
+                XV[N, m] -= f1
+                YW[N, m] -= f1
+            elif m >= 2:
+                kk = m - 1
+                f1 = 0.5 * q * sq[n + kk + 1] * sq[n + kk + 2]
+                XV[N, m] -= f1 * C[n, kk]
+                XW[N, m] -= f1 * S[n, kk]
+                YV[N, m] += f1 * S[n, kk]
+                YW[N, m] -= f1 * C[n, kk]
+            if m + 1 <= n:
+                kk = m + 1
+                f2 = 0.5 * q * sq[n - kk + 1] * sq[n - kk + 2]
+                if kk == 1:
+                    f2 *= sq[2]
+                XV[N, m] += f2 * C[n, kk]
+                XW[N, m] += f2 * S[n, kk]
+                YV[N, m] += f2 * S[n, kk]
+                YW[N, m] -= f2 * C[n, kk]
+    return T3.reshape(k * k, 8)
+
+
+_TABLE_CACHE: dict = {}
+
+
+def gravity_tables(model: GravityModel) -> np.ndarray:
+    """Every coefficient of ``accel_tables_nb`` for one model, computed once per model: the
+    recursion factors of ``accel_xyz_nb`` and its term factors already multiplied into
+    Cbar, Sbar ((n_max + 2)² rows of 8 floats; 23 KB at 16×16)."""
+    key = id(model)
+    hit = _TABLE_CACHE.get(key)
+    if hit is None or hit[0] is not model:
+        hit = _TABLE_CACHE[key] = (model, _build_tables(model.C, model.S, model.n_max))
+    return hit[1]
+
+
+@njit(cache=True)
+def accel_tables_nb(x, y, z, mu, R, T, n_max):
+    """``accel_xyz_nb`` from the precomputed ``gravity_tables`` T: the same recursion and terms,
+    each V/W value entering ax, ay, az through two products (rounding-level differences)."""
+    nv = n_max + 1
+    k = nv + 1
+    r2 = x * x + y * y + z * z
+    x0 = R * x / r2
+    y0 = R * y / r2
+    z0 = R * z / r2
+    rho = R * R / r2
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    vd = R / np.sqrt(r2)
+    wd = 0.0
+    for m in range(nv + 1):
+        if m >= 1:
+            f = T[m * k + m, T_RA]
+            vd, wd = f * (x0 * vd - y0 * wd), f * (x0 * wd + y0 * vd)
+        v2 = 0.0
+        w2 = 0.0
+        v1 = vd
+        w1 = wd
+        for N in range(m, nv + 1):
+            c = T[N * k + m]
+            if N == m:
+                v = vd
+                w = wd
+            elif N == m + 1:
+                f = c[T_RA] * z0
+                v = f * vd
+                w = f * wd
+            else:
+                a = c[T_RA] * z0
+                b = c[T_RB] * rho
+                v = a * v1 - b * v2
+                w = a * w1 - b * w2
+            v2 = v1
+            w2 = w1
+            v1 = v
+            w1 = w
+            ax += c[T_XV] * v + c[T_XW] * w
+            ay += c[T_YV] * v + c[T_YW] * w
+            az += c[T_ZC] * v + c[T_ZS] * w
     g = mu / (R * R)
     return g * ax, g * ay, g * az
 

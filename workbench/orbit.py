@@ -23,7 +23,7 @@ from . import atmosphere_gost as gost
 from .atmosphere_gost import density_nb, cos_phi_apex_nb
 from .frames import OMEGA_E_RAD_S
 from .geodesy import geodetic_height_m
-from .geopotential import accel_xyz_nb, potential_nb
+from .geopotential import accel_tables_nb, accel_xyz_nb, potential_nb
 from .sun import sun_ra_dec_nb
 from .timescales import gast_rad
 
@@ -57,10 +57,15 @@ ORBITS = {"I": ORBIT_I, "II": ORBIT_II}
 
 @nb.njit(cache=True)
 def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
-    """d(r, v)/dt.  a1 = C_nm, a2 = S_nm (fully normalised), a3[0] = packed GOST column."""
+    """d(r, v)/dt.  a1 = C_nm, a2 = S_nm (fully normalised), a3[0] = packed GOST column; or
+    a1 = ``geopotential.gravity_tables`` of the model (not square; a2 unused): the
+    precomputed factors, the path ``trajectory.propagate`` takes."""
     r = y[0:3]
     vx, vy, vz = y[3], y[4], y[5]
-    gx, gy, gz = accel_xyz_nb(y[0], y[1], y[2], p[P_MU], p[P_RADIUS], a1, a2, int(p[P_NMAX]))
+    if a1.shape[0] != a1.shape[1]:
+        gx, gy, gz = accel_tables_nb(y[0], y[1], y[2], p[P_MU], p[P_RADIUS], a1, int(p[P_NMAX]))
+    else:
+        gx, gy, gz = accel_xyz_nb(y[0], y[1], y[2], p[P_MU], p[P_RADIUS], a1, a2, int(p[P_NMAX]))
     w = p[P_OMEGA_E]
     # Coriolis −2 ω×v and centrifugal −ω×(ω×r) with ω = w ŷ3
     ax = gx + 2.0 * w * vy + w * w * y[0]

@@ -15,7 +15,7 @@ from . import atmosphere_gost as gost
 from . import integrator
 from .frames import OMEGA_E_RAD_S, sun_orbit_angle
 from .geodesy import geodetic_height_m
-from .geopotential import GravityModel, load_egm96
+from .geopotential import GravityModel, gravity_tables, load_egm96
 from .orbit import ORBITS, P_LEN, InitialState
 from . import orbit as _orb
 from .sun import sun_ra_dec_nb, sun_unit_G
@@ -182,7 +182,7 @@ def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n
     y0 = np.concatenate([initial.r_G_m, initial.v_G_m_s])
     segments = day_segments(p, duration_s, _orb.P_DOY, _orb.P_YEAR, _orb.P_SEC0) if drag else ()
     status, t_reached, y, n_out, dense, nfev = integrator.solve(
-        integrator.MODEL_ORBIT, y0, t_out, p, (gravity.C, gravity.S, table[None, :]),
+        integrator.MODEL_ORBIT, y0, t_out, p, (gravity_tables(gravity), gravity.S, table[None, :]),
         t_end=duration_s, rtol=rtol, atol=np.asarray(atol), segments=segments, progress=progress)
     sol = OrbitSolution(initial.epoch_utc, t_out[:n_out], y[:n_out, :3], y[:n_out, 3:], dense,
                         gravity, p, table, nfev)
