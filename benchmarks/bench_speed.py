@@ -14,7 +14,8 @@ Measured (each best of several, CPU seconds unless said):
   steps per simulated day (dense rows / days);
 * memory: bytes per attitude step kept (dense row), what a Run keeps per simulated day (its
   arrays, tables and dense rows; runs of 1 and 4 days, paper output steps), and the peak RSS
-  growth per simulated day (separate processes, 1 and 4 days);
+  growth per simulated day (separate processes; between 1 and 4 days, where this tree keeps
+  the attitude's dense rows, and between 12 and 20 days, where it does not);
 * warm ``python -m workbench reproduce`` wall time (full, and --no-figures);
 * --year: a one-year orbital run at 60 s output steps (this tree only): peak RSS and time;
 * --compile: numba compilations of ``reproduce --no-figures --no-sweep`` with an empty cache
@@ -206,9 +207,10 @@ def main():
         peaks = {}
         for k, t in trees.items():
             for mode, orbit in (("solar", "I"), ("orbital", "II")):
-                p1 = run_py(t, PEAK, mode, orbit, "1", "10")
-                p4 = run_py(t, PEAK, mode, orbit, "4", "10")
-                peaks[(k, mode)] = (p4["peak_growth_MB"] - p1["peak_growth_MB"]) / 3
+                for d1, d2 in ((1, 4), (12, 20)):
+                    a = run_py(t, PEAK, mode, orbit, str(d1), "10")
+                    b = run_py(t, PEAK, mode, orbit, str(d2), "10")
+                    peaks[(k, mode, d1)] = (b["peak_growth_MB"] - a["peak_growth_MB"]) / (d2 - d1)
         rows = [("attitude RHS, ns", "rhs_attitude_ns"), ("orbit RHS with drag, ns", "rhs_orbit_drag_ns"),
                 ("orbit RHS without drag, ns", "rhs_orbit_nodrag_ns"),
                 ("assembly, µs per output row", "assembly_us_per_row"),
@@ -225,8 +227,10 @@ def main():
             print(f"{'Run keeps, MB per day (solar, keep_dense=False)':42s}"
                   f"{res['this']['kept_MB_per_day_solar_no_dense']:12.4g}")
         for mode in ("solar", "orbital"):
-            a, b = peaks[("this", mode)], peaks[("base", mode)]
-            print(f"{'peak RSS growth, MB per day (' + mode + ')':42s}{a:12.4g}{b:16.4g}{a / b:9.3f}")
+            for d1, d2 in ((1, 4), (12, 20)):
+                a, b = peaks[("this", mode, d1)], peaks[("base", mode, d1)]
+                label = f"peak RSS growth, MB/day ({mode}, {d1}-{d2} d)"
+                print(f"{label:42s}{a:12.4g}{b:16.4g}{a / b:9.3f}")
         if not args.no_reproduce:
             for extra in ([], ["--no-figures"]):
                 w = {}

@@ -24,7 +24,10 @@ import numpy as np
 
 from .atmosphere_gost import density_nb
 from .control import orbital_control_nb, solar_control_nb
+from numba import types as nt
+
 from .dense import N_POLY, dense_eval_nb
+from .kernel_types import F8, RO1, RO2, RW1, RW2
 from .geodesy import height_one_step_m
 from .sun import sun_ra_dec_nb
 from .timescales import day_of_year_nb, gast_rad, gmst82_rad
@@ -51,7 +54,7 @@ W_RG = 38        # r_G (3), v_G (3), s_G (3)
 W_LEN = 47
 
 
-@nb.njit(cache=True)
+@nb.njit(nt.UniTuple(F8, 5)(RO1, F8), cache=True)
 def sun_exact_nb(p, t):
     """(u_x, u_y, u_z, cos GAST, sin GAST) at t: the Sun's unit vector in the true equator and
     equinox of date (Meeus, sun.py) and the Greenwich sidereal angle (timescales.py)."""
@@ -62,7 +65,7 @@ def sun_exact_nb(p, t):
     return cd * math.cos(ra), cd * math.sin(ra), math.sin(dec), math.cos(gst), math.sin(gst)
 
 
-@nb.njit(cache=True)
+@nb.njit(nt.UniTuple(F8, 5)(RO1, RO2, F8), cache=True)
 def sun_table_nb(p, sun, t):
     """``sun_exact_nb`` from the knot table ``sun`` (rows [u_x, u_y, u_z, Δψ cos ε] every
     P_SUN_DT s from P_SUN_T0, built by ``sun.sun_knots_nb``): cubic Lagrange interpolation of u
@@ -96,14 +99,6 @@ def sun_table_nb(p, sun, t):
     ee = wa * ra_[3] + wb * rb[3] + wc * rc[3] + wd * rd[3]
     gst = gmst82_rad(p[P_JD0], p[P_SEC0] + t) + ee
     return ux, uy, uz, math.cos(gst), math.sin(gst)
-
-
-@nb.njit(cache=True)
-def attitude_terms_nb(t, y, p, orbit_rows, gost_table, w):
-    """Fill the work vector w (W_LEN) with torques, rates and frame quantities at (t, y),
-    the Sun and sidereal time evaluated exactly at t."""
-    ux, uy, uz, cg, sg = sun_exact_nb(p, t)
-    terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg)
 
 
 @nb.njit(cache=True)
@@ -220,7 +215,15 @@ def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
     w[W_A + 6], w[W_A + 7], w[W_A + 8] = a31, a32, a33
 
 
-@nb.njit(cache=True)
+@nb.njit(nt.void(F8, RO1, RO1, RO2, RO2, RW1), cache=True)
+def attitude_terms_nb(t, y, p, orbit_rows, gost_table, w):
+    """Fill the work vector w (W_LEN) with torques, rates and frame quantities at (t, y),
+    the Sun and sidereal time evaluated exactly at t."""
+    ux, uy, uz, cg, sg = sun_exact_nb(p, t)
+    terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg)
+
+
+@nb.njit(nt.void(F8, RO1, RO1, RO2, RO2, RW2, RW1), cache=True)
 def attitude_rhs_nb(t, y, p, a1, a2, a3, out):
     """dy/dt for y = [b1, b2, ω, h = H/I1].  a1: orbit dense rows; a2[0]: packed GOST column;
     a3[0]: a work vector of W_LEN floats; a3[1:], if p[P_SUN_DT] > 0: the Sun's knot table
@@ -356,7 +359,7 @@ def assemble_nb(t, y, p, orbit_rows, gost_table, point, cols, G, b_drag, dcm_GB,
         c[22] = w[W_RHO]
 
 
-@nb.njit(cache=True)
+@nb.njit(RW2(RO1, RO2, RO1, RO2, RO2), cache=True)
 def attitude_terms_many_nb(t, y, p, orbit_rows, gost_table):
     """attitude_terms_nb at every output row: (N, W_LEN); p is the epoch's (GOST's d is set
     to the day of each instant, as in the run)."""

@@ -259,7 +259,7 @@ class DenseSolution:
         return np.append(self.rows[:, 0], self.t_max)
 
     def __call__(self, t):
-        t_arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        t_arr = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=np.float64)))
         lo, hi = self.t_min, self.t_max
         if t_arr.size and (t_arr.min() < lo or t_arr.max() > hi):
             bad = t_arr[(t_arr < lo) | (t_arr > hi)][0]

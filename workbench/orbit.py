@@ -17,10 +17,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numba as nb
+from numba import types as nt
 import numpy as np
 
 from . import atmosphere_gost as gost
 from .atmosphere_gost import density_nb, cos_phi_apex_nb
+from .kernel_types import F8, RO1, RO2, RW1
 from .frames import OMEGA_E_RAD_S
 from .geodesy import geodetic_height_m
 from .geopotential import accel_tables_nb, accel_xyz_nb, potential_nb
@@ -55,7 +57,7 @@ ORBIT_II = InitialState("II", "2004-02-29T02:28:12Z",
 ORBITS = {"I": ORBIT_I, "II": ORBIT_II}
 
 
-@nb.njit(cache=True)
+@nb.njit(nt.void(F8, RO1, RO1, RO2, RO2, RO2, RW1), cache=True)
 def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
     """d(r, v)/dt.  a1 = C_nm, a2 = S_nm (fully normalised), a3[0] = packed GOST column; or
     a1 = ``geopotential.gravity_tables`` of the model (not square; a2 unused): the
