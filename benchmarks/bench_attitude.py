@@ -90,9 +90,10 @@ def staged_simulate(params):
     gost_table = orbit.gost_table[None, :]
     atol = sim.attitude_atol(params.rtol, params.satellite.I1_kg_m2)
     t4 = time.perf_counter()
+    segments = tr.day_segments(p, duration, att.P_DOY, att.P_YEAR, att.P_SEC0) if params.aero else ()
     status, t_reached, y, n_out, dense, nfev = integrator.solve(
-        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, np.zeros((1, att.W_LEN))),
-        t_end=duration, rtol=params.rtol, atol=atol)
+        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, sim._work_array(p, duration)),
+        t_end=duration, rtol=params.rtol, atol=atol, segments=segments)
     t5 = time.perf_counter()
     assert status == integrator.STATUS_OK, integrator.STATUS_TEXT[status]
     run = sim._assemble(params, orbit, dense, t_out, y, p, gost_table, omega0, rev_s, c0, nfev)
@@ -143,7 +144,9 @@ def scipy_attitude(params, run, inputs):
     p = inputs["p"]
     rows = run.orbit.dense.rows
     gost_table = inputs["gost_table"]
-    a3 = np.zeros((1, att.W_LEN))   # attitude_rhs_nb's work vector (as simulate passes it)
+    # attitude_rhs_nb's work vector and Sun table (as simulate passes them); GOST's d stays
+    # the epoch's here (simulate restarts at 0 h UTC with the next day's: a 0.3 % density step)
+    a3 = sim._work_array(p, inputs["duration"])
     rhs = att.attitude_rhs_nb
 
     def fun(t, y):

@@ -94,7 +94,10 @@ loop_att(*args)
 res["rhs_attitude_ns"] = wall_best(lambda: loop_att(*args), 7) / ts.size * 1e9
 o = rs.orbit
 yo = o.dense(ts)
-C, S = o.gravity.C.copy(), o.gravity.S.copy()
+from workbench import geopotential as gp
+# the form of the model propagate passes (this tree: precomputed tables; base: C, S)
+C = gp.gravity_tables(o.gravity) if hasattr(gp, "gravity_tables") else o.gravity.C.copy()
+S = o.gravity.S.copy()
 out6 = np.empty(6)
 for drag in (1.0, 0.0):
     po = o.params.copy(); po[orb.P_DRAG] = drag

@@ -5,12 +5,19 @@ The algorithm, coefficients and step-size control are those of SciPy's
 ``dop853_coefficients`` tables are used as they are).  With the same tolerances and first
 step a run here follows ``solve_ivp(method="DOP853")``: the error estimate is a cancelling
 sum, summed here in loops and by ``np.dot`` in SciPy, so step sizes agree to ~1e-8 and the
-solutions to within the tolerance (the test suite holds both).  Compiling the loop lets the right-hand sides (16×16 geopotential,
-GOST density, attitude) run without Python overhead.
+solutions to within the tolerance (the test suite holds both).  Compiling the loop lets the
+right-hand sides (16×16 geopotential, GOST density, attitude) run without Python overhead.
 
 Every accepted step stores one *dense row*: [t_old, h, y_old (n), F (7 × n)], the
 7th-degree continuous extension of DOP853, so any instant of a finished run can be
-evaluated later (``DenseSolution``).
+evaluated later (``DenseSolution``; ``keep_dense=False`` keeps none).
+
+``dop853_core_nb`` is resumable: it returns after a given number of accepted steps, or when
+the row buffer is full, with the state, f = rhs(t, y) and the proposed next step, and a call
+with that state continues bit for bit (no step is ever cut to a pause).  ``solve`` drives it in
+chunks for progress reports, grows the row buffer (once, to the size the run extrapolates to)
+and trims it in place at the end, and restarts it at known discontinuities of the right-hand
+side (``segments``: GOST's day of the year changes at 0 h UTC).
 
 Right-hand sides are selected by an integer model id (numba cannot cache a compiled
 function that takes another compiled function as an argument); each has the signature
@@ -102,11 +109,17 @@ def _initial_step(model, t0, y0, f0, t_bound, max_step, rtol, atol, p, a1, a2, a
 @nb.njit(cache=True)
 def _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3):
     """Runge–Kutta stage s: K[s] = f(t + c_s h, y + h Σ_q a_sq K[q])."""
-    for j in range(y.size):
-        acc = 0.0
-        for q in range(s):
-            acc += A[s, q] * K[q, j]
-        ytmp[j] = y[j] + h * acc
+    # q outer, j inner: contiguous rows of K; each ytmp[j] still sums q = 0, 1, … in order
+    n = y.size
+    for j in range(n):
+        ytmp[j] = 0.0
+    for q in range(s):
+        a = A[s, q]
+        Kq = K[q]
+        for j in range(n):
+            ytmp[j] += a * Kq[j]
+    for j in range(n):
+        ytmp[j] = y[j] + h * ytmp[j]
     _rhs(model, t + C[s] * h, ytmp, p, a1, a2, a3, K[s])
 
 
@@ -129,6 +142,9 @@ def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, 
     K = np.empty((N_EXT, n))
     y_new = np.empty(n)
     ytmp = np.empty(n)
+    s5 = np.empty(n)
+    s3 = np.empty(n)
+    Dacc = np.empty((N_POLY - 3, n))
     while k_out < t_out.size and t_out[k_out] <= t:
         for j in range(n):
             y_out[k_out, j] = y[j]
@@ -158,23 +174,32 @@ def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, 
             for s in range(1, N_STAGES):
                 _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3)
             for j in range(n):
-                acc = 0.0
-                for q in range(N_STAGES):
-                    acc += B[q] * K[q, j]
-                y_new[j] = y[j] + h * acc
+                y_new[j] = 0.0
+            for q in range(N_STAGES):
+                bq = B[q]
+                Kq = K[q]
+                for j in range(n):
+                    y_new[j] += bq * Kq[j]
+            for j in range(n):
+                y_new[j] = y[j] + h * y_new[j]
             _rhs(model, t + h, y_new, p, a1, a2, a3, K[N_STAGES])
             nfev += N_STAGES
+            for j in range(n):
+                s5[j] = 0.0
+                s3[j] = 0.0
+            for q in range(N_STAGES + 1):
+                e5q = E5[q]
+                e3q = E3[q]
+                Kq = K[q]
+                for j in range(n):
+                    s5[j] += Kq[j] * e5q
+                    s3[j] += Kq[j] * e3q
             e5 = 0.0
             e3 = 0.0
             for j in range(n):
                 sc = atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol
-                a5 = 0.0
-                a3_ = 0.0
-                for q in range(N_STAGES + 1):
-                    a5 += K[q, j] * E5[q]
-                    a3_ += K[q, j] * E3[q]
-                e5 += (a5 / sc) ** 2
-                e3 += (a3_ / sc) ** 2
+                e5 += (s5[j] / sc) ** 2
+                e3 += (s3[j] / sc) ** 2
             if e5 == 0.0 and e3 == 0.0:
                 err = 0.0
             else:
@@ -203,6 +228,14 @@ def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, 
         row[0] = t
         row[1] = h
         finite = True
+        for i in range(N_POLY - 3):  # Σ_q D[i, q] K[q, j], q in order, rows of K contiguous
+            for j in range(n):
+                Dacc[i, j] = 0.0
+            for q in range(N_EXT):
+                d = D[i, q]
+                Kq = K[q]
+                for j in range(n):
+                    Dacc[i, j] += d * Kq[j]
         for j in range(n):
             dy = y_new[j] - y[j]
             row[2 + j] = y[j]
@@ -210,10 +243,7 @@ def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, 
             row[2 + 2 * n + j] = h * K[0, j] - dy
             row[2 + 3 * n + j] = 2.0 * dy - h * (K[N_STAGES, j] + K[0, j])
             for i in range(N_POLY - 3):
-                acc = 0.0
-                for q in range(N_EXT):
-                    acc += D[i, q] * K[q, j]
-                row[2 + (4 + i) * n + j] = h * acc
+                row[2 + (4 + i) * n + j] = h * Dacc[i, j]
         for v in row:
             if not math.isfinite(v):
                 finite = False
