@@ -13,8 +13,8 @@ Measured (each best of several, CPU seconds unless said):
 * one solar paper run (orbit I) and one orbital run (orbit II), CPU time, and the attitude's
   steps per simulated day (dense rows / days);
 * memory: bytes per attitude step kept (dense row), what a Run keeps per simulated day (its
-  arrays, tables and dense rows; runs of 1 and 4 days, paper output steps), and the peak RSS
-  growth per simulated day (separate processes; between 1 and 4 days, where this tree keeps
+  arrays, tables and dense rows; runs of 1 and 2.5 days, paper output steps), and the peak RSS
+  growth per simulated day (separate processes; between 1 and 2.5 days, where this tree keeps
   the attitude's dense rows, and between 12 and 20 days, where it does not);
 * warm ``python -m workbench reproduce`` wall time (full, and --no-figures);
 * --year: a one-year orbital run at 60 s output steps (this tree only): peak RSS and time;
@@ -122,16 +122,16 @@ def kept(r):
             n += d.rows.nbytes
     return n
 k = {}
-for days in (1, 4):
+for days in (1, 2.5):
     clear()
     k[days] = kept(simulate(preset("I", "solar", duration_s=days * 86400.0)))
-res["kept_MB_per_day_solar"] = (k[4] - k[1]) / 3 / 1e6
+res["kept_MB_per_day_solar"] = (k[2.5] - k[1]) / 1.5 / 1e6
 if "keep_dense" in simulate.__code__.co_varnames:
     k2 = {}
-    for days in (1, 4):
+    for days in (1, 2.5):
         clear()
         k2[days] = kept(simulate(preset("I", "solar", duration_s=days * 86400.0), keep_dense=False))
-    res["kept_MB_per_day_solar_no_dense"] = (k2[4] - k2[1]) / 3 / 1e6
+    res["kept_MB_per_day_solar_no_dense"] = (k2[2.5] - k2[1]) / 1.5 / 1e6
 print(json.dumps(res))
 '''
 
@@ -210,7 +210,7 @@ def main():
         peaks = {}
         for k, t in trees.items():
             for mode, orbit in (("solar", "I"), ("orbital", "II")):
-                for d1, d2 in ((1, 4), (12, 20)):
+                for d1, d2 in ((1, 2.5), (12, 20)):
                     a = run_py(t, PEAK, mode, orbit, str(d1), "10")
                     b = run_py(t, PEAK, mode, orbit, str(d2), "10")
                     peaks[(k, mode, d1)] = (b["peak_growth_MB"] - a["peak_growth_MB"]) / (d2 - d1)
@@ -230,9 +230,9 @@ def main():
             print(f"{'Run keeps, MB per day (solar, keep_dense=False)':42s}"
                   f"{res['this']['kept_MB_per_day_solar_no_dense']:12.4g}")
         for mode in ("solar", "orbital"):
-            for d1, d2 in ((1, 4), (12, 20)):
+            for d1, d2 in ((1, 2.5), (12, 20)):
                 a, b = peaks[("this", mode, d1)], peaks[("base", mode, d1)]
-                label = f"peak RSS growth, MB/day ({mode}, {d1}-{d2} d)"
+                label = f"peak RSS growth, MB/day ({mode}, {d1:g}-{d2:g} d)"
                 print(f"{label:42s}{a:12.4g}{b:16.4g}{a / b:9.3f}")
         if not args.no_reproduce:
             for extra in ([], ["--no-figures"]):

@@ -334,7 +334,9 @@ def _orbit_for(params: Params, init, rev_s, duration, progress):
     return c0, orbit
 
 
-KEEP_DENSE_MAX_S = 10 * DAY_S  # keep_dense=None: keep the attitude's dense rows up to this duration
+# keep_dense=None: keep the attitude's dense rows (784 B per step, ~7 MB per solar day) for runs
+# up to this duration (the paper's runs: one revolution + 2 days), not for longer ones
+KEEP_DENSE_MAX_S = 3 * DAY_S
 
 
 def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
@@ -343,7 +345,7 @@ def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
     ``progress(t_done_s, duration_s)``: called about every 0.3 s of wall time during the
     integrations (orbit, then attitude; the result does not depend on it).
     ``keep_dense``: keep the attitude's continuous solution (``Run.dense``, 784 B per step);
-    None keeps it for runs up to KEEP_DENSE_MAX_S (10 days) and drops it (None) beyond.
+    None keeps it for runs up to KEEP_DENSE_MAX_S (3 days) and drops it (None) beyond.
     """
     init = params.initial_state
     mu = tr.load_egm96(params.n_max).mu_m3_s2
