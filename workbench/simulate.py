@@ -672,7 +672,9 @@ def _orbit_with_tabulated_density(params: Params, init, duration, c0, progress):
                                          params.indices)
 
 
-KEEP_DENSE_MAX_S = 10 * DAY_S  # keep_dense=None: keep the attitude's dense rows up to this duration
+# keep_dense=None: keep the attitude's dense rows (784 B per step, ~7 MB per solar day) for runs
+# up to this duration (the paper's runs: one revolution + 2 days), not for longer ones
+KEEP_DENSE_MAX_S = 3 * DAY_S
 
 
 def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
@@ -682,7 +684,7 @@ def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
     ``progress(t_done_s, duration_s)``: called at the start, about every 0.3 s of wall time
     during the integrations (orbit, then attitude; the result does not depend on it) and at the end.
     ``keep_dense``: keep the attitude's continuous solution (``Run.dense``, 784 B per step);
-    None keeps it for runs up to KEEP_DENSE_MAX_S (10 days) and drops it (None) beyond.
+    None keeps it for runs up to KEEP_DENSE_MAX_S (3 days) and drops it (None) beyond.
     """
     check_fits(params)
     if progress is not None:
