@@ -3,6 +3,8 @@ import re
 import subprocess
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 OUTSIDE = re.compile(r"\.\./shared|shared/(?:spec|reference)")  # written so as not to match itself
 
@@ -38,3 +40,32 @@ def test_cited_model_sections_exist():
                 cited.update(re.findall(r"\d+(?:\.\d+)?", m.group(2)))
     assert cited, "nothing cites docs/model.md"
     assert cited <= sections, f"cited but missing in docs/model.md: {sorted(cited - sections)}"
+
+
+@pytest.mark.slow   # compiles every kernel from scratch: about a minute (CI runs it)
+def test_the_first_run_announces_the_compilation(tmp_path):
+    """With an empty kernel cache the CLI says, before compiling, that it compiles and how long it
+    took; with the cache warm it says nothing about it."""
+    import os
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    run = lambda: subprocess.run([sys.executable, "-m", "workbench", "run", "--duration", "600",
+                                  "--step-first", "10"], capture_output=True, text=True, env=env,
+                                 cwd=tmp_path, timeout=600)
+    from workbench import warmup
+    old = os.environ.get("NUMBA_CACHE_DIR")
+    os.environ["NUMBA_CACHE_DIR"] = env["NUMBA_CACHE_DIR"]
+    try:
+        assert warmup.cold_kernels()                       # nothing compiled there yet
+        first = run()
+        assert first.returncode == 0, first.stderr
+        line = first.stdout.splitlines()[0]
+        assert line.startswith("compiling the numerical kernels once") and line.endswith(" s")
+        assert not warmup.cold_kernels()
+        second = run()
+        assert second.returncode == 0 and "compiling" not in second.stdout
+    finally:
+        if old is None:
+            os.environ.pop("NUMBA_CACHE_DIR", None)
+        else:
+            os.environ["NUMBA_CACHE_DIR"] = old

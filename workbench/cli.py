@@ -278,7 +278,7 @@ def _save_figures(runs, out_dir, cancel: threading.Event):
 
 
 def reproduce(args) -> int:
-    from . import atomic, claims, recording, warmup
+    from . import atomic, claims, recording
     from .simulate import PAPER_RUNS, preset
 
     out = check_output_folder("--out", args.out)
@@ -298,7 +298,6 @@ def reproduce(args) -> int:
     work = ThreadPoolExecutor(max_workers=2)
     try:
         t0 = time.perf_counter()
-        warmup.warm_up()
         steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
         step = _Progress(steps)
         jobs = {key: work.submit(_simulate, preset(*key), f"orbit {key[0]}, {key[1]} orientation")
@@ -363,11 +362,10 @@ def reproduce(args) -> int:
 
 def atmosphere(args) -> int:
     """The paper's four runs under three atmospheres: two recordings and the comparison table."""
-    from . import atomic, recording, sensitivity, warmup
+    from . import atomic, recording, sensitivity
     out = check_output_folder("--out", args.out)
     for name in ("atmosphere_solar.rrd", "atmosphere_orbital.rrd", "atmosphere.csv", "atmosphere.md"):
         check_output_file("--out", str(out / name))
-    warmup.warm_up()
     t0 = time.perf_counter()
     step = _Progress(5)
     runs = step("12 runs: 4 cases × 3 atmospheres", sensitivity.run_variants)
@@ -391,7 +389,7 @@ def atmosphere(args) -> int:
 
 
 def run_one(args) -> int:
-    from . import atomic, claims, recording, warmup
+    from . import atomic, claims, recording
     from .simulate import Params, check_fits, estimate
     from .trajectory import AtmosphereIndices
 
@@ -414,7 +412,6 @@ def run_one(args) -> int:
         if target:
             atomic.remove_stale_temporaries(Path(target).absolute().parent)
     e = estimate(params)
-    warmup.warm_up()
     t0 = time.perf_counter()
     print(f"running orbit {args.orbit}, {args.mode} …", flush=True)
     if e.seconds > PROGRESS_MIN_S:
@@ -516,6 +513,14 @@ def main(argv=None) -> int:
         return campaign.campaign_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)   # bad arguments and --help end here, before the models load
+    from . import warmup
+    try:
+        warmup.warm_up()                 # says so when the kernels must be compiled first
+    except BaseException as exc:
+        if _interrupted(exc):
+            print(f"\n{parser.prog}: interrupted", file=sys.stderr)
+            return 130
+        raise
     from .simulate import OffBoardWarning
     try:
         with warnings.catch_warnings():

@@ -1,35 +1,42 @@
 """First-run compilation of the numba kernels, announced instead of silent.
 
-numba compiles every kernel the first time it is called and keeps the machine code in its cache
-(``workbench/__pycache__``, or ``NUMBA_CACHE_DIR``); on 2 cores the first compile takes about a
-minute. ``warm_up`` checks the cache of the kernels that dominate that time and, if it is cold,
-says so in one line, compiles everything a run needs with one tiny run per mode, and reports the
-time. With a warm cache it does nothing.
+numba compiles every kernel the first time it is needed — the kernels with explicit signatures
+as soon as their module is imported — and keeps the machine code in its cache (this package's
+``__pycache__``, or ``NUMBA_CACHE_DIR``); on 2 cores that takes about a minute. ``warm_up`` looks
+at the cache on disk *before* anything is imported, and if it is cold says so in one line,
+compiles everything a run needs (the imports plus one tiny run per mode) and reports the time.
+With a warm cache it does nothing.
 """
 from __future__ import annotations
 
-import importlib
+import glob
+import os
 import time
+from pathlib import Path
 
-# the kernels whose compilation dominates (module, dispatcher): each compiles its callees too
-ENTRY_KERNELS = (("integrator", "dop853_nb"), ("attitude", "attitude_terms_many_nb"),
-                 ("microaccel", "_affine_many"), ("dense", "dense_many_nb"))
+PACKAGE = Path(__file__).resolve().parent
+# kernels whose compilation dominates (module, function): each compiles its callees too
+ENTRY_KERNELS = (("integrator", "dop853_core_nb"), ("integrator", "rhs_nb"), ("orbit", "orbit_rhs_nb"),
+                 ("attitude", "attitude_rhs_nb"), ("attitude", "assemble_nb"))
+
+
+def _index_files(module: str, name: str) -> list[str]:
+    pattern = f"{module}.{name}-*.nbi"
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if user:
+        return glob.glob(os.path.join(user, "**", pattern), recursive=True)
+    return glob.glob(str(PACKAGE / "__pycache__" / pattern))
 
 
 def cold_kernels() -> list[str]:
-    """Names of the entry kernels with no usable compiled code in numba's on-disk cache."""
+    """Entry kernels with no compiled code in numba's on-disk cache, or only code older than
+    their source (numba then recompiles); read from the file system, nothing is imported."""
     cold = []
-    for mod, name in ENTRY_KERNELS:
-        disp = getattr(importlib.import_module(f"workbench.{mod}"), name, None)
-        cache = getattr(disp, "_cache", None)
-        if cache is None:
-            continue
-        try:
-            index = cache._cache_file._load_index()   # {} when absent or stale (source changed)
-        except Exception:                              # numba internals moved: assume cold
-            index = {}
-        if not index:
-            cold.append(f"{mod}.{name}")
+    for module, name in ENTRY_KERNELS:
+        source = (PACKAGE / f"{module}.py").stat().st_mtime
+        files = _index_files(module, name)
+        if not files or max(os.path.getmtime(f) for f in files) < source:
+            cold.append(f"{module}.{name}")
     return cold
 
 
@@ -37,16 +44,16 @@ def warm_up(say=print) -> float | None:
     """Compile the kernels once if the cache is cold; returns the seconds it took (None if warm)."""
     if not cold_kernels():
         return None
-    from . import claims
-    from .simulate import preset, simulate
     say("compiling the numerical kernels once (first run only, about a minute on 2 cores) …",
         end="", flush=True)
     t0 = time.perf_counter()
+    from . import claims
+    from .simulate import preset, simulate
     for orbit, mode in (("I", "solar"), ("II", "orbital")):
         run = simulate(preset(orbit, mode, duration_s=600.0, step_first_rev_s=10.0))
         claims.metrics(run, reference=run)
         run.b_at([[0.0, 0.0, 0.0], [1.0, 0.5, 0.5]])
-        run.field_stats([[0.0, 0.0, 0.0]])
+        run.field_stats([[0.0, 0.0, 0.0]], steady=False)
         run.dense(run.t_s[-1])
     dt = time.perf_counter() - t0
     say(f" {dt:.0f} s", flush=True)
