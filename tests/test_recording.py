@@ -275,3 +275,17 @@ def test_run_prefix_names_variants():
     r = simulate(preset("I", "solar", duration_s=600.0, printed_law_8=True, aero=False,
                         step_first_rev_s=10.0))
     assert recording.run_prefix(r) == "/orbit_I/solar/printed_law_8/no_aero"
+
+
+def test_the_max_b_in_a_title_is_that_runs_own(runs, views):
+    """Each b view names max|b| of its own run over its window (the two orbits share the y range,
+    not the number); here the steady part after the first revolution."""
+    for run in runs:
+        title = recording.run_title(run)
+        steady = [v["name"] for v in _series_views(views)
+                  if v["name"].startswith(f"{title}:") and "max|b|" in v["name"] and "following" in v["name"]]
+        assert steady, title
+        want = run.steady()["b_norm_m_s2"].max() * 1e6
+        for name in steady:
+            got = float(re.search(r"max\|b\| ([0-9.e+-]+) µm/s²", name).group(1))
+            assert got == pytest.approx(want, rel=5e-3), name

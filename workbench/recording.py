@@ -548,7 +548,6 @@ def _strip_view(lay, i, strip, window, letter=""):
     """One time-series view of run i: the series of ``strip`` with the mode's shared range."""
     run = lay.runs[i]
     all_series = series_of(run.params.mode)
-    pooled = lay.data(i, window, lay.same_mode(i))
     rng = _shared_range(lay, i, strip, window, max_ticks=3 if len(strip) == 1 else 4)   # short strips
     names = ", ".join(s.label for s in strip)
     unit = strip[0].unit
@@ -557,8 +556,9 @@ def _strip_view(lay, i, strip, window, letter=""):
     peak = lay.spike(i, window, strip)
     if rng is not None and peak is not None and peak > max(abs(rng[0]), abs(rng[1])):
         note = f"; start-up peak {peak:.3g} {unit} off scale"
-    if any(s.key == "b_norm" for s in strip) and len(pooled["b_norm"]):
-        bmax = float(np.abs(pooled["b_norm"]).max())
+    own = lay.data(i, window)            # this run's own data (the range is shared, the max is not)
+    if any(s.key == "b_norm" for s in strip) and len(own["b_norm"]):
+        bmax = float(np.abs(own["b_norm"]).max())
         note += f"; max|b| {bmax:.3g} µm/s² = {bmax / G0_M_S2:.3g} µg"
     name = f"{lay.titles[i]}: {names} ({unit}) — {where}{note}"
     entity = f"{lay.prefixes[i]}/series"
