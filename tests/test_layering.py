@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 PHYSICS = ["timescales", "sun", "geodesy", "geopotential", "atmosphere_gost", "frames", "dense", "orbit",
-           "control", "attitude", "microaccel", "integrator", "trajectory", "analysis"]
+           "control", "attitude", "attitude_stiff", "microaccel", "integrator", "trajectory", "analysis"]
 PACKAGE = Path(__file__).resolve().parents[1] / "workbench"
 
 

@@ -1,0 +1,747 @@
+"""Rodas5P (Steinebach 2023), an L-stable Rosenbrock method, for the attitude equations.
+
+Why: in the controlled modes the closed loop has eigenvalues ≈ −ξ(1 ± i) (ξ = 0.2 1/s solar),
+while the forced solution after the transient moves on the time scale of the orbit (ω0 ≈ 1.1e-3
+rad/s).  DOP853 must resolve the fast mode for accuracy (8,500 steps/day, h ξ ≈ 1.85); a
+linearly implicit method with the 12×12 Jacobian of the right-hand side damps the fast mode
+whatever h ξ and takes its steps from the slow forcing.
+
+Method: s = 8 stages in the transformed ("Rodas") form of Hairer & Wanner, *Solving ODEs II*,
+§IV.7 (Rosenbrock methods, eqs. (7.25)–(7.26)), with W = I/(γh) − J:
+
+    W k_i = f(t + c_i h, y + Σ_j a_ij k_j) + h d_i ∂f/∂t + Σ_j (c_ij / h) k_j,   i = 1..s,
+    y_new = y + Σ_j a_sj k_j + k_s            (stiffly accurate),   error estimate = k_s,
+
+order 5, embedded order 4, and a continuous extension of order 4,
+
+    y(t + θh) = (1 − θ) y + θ (y_new + (1 − θ)(q1 + θ (q2 + θ q3))),   q_m = Σ_i H_mi k_i.
+
+Coefficients: G. Steinebach, "Construction of Rosenbrock–Wanner method Rodas5P and numerical
+benchmarks within the Julia Differential Equations package", BIT Numer. Math. 63, 27 (2023),
+as tabulated in OrdinaryDiffEq.jl (``Rodas5PTableau``).  Rodas4 (Hairer & Wanner, rodas.f) is
+kept for comparison (order 4(3), dense output of order 3).
+
+The Jacobian J = ∂f/∂y is analytic (``attitude_jacobian_nb``: the right-hand side of
+attitude.py differentiated term by term) or by forward differences; ∂f/∂t by a central
+difference (the explicit time dependence runs through the orbit's dense output, the Sun and the
+sidereal time).  Each accepted step stores one dense row [t, h, y (n), y_new (n), q1, q2, q3].
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from . import attitude as att
+from .attitude import (MODE_SOLAR, P_AERO, P_CONTROL, P_GRAVITY, P_I1, P_I2, P_I3, P_L,
+                       P_LAW8_N1N2, P_MODE, P_MU, P_OMEGA_E, P_R, P_SB, P_SIGN1, P_SIGN2, P_XI,
+                       P_ZB, P_ZC, W_RG, W_RHO, attitude_rhs_nb, attitude_terms_nb)
+
+MODEL_ATTITUDE = 1       # the id integrator.py uses for the same right-hand side
+MODEL_LINEAR = 2         # y' = A y + g_c cos(w t) + g_s sin(w t): a test problem with an exact solution
+
+JAC_ANALYTIC = 0
+JAC_FD = 1
+
+STATUS_OK = 0
+STATUS_STEP_TOO_SMALL = 1
+STATUS_NONFINITE = 2
+STATUS_MAX_STEPS = 3
+STATUS_SINGULAR = 4
+STATUS_TEXT = {
+    STATUS_OK: "ok",
+    STATUS_STEP_TOO_SMALL: "step size became too small",
+    STATUS_NONFINITE: "right-hand side not finite (state left the models' domain)",
+    STATUS_MAX_STEPS: "maximum number of steps reached",
+    STATUS_SINGULAR: "iteration matrix I/(γh) − J singular",
+}
+
+# --- Rodas5P: Steinebach (2023), OrdinaryDiffEq.jl Rodas5PTableau --------------------------
+R5P_GAMMA = 0.21193756319429014
+R5P_A = np.array([
+    [0, 0, 0, 0, 0, 0, 0, 0],
+    [3.0, 0, 0, 0, 0, 0, 0, 0],
+    [2.849394379747939, 0.45842242204463923, 0, 0, 0, 0, 0, 0],
+    [-6.954028509809101, 2.489845061869568, -10.358996098473584, 0, 0, 0, 0, 0],
+    [2.8029986275628964, 0.5072464736228206, -0.3988312541770524, -0.04721187230404641, 0, 0, 0, 0],
+    [-7.502846399306121, 2.561846144803919, -11.627539656261098, -0.18268767659942256,
+     0.030198172008377946, 0, 0, 0],
+    [-7.502846399306121, 2.561846144803919, -11.627539656261098, -0.18268767659942256,
+     0.030198172008377946, 1, 0, 0],
+    [-7.502846399306121, 2.561846144803919, -11.627539656261098, -0.18268767659942256,
+     0.030198172008377946, 1, 1, 0],
+])
+R5P_C = np.array([
+    [0, 0, 0, 0, 0, 0, 0, 0],
+    [-14.155112264123755, 0, 0, 0, 0, 0, 0, 0],
+    [-17.97296035885952, -2.859693295451294, 0, 0, 0, 0, 0, 0],
+    [147.12150275711716, -1.41221402718213, 71.68940251302358, 0, 0, 0, 0, 0],
+    [165.43517024871676, -0.4592823456491126, 42.90938336958603, -5.961986721573306, 0, 0, 0, 0],
+    [24.854864614690072, -3.0009227002832186, 47.4931110020768, 5.5814197821558125,
+     -0.6610691825249471, 0, 0, 0],
+    [30.91273214028599, -3.1208243349937974, 77.79954646070892, 34.28646028294783,
+     -19.097331116725623, -28.087943162872662, 0, 0],
+    [37.80277123390563, -3.2571969029072276, 112.26918849496327, 66.9347231244047,
+     -40.06618937091002, -54.66780262877968, -9.48861652309627, 0],
+])
+R5P_CT = np.array([0, 0.6358126895828704, 0.4095798393397535, 0.9769306725060716,
+                   0.4288403609558664, 1, 1, 1])          # stage times c_i
+R5P_D = np.array([0.21193756319429014, -0.42387512638858027, -0.3384627126235924,
+                  1.8046452872882734, 2.325825639765069, 0, 0, 0])  # γ_i = Σ_j γ_ij
+R5P_H = np.array([
+    [25.948786856663858, -2.5579724845846235, 10.433815404888879, -2.3679251022685204,
+     0.524948541321073, 1.1241088310450404, 0.4272876194431874, -0.17202221070155493],
+    [-9.91568850695171, -0.9689944594115154, 3.0438037242978453, -24.495224566215796,
+     20.176138334709044, 15.98066361424651, -6.789040303419874, -6.710236069923372],
+    [11.419903575922262, 2.8879645146136994, 72.92137995996029, 80.12511834622643,
+     -52.072871366152654, -59.78993625266729, -0.15582684282751913, 4.883087185713722],
+])
+
+# --- Rodas4: Hairer & Wanner rodas.f (OrdinaryDiffEq.jl Rodas4Tableau); 3rd dense term 0 -----
+R4_GAMMA = 0.25
+R4_A = np.array([
+    [0, 0, 0, 0, 0, 0],
+    [1.544, 0, 0, 0, 0, 0],
+    [0.9466785280815826, 0.2557011698983284, 0, 0, 0, 0],
+    [3.314825187068521, 2.896124015972201, 0.9986419139977817, 0, 0, 0],
+    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 0, 0],
+    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 1, 0],
+])
+R4_C = np.array([
+    [0, 0, 0, 0, 0, 0],
+    [-5.6688, 0, 0, 0, 0, 0],
+    [-2.430093356833875, -0.2063599157091915, 0, 0, 0, 0],
+    [-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0, 0, 0],
+    [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160, 0, 0],
+    [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136,
+     -6.058818238834054, 0],
+])
+R4_CT = np.array([0, 0.386, 0.21, 0.63, 1, 1])
+R4_D = np.array([0.25, -0.1043, 0.1035, -0.0362, 0, 0])
+R4_H = np.array([
+    [10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823,
+     1.025137723295662, 0],
+    [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386,
+     -6.594389125716872, 0],
+    [0, 0, 0, 0, 0, 0],
+])
+
+METHODS = {"rodas5p": (R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, 5),
+           "rodas4": (R4_GAMMA, R4_A, R4_C, R4_CT, R4_D, R4_H, 4)}
+
+SAFETY = 0.9
+MIN_FACTOR = 0.2
+MAX_FACTOR = 6.0          # Hairer & Wanner rodas.f (FAC1 = 1/6)
+DT_FD = 0.01              # s, central difference for ∂f/∂t (error (DT ω0)²/6 ≈ 2e-11 relative)
+
+
+# ---------------------------------------------------------------------------------------
+# Right-hand sides and Jacobians (selected by model id: numba caches no function arguments)
+# ---------------------------------------------------------------------------------------
+
+@nb.njit(cache=True)
+def _linear_rhs(t, y, p, a1, a2, out):
+    w = p[0]
+    c, s = math.cos(w * t), math.sin(w * t)
+    n = y.size
+    for i in range(n):
+        acc = a2[i, 0] * c + a2[i, 1] * s
+        for j in range(n):
+            acc += a1[i, j] * y[j]
+        out[i] = acc
+
+
+@nb.njit(cache=True)
+def _rhs(model, t, y, p, a1, a2, a3, out):
+    if model == MODEL_ATTITUDE:
+        attitude_rhs_nb(t, y, p, a1, a2, a3, out)
+    else:
+        _linear_rhs(t, y, p, a1, a2, out)
+
+
+@nb.njit(cache=True)
+def _jac_fd(model, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp):
+    """Forward differences, step √ε·max(|y_j|, 1e-3)."""
+    n = y.size
+    for j in range(n):
+        ytmp[j] = y[j]
+    for j in range(n):
+        d = 1.4901161193847656e-08 * max(abs(y[j]), 1e-3)
+        ytmp[j] = y[j] + d
+        d = ytmp[j] - y[j]
+        _rhs(model, t, ytmp, p, a1, a2, a3, ftmp)
+        for i in range(n):
+            J[i, j] = (ftmp[i] - f0[i]) / d
+        ytmp[j] = y[j]
+
+
+@nb.njit(cache=True)
+def _dfdt(model, t, y, p, a1, a2, a3, ft, f1, f2, t_lo, t_hi):
+    """Central difference (one-sided at the ends of the orbit's span)."""
+    lo = max(t - DT_FD, t_lo)
+    hi = min(t + DT_FD, t_hi)
+    _rhs(model, lo, y, p, a1, a2, a3, f1)
+    _rhs(model, hi, y, p, a1, a2, a3, f2)
+    for i in range(y.size):
+        ft[i] = (f2[i] - f1[i]) / (hi - lo)
+
+
+@nb.njit(cache=True)
+def _jacobian(model, jac_kind, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp):
+    if model == MODEL_LINEAR:
+        n = y.size
+        for i in range(n):
+            for j in range(n):
+                J[i, j] = a1[i, j]
+    elif jac_kind == JAC_ANALYTIC:
+        # a3[0] holds attitude_terms_nb(t, y): the caller's last right-hand side was f(t, y)
+        attitude_jacobian_from_terms_nb(y, p, a3[0], J)
+    else:
+        _jac_fd(model, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp)
+
+
+# ---------------------------------------------------------------------------------------
+# Analytic Jacobian of attitude.attitude_rhs_nb
+# ---------------------------------------------------------------------------------------
+
+@nb.njit(cache=True)
+def _dbody(U1, U2, U3, y, D):
+    """D (3×6) = ∂u/∂(b1, b2) of u = Bᵀ U (U a Greenwich vector), with b3 = b1 × b2:
+    ∂u/∂b1 = U1 I − U3 [b2]×,  ∂u/∂b2 = U2 I + U3 [b1]×."""
+    a1, a2, a3 = y[0], y[1], y[2]
+    c1, c2, c3 = y[3], y[4], y[5]
+    # [b2]× and [b1]× row by row
+    D[0, 0], D[0, 1], D[0, 2] = U1, U3 * c3, -U3 * c2
+    D[1, 0], D[1, 1], D[1, 2] = -U3 * c3, U1, U3 * c1
+    D[2, 0], D[2, 1], D[2, 2] = U3 * c2, -U3 * c1, U1
+    D[0, 3], D[0, 4], D[0, 5] = U2, -U3 * a3, U3 * a2
+    D[1, 3], D[1, 4], D[1, 5] = U3 * a3, U2, -U3 * a1
+    D[2, 3], D[2, 4], D[2, 5] = -U3 * a2, U3 * a1, U2
+
+
+@nb.njit(cache=True)
+def attitude_jacobian_from_terms_nb(y, p, w, J):
+    """J = ∂f/∂y (12×12) of ``attitude.attitude_rhs_nb`` at (t, y), given w = the work vector
+    that ``attitude_terms_nb(t, y, ...)`` filled (r_G, v_G, s_G, ρ).  Term by term: Poisson (4),
+    Euler (7) with M_g, M_a and M_c (laws (8), (14)), the gyro equation (6).  The density, the
+    orbit and the Sun do not depend on y; sign(v1), sign(v2) of M_a are taken at y (the kinks
+    of |v1|, |v2| have no derivative)."""
+    I1, I2, I3 = p[P_I1], p[P_I2], p[P_I3]
+    lam = I1 / I3
+    mu_ = (I2 - I3) / I1
+    wE = p[P_OMEGA_E]
+    om1, om2, om3 = y[6], y[7], y[8]
+    h1, h2, h3 = y[9], y[10], y[11]
+    for i in range(12):
+        for j in range(12):
+            J[i, j] = 0.0
+    # Poisson (4)
+    J[0, 1], J[0, 2], J[0, 3], J[0, 7], J[0, 8] = om3, -om2, wE, -y[2], y[1]
+    J[1, 2], J[1, 0], J[1, 4], J[1, 6], J[1, 8] = om1, -om3, wE, y[2], -y[0]
+    J[2, 0], J[2, 1], J[2, 5], J[2, 7], J[2, 6] = om2, -om1, wE, y[0], -y[1]
+    J[3, 4], J[3, 5], J[3, 0], J[3, 8], J[3, 7] = om3, -om2, -wE, y[4], -y[5]
+    J[4, 5], J[4, 3], J[4, 1], J[4, 6], J[4, 8] = om1, -om3, -wE, y[5], -y[3]
+    J[5, 3], J[5, 4], J[5, 2], J[5, 7], J[5, 6] = om2, -om1, -wE, y[3], -y[4]
+    # Greenwich vectors: r, v, s and the orbital frame X1, X2, X3 (as in attitude_terms_nb)
+    rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
+    vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
+    sx, sy, sz = w[W_RG + 6], w[W_RG + 7], w[W_RG + 8]
+    vax, vay, vaz = vx - wE * ry, vy + wE * rx, vz
+    r = math.sqrt(rx * rx + ry * ry + rz * rz)
+    X3x, X3y, X3z = rx / r, ry / r, rz / r
+    X2x, X2y, X2z = ry * vaz - rz * vay, rz * vax - rx * vaz, rx * vay - ry * vax
+    q = math.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
+    X2x, X2y, X2z = X2x / q, X2y / q, X2z / q
+    b = y
+    b31 = b[1] * b[5] - b[2] * b[4]
+    b32 = b[2] * b[3] - b[0] * b[5]
+    b33 = b[0] * b[4] - b[1] * b[3]
+    x1 = b[0] * rx + b[3] * ry + b31 * rz
+    x2 = b[1] * rx + b[4] * ry + b32 * rz
+    x3 = b[2] * rx + b[5] * ry + b33 * rz
+    v1 = b[0] * vx + b[3] * vy + b31 * vz
+    v2 = b[1] * vx + b[4] * vy + b32 * vz
+    v3 = b[2] * vx + b[5] * vy + b33 * vz
+    n1 = b[0] * X2x + b[3] * X2y + b31 * X2z
+    n2 = b[1] * X2x + b[4] * X2y + b32 * X2z
+    n3 = b[2] * X2x + b[5] * X2y + b33 * X2z
+    Dx = np.empty((3, 6))
+    Dv = np.empty((3, 6))
+    Ds = np.empty((3, 6))
+    Dn = np.empty((3, 6))
+    D3 = np.empty((3, 6))
+    _dbody(rx, ry, rz, y, Dx)
+    _dbody(vx, vy, vz, y, Dv)
+    _dbody(sx, sy, sz, y, Ds)
+    _dbody(X2x, X2y, X2z, y, Dn)
+    _dbody(X3x, X3y, X3z, y, D3)
+    # external torques M_g + M_a (N m) by b1, b2
+    dMe = np.zeros((3, 6))
+    if p[P_GRAVITY] != 0.0:
+        k = 3.0 * p[P_MU] / r**5
+        for c in range(6):
+            dMe[0, c] = k * (I3 - I2) * (x3 * Dx[1, c] + x2 * Dx[2, c])
+            dMe[1, c] = k * (I1 - I3) * (x1 * Dx[2, c] + x3 * Dx[0, c])
+            dMe[2, c] = k * (I2 - I1) * (x2 * Dx[0, c] + x1 * Dx[1, c])
+    if p[P_AERO] != 0.0:
+        rho = w[W_RHO]
+        R, L, Sb = p[P_R], p[P_L], p[P_SB]
+        v23 = math.sqrt(v2 * v2 + v3 * v3)
+        P1 = p[P_ZC] * (math.pi * R * R * abs(v1) + 2.0 * R * L * v23) + p[P_ZB] * Sb * abs(v2)
+        sg1 = 1.0 if v1 > 0 else (-1.0 if v1 < 0 else 0.0)
+        sg2 = 1.0 if v2 > 0 else (-1.0 if v2 < 0 else 0.0)
+        for c in range(6):
+            dv23 = (v2 * Dv[1, c] + v3 * Dv[2, c]) / v23 if v23 > 0.0 else 0.0
+            dP1 = (p[P_ZC] * (math.pi * R * R * sg1 * Dv[0, c] + 2.0 * R * L * dv23)
+                   + p[P_ZB] * Sb * sg2 * Dv[1, c])
+            dMe[1, c] += rho * (P1 * Dv[2, c] + v3 * dP1)
+            dMe[2, c] -= rho * (P1 * Dv[1, c] + v2 * dP1)
+    # control m = M_c / I1 (1/s²) by (b1, b2, ω)
+    dm = np.zeros((3, 9))
+    if p[P_CONTROL] != 0.0:
+        xi = p[P_XI]
+        xi2 = xi * xi
+        c2 = (1.0 + lam * mu_) / lam
+        c3 = 1.0 / lam
+        if p[P_MODE] == MODE_SOLAR:
+            kn = p[P_LAW8_N1N2]
+            for c in range(6):
+                dm[0, c] = xi2 * Ds[2, c]
+                dm[1, c] = c2 * xi2 * (n3 * Dn[0, c] + n1 * Dn[2, c])
+                dm[2, c] = -c3 * xi2 * (Ds[0, c] + kn * (n2 * Dn[0, c] + n1 * Dn[1, c]))
+            dm[0, 6] = -2.0 * xi
+            dm[1, 7] = -c2 * 2.0 * xi
+            dm[2, 8] = -c3 * 2.0 * xi
+        else:
+            g1, g2 = p[P_SIGN1], p[P_SIGN2]
+            for c in range(6):
+                dm[0, c] = xi2 * g2 * Dn[2, c]                       # a23 = g2 n3
+                dm[1, c] = -c2 * xi2 * g1 * D3[2, c]                 # a33 = g1 X3·x3
+                dm[2, c] = -c3 * xi2 * (g2 * Dn[0, c] - g1 * D3[1, c])  # a21 − a32
+            dm[0, 6] = -2.0 * xi
+            dm[1, 7] = -c2 * 2.0 * xi
+            dm[2, 8] = -c3 * 2.0 * math.sqrt(2.0) * xi
+    # Euler (7): dω_i/dt = (gyroscopic + M_g + M_a + I1 m_i) / I_i
+    Iv = (I1, I2, I3)
+    for i in range(3):
+        for c in range(6):
+            J[6 + i, c] = (dMe[i, c] + I1 * dm[i, c]) / Iv[i]
+        for c in range(6, 9):
+            J[6 + i, c] = I1 * dm[i, c] / Iv[i]
+    J[6, 7] += -(I3 - I2) * om3 / I1
+    J[6, 8] += -(I3 - I2) * om2 / I1
+    J[7, 6] += -(I1 - I3) * om3 / I2
+    J[7, 8] += -(I1 - I3) * om1 / I2
+    J[8, 6] += -(I2 - I1) * om2 / I3
+    J[8, 7] += -(I2 - I1) * om1 / I3
+    # gyro system (6) in h = H/I1: dh/dt = −ω × h − m
+    for i in range(3):
+        for c in range(9):
+            J[9 + i, c] = -dm[i, c]
+    J[9, 7] -= h3
+    J[9, 8] += h2
+    J[9, 10], J[9, 11] = om3, -om2
+    J[10, 8] -= h1
+    J[10, 6] += h3
+    J[10, 9], J[10, 11] = -om3, om1
+    J[11, 6] -= h2
+    J[11, 7] += h1
+    J[11, 9], J[11, 10] = om2, -om1
+
+
+@nb.njit(cache=True)
+def attitude_jacobian_nb(t, y, p, orbit_rows, gost_table, w, J):
+    """J = ∂f/∂y (12×12) of ``attitude.attitude_rhs_nb`` at (t, y); w: a work vector (W_LEN)."""
+    attitude_terms_nb(t, y, p, orbit_rows, gost_table, w)
+    attitude_jacobian_from_terms_nb(y, p, w, J)
+
+
+# ---------------------------------------------------------------------------------------
+# Dense linear algebra (12×12: LU with partial pivoting, no allocation)
+# ---------------------------------------------------------------------------------------
+
+@nb.njit(cache=True)
+def _lu(M, piv):
+    n = M.shape[0]
+    for k in range(n):
+        q = k
+        amax = abs(M[k, k])
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > amax:
+                amax = abs(M[i, k])
+                q = i
+        piv[k] = q
+        if amax == 0.0 or not math.isfinite(amax):
+            return False
+        if q != k:
+            for j in range(n):
+                tmp = M[k, j]
+                M[k, j] = M[q, j]
+                M[q, j] = tmp
+        inv = 1.0 / M[k, k]
+        for i in range(k + 1, n):
+            M[i, k] *= inv
+            fac = M[i, k]
+            if fac != 0.0:
+                for j in range(k + 1, n):
+                    M[i, j] -= fac * M[k, j]
+    return True
+
+
+@nb.njit(cache=True)
+def _lu_solve(M, piv, b):
+    n = M.shape[0]
+    for k in range(n):
+        q = piv[k]
+        if q != k:
+            tmp = b[k]
+            b[k] = b[q]
+            b[q] = tmp
+    for i in range(n):
+        acc = b[i]
+        for j in range(i):
+            acc -= M[i, j] * b[j]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= M[i, j] * b[j]
+        b[i] = acc / M[i, i]
+
+
+# ---------------------------------------------------------------------------------------
+# The integrator
+# ---------------------------------------------------------------------------------------
+
+@nb.njit(cache=True)
+def dense_eval_row_nb(row, n, t, out):
+    """State at t from one row [t0, h, y0, y1, q1, q2, q3]."""
+    th = (t - row[0]) / row[1]
+    th1 = 1.0 - th
+    for j in range(n):
+        q1 = row[2 + 2 * n + j]
+        q2 = row[2 + 3 * n + j]
+        q3 = row[2 + 4 * n + j]
+        out[j] = th1 * row[2 + j] + th * (row[2 + n + j] + th1 * (q1 + th * (q2 + th * q3)))
+
+
+@nb.njit(cache=True)
+def dense_many_nb(rows, n, t, out, orthonormalise):
+    for k in range(t.size):
+        lo = 0
+        hi = rows.shape[0] - 1
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if rows[mid, 0] <= t[k]:
+                lo = mid
+            else:
+                hi = mid - 1
+        dense_eval_row_nb(rows[lo], n, t[k], out[k])
+        if orthonormalise:
+            _orthonormalise(out[k])
+
+
+@nb.njit(cache=True)
+def _orthonormalise(y):
+    """Put the rows b1, b2 of B = dcm_GB back on BBᵀ = I: one Newton–Schulz step of the polar
+    decomposition, X ← (3 I − X Xᵀ) X / 2 for X = [b1; b2] (the nearest orthonormal pair; the
+    residual δ of BBᵀ = I + δ becomes O(δ²)).  The Poisson equations (4) keep BBᵀ exactly; a
+    Rosenbrock step does not (its drift is a local-error-sized shear/stretch of B that no term
+    of the model damps and that, left alone, accumulates step after step)."""
+    n11 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2]
+    n22 = y[3] * y[3] + y[4] * y[4] + y[5] * y[5]
+    n12 = y[0] * y[3] + y[1] * y[4] + y[2] * y[5]
+    g11, g22, g12 = 0.5 * (3.0 - n11), 0.5 * (3.0 - n22), -0.5 * n12
+    for k in range(3):
+        a, b = y[k], y[3 + k]
+        y[k] = g11 * a + g12 * b
+        y[3 + k] = g12 * a + g22 * b
+
+
+@nb.njit(cache=True)
+def _err_norm(k_err, y, y_new, rtol, atol):
+    s = 0.0
+    n = y.size
+    for j in range(n):
+        sc = atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol
+        s += (k_err[j] / sc) ** 2
+    return math.sqrt(s / n)
+
+
+@nb.njit(cache=True, nogil=True)
+def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol, atol,
+                  max_step, first_step, fixed_step, t_out, p, a1, a2, a3, max_steps, t_lo, t_hi):
+    """Integrate from t0 to t_bound; returns (status, t_reached, y_out, n_out, rows, n_rows,
+    nfev, njev).  ``fixed_step`` > 0: constant steps, no error control (order tests).
+    t_lo, t_hi: the span where the right-hand side may be evaluated (∂f/∂t difference)."""
+    n = y0.size
+    s_n = A.shape[0]
+    width = 2 + 5 * n
+    cap = 1024
+    rows = np.empty((cap, width))
+    y_out = np.full((t_out.size, n), np.nan)
+    K = np.empty((s_n, n))
+    y = y0.copy()
+    f = np.empty(n)
+    ft = np.empty(n)
+    ftmp = np.empty(n)
+    ftmp2 = np.empty(n)
+    u = np.empty(n)
+    rhs = np.empty(n)
+    y_new = np.empty(n)
+    J = np.empty((n, n))
+    M = np.empty((n, n))
+    piv = np.empty(n, np.int64)
+    _rhs(model, t0, y, p, a1, a2, a3, f)
+    nfev = 1
+    njev = 0
+    t = t0
+    k_out = 0
+    while k_out < t_out.size and t_out[k_out] <= t0:
+        y_out[k_out] = y0
+        k_out += 1
+    if not np.all(np.isfinite(f)):
+        return STATUS_NONFINITE, t, y_out, k_out, rows[:0], 0, nfev, njev
+    err_exp = -1.0 / order
+    if fixed_step > 0.0:
+        h_abs = fixed_step
+    elif first_step > 0.0:
+        h_abs = first_step
+    else:
+        # Hairer–Wanner's starting-step heuristic (as in SciPy's select_initial_step)
+        d0 = 0.0
+        d1 = 0.0
+        for j in range(n):
+            sc = atol[j] + abs(y[j]) * rtol
+            d0 += (y[j] / sc) ** 2
+            d1 += (f[j] / sc) ** 2
+        d0 = math.sqrt(d0 / n)
+        d1 = math.sqrt(d1 / n)
+        h_abs = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+        h_abs = min(h_abs, t_bound - t0, max_step)
+    n_rows = 0
+    status = STATUS_OK
+    while t < t_bound:
+        if n_rows >= max_steps:
+            status = STATUS_MAX_STEPS
+            break
+        # Jacobian and ∂f/∂t at the start of the step (kept through rejections)
+        _jacobian(model, jac_kind, t, y, f, p, a1, a2, a3, J, ftmp, ftmp2)
+        if model == MODEL_ATTITUDE and jac_kind == JAC_FD:
+            nfev += n
+        _dfdt(model, t, y, p, a1, a2, a3, ft, ftmp, ftmp2, t_lo, t_hi)
+        nfev += 2
+        njev += 1
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        h_abs = min(h_abs, max_step)
+        rejected = False
+        while True:
+            if h_abs < min_step:
+                status = STATUS_STEP_TOO_SMALL
+                break
+            t_new = t + h_abs
+            if t_new > t_bound:
+                t_new = t_bound
+            h = t_new - t
+            # M = I/(γh) − J, factorised
+            gh = 1.0 / (gamma * h)
+            for i in range(n):
+                for j in range(n):
+                    M[i, j] = -J[i, j]
+                M[i, i] += gh
+            if not _lu(M, piv):
+                status = STATUS_SINGULAR
+                break
+            for st in range(s_n):
+                if st == 0:
+                    for j in range(n):
+                        rhs[j] = f[j]
+                else:
+                    for j in range(n):
+                        acc = y[j]
+                        for q in range(st):
+                            acc += A[st, q] * K[q, j]
+                        u[j] = acc
+                    _rhs(model, t + CT[st] * h, u, p, a1, a2, a3, rhs)
+                    nfev += 1
+                for j in range(n):
+                    acc = rhs[j] + h * D[st] * ft[j]
+                    for q in range(st):
+                        acc += C[st, q] / h * K[q, j]
+                    K[st, j] = acc
+                _lu_solve(M, piv, K[st])
+            for j in range(n):
+                y_new[j] = u[j] + K[s_n - 1, j]
+            err = _err_norm(K[s_n - 1], y, y_new, rtol, atol)
+            if model == MODEL_ATTITUDE:
+                _orthonormalise(y_new)
+            if not math.isfinite(err):
+                status = STATUS_NONFINITE
+                break
+            if fixed_step > 0.0:
+                break
+            if err < 1.0:
+                factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err ** err_exp)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs = h * factor
+                break
+            h_abs = h * max(MIN_FACTOR, SAFETY * err ** err_exp)
+            rejected = True
+        if status != STATUS_OK:
+            break
+        if n_rows == cap:
+            cap *= 2
+            grown = np.empty((cap, width))
+            grown[:n_rows] = rows[:n_rows]
+            rows = grown
+        row = rows[n_rows]
+        row[0] = t
+        row[1] = h
+        for j in range(n):
+            row[2 + j] = y[j]
+            row[2 + n + j] = y_new[j]
+            for m in range(3):
+                acc = 0.0
+                for q in range(s_n):
+                    acc += H[m, q] * K[q, j]
+                row[2 + (2 + m) * n + j] = acc
+        n_rows += 1
+        while k_out < t_out.size and t_out[k_out] <= t_new:
+            dense_eval_row_nb(row, n, t_out[k_out], y_out[k_out])
+            if model == MODEL_ATTITUDE:
+                _orthonormalise(y_out[k_out])
+            k_out += 1
+        t = t_new
+        for j in range(n):
+            y[j] = y_new[j]
+        _rhs(model, t, y, p, a1, a2, a3, f)
+        nfev += 1
+        if not np.all(np.isfinite(f)):
+            status = STATUS_NONFINITE
+            break
+    return status, t, y_out, k_out, rows[:n_rows].copy(), n_rows, nfev, njev
+
+
+@dataclass(frozen=True)
+class RosenbrockDense:
+    """Continuous extension of a finished run (same interface as integrator.DenseSolution)."""
+
+    rows: np.ndarray  # (n_steps, 2 + 5n)
+    n: int
+    orthonormalise: bool = False   # attitude state: put b1, b2 back on BBᵀ = I (see _orthonormalise)
+
+    @property
+    def t_min(self) -> float:
+        return float(self.rows[0, 0])
+
+    @property
+    def t_max(self) -> float:
+        return float(self.rows[-1, 0] + self.rows[-1, 1])
+
+    @property
+    def step_times(self) -> np.ndarray:
+        return np.append(self.rows[:, 0], self.t_max)
+
+    def __call__(self, t):
+        t_arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        lo, hi = self.t_min, self.t_max
+        if t_arr.size and (t_arr.min() < lo or t_arr.max() > hi):
+            bad = t_arr[(t_arr < lo) | (t_arr > hi)][0]
+            raise ValueError(f"t={bad!r} s is outside the solution's span {lo}..{hi} s")
+        out = np.empty((t_arr.size, self.n))
+        dense_many_nb(self.rows, self.n, t_arr, out, self.orthonormalise)
+        return out[0] if np.ndim(t) == 0 else out
+
+
+LAST_STATS = {}   # njev of the last solve() (the 6-tuple return mirrors integrator.solve)
+
+
+def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,
+          max_step=np.inf, first_step=0.0, max_steps=10_000_000, method="rodas5p",
+          jacobian="analytic", fixed_step=0.0):
+    """Run the Rosenbrock method; returns (status, t_reached, y_out, n_out, RosenbrockDense, nfev)
+    like ``integrator.solve``.  nfev counts right-hand sides (stages, ∂f/∂t differences, and
+    the forward-difference Jacobian's columns when ``jacobian="fd"``)."""
+    if method not in METHODS:
+        raise ValueError(f"method={method!r} is not one of {sorted(METHODS)}")
+    if jacobian not in ("analytic", "fd"):
+        raise ValueError(f"jacobian={jacobian!r} must be 'analytic' or 'fd'")
+    if model not in (MODEL_ATTITUDE, MODEL_LINEAR):
+        raise ValueError(f"model={model!r} must be MODEL_ATTITUDE ({MODEL_ATTITUDE}) or "
+                         f"MODEL_LINEAR ({MODEL_LINEAR})")
+    if not (np.isfinite(rtol) and 0 < rtol < 1):
+        raise ValueError(f"rtol={rtol} must be within (0, 1)")
+    y0 = np.ascontiguousarray(y0, dtype=np.float64)
+    t_out = np.ascontiguousarray(t_out, dtype=np.float64)
+    if t_end is None:
+        t_end = float(t_out[-1])
+    atol_v = np.broadcast_to(np.asarray(atol, dtype=np.float64), y0.shape).copy()
+    if not np.all(atol_v > 0):
+        raise ValueError(f"atol={atol!r} must be > 0")
+    a1, a2, a3 = (np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
+    if model == MODEL_ATTITUDE:
+        # ∂f/∂t differences stay inside the orbit's dense output
+        t_lo, t_hi = float(a1[0, 0]), float(a1[-1, 0] + a1[-1, 1])
+    else:
+        t_lo, t_hi = -np.inf, np.inf
+    gamma, A, C, CT, D, H, order = METHODS[method]
+    jk = JAC_ANALYTIC if jacobian == "analytic" else JAC_FD
+    status, t_reached, y_out, n_out, rows, n_rows, nfev, njev = rosenbrock_nb(
+        int(model), jk, gamma, A, C, CT, D, H, order, float(t0), y0, float(t_end), float(rtol),
+        atol_v, float(max_step), float(first_step), float(fixed_step), t_out,
+        np.ascontiguousarray(p, dtype=np.float64), a1, a2, a3, int(max_steps), t_lo, t_hi)
+    LAST_STATS.clear()
+    LAST_STATS.update(njev=int(njev), steps=int(n_rows))
+    dense = RosenbrockDense(rows, y0.size, model == MODEL_ATTITUDE) if n_rows else None
+    return int(status), float(t_reached), y_out, int(n_out), dense, int(nfev)
+
+
+def attitude_tolerances(rtol, I1_kg_m2):
+    """(rtol, atol vector) of this method for the simulation's rtol; see ``simulate_with``."""
+    from .simulate import attitude_atol
+    return rtol, attitude_atol(rtol, I1_kg_m2)
+
+
+def simulate_with(params, *, method="rodas5p", jacobian="analytic", rtol=None, atol=None):
+    """``simulate.simulate(params)`` with the attitude integrated by this module.
+
+    A copy of simulate.simulate's body except for the attitude integrator call (everything
+    else is simulate's own functions), so the two can be compared run for run.  ``rtol``/``atol``
+    default to ``attitude_tolerances(params.rtol, I1)``.
+    """
+    import math as _m
+
+    from . import frames, simulate as sim, trajectory as tr
+    from .sun import sun_unit_G
+    init = params.initial_state
+    mu = tr.load_egm96(params.n_max).mu_m3_s2
+    omega0 = sim._mean_motion(mu, np.array(init.r_G_m), np.array(init.v_G_m_s), frames.OMEGA_E_RAD_S)
+    rev_s = 2 * _m.pi / omega0
+    duration = params.duration_s if params.duration_s is not None else rev_s + 2 * sim.DAY_S
+    c0 = params.c0_m2_kg
+    if c0 is None:
+        span = min(rev_s, duration)
+        first = tr.propagate(init, span, min(60.0, span), n_max=params.n_max,
+                             indices=params.indices, rtol=1e-10)
+        c0 = sim.nominal_c0(params, first)
+    orbit = tr.propagate(init, duration, t_out=np.array([0.0, duration]), n_max=params.n_max,
+                         c0_m2_kg=c0, indices=params.indices)
+    t_out = sim.output_times(rev_s, duration, params.step_first_rev_s, params.step_after_s)
+    s0 = sun_unit_G(init.epoch_utc, 0.0)
+    B0 = sim.nominal_dcm_GB(params.mode, np.array(init.r_G_m), np.array(init.v_G_m_s), s0,
+                            params.orbital_signs)
+    y0 = np.r_[B0[0], B0[1], np.asarray(params.omega0_deg_s) * sim.DEG, np.zeros(3)]
+    p = sim._kernel_params(params, orbit, omega0)
+    gost_table = orbit.gost_table[None, :]
+    r_def, a_def = attitude_tolerances(params.rtol, params.satellite.I1_kg_m2)
+    status, t_reached, y, n_out, dense, nfev = solve(
+        MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, np.zeros((1, att.W_LEN))),
+        t_end=duration, rtol=r_def if rtol is None else rtol, atol=a_def if atol is None else atol,
+        method=method, jacobian=jacobian)
+    if status != STATUS_OK:
+        raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "
+                           f"{STATUS_TEXT[status]}")
+    return sim._assemble(params, orbit, dense, t_out, y, p, gost_table, omega0, rev_s, c0, nfev)
