@@ -7,7 +7,7 @@ linearly implicit method with the 12×12 Jacobian of the right-hand side damps t
 whatever h ξ and takes its steps from the slow forcing.
 
 Method: s = 8 stages in the transformed ("Rodas") form of Hairer & Wanner, *Solving ODEs II*,
-§IV.7 (Rosenbrock methods, eqs. (7.25)–(7.26)), with W = I/(γh) − J:
+§IV.7 (Rosenbrock methods, implementation with transformed variables), W = I/(γh) − J:
 
     W k_i = f(t + c_i h, y + Σ_j a_ij k_j) + h d_i ∂f/∂t + Σ_j (c_ij / h) k_j,   i = 1..s,
     y_new = y + Σ_j a_sj k_j + k_s            (stiffly accurate),   error estimate = k_s,
@@ -18,8 +18,8 @@ order 5, embedded order 4, and a continuous extension of order 4,
 
 Coefficients: G. Steinebach, "Construction of Rosenbrock–Wanner method Rodas5P and numerical
 benchmarks within the Julia Differential Equations package", BIT Numer. Math. 63, 27 (2023),
-as tabulated in OrdinaryDiffEq.jl (``Rodas5PTableau``).  Rodas4 (Hairer & Wanner, rodas.f) is
-kept for comparison (order 4(3), dense output of order 3).
+as tabulated in OrdinaryDiffEq.jl (``Rodas5PTableau``).  (Rodas4 of rodas.f, order 4(3), was
+tried and needs 16,000 steps/day in solar mode at rtol 1e-9: its error constant is far larger.)
 
 The Jacobian J = ∂f/∂y is analytic (``attitude_jacobian_nb``: the right-hand side of
 attitude.py differentiated term by term) or by forward differences; ∂f/∂t by a central
@@ -99,37 +99,7 @@ R5P_H = np.array([
      -52.072871366152654, -59.78993625266729, -0.15582684282751913, 4.883087185713722],
 ])
 
-# --- Rodas4: Hairer & Wanner rodas.f (OrdinaryDiffEq.jl Rodas4Tableau); 3rd dense term 0 -----
-R4_GAMMA = 0.25
-R4_A = np.array([
-    [0, 0, 0, 0, 0, 0],
-    [1.544, 0, 0, 0, 0, 0],
-    [0.9466785280815826, 0.2557011698983284, 0, 0, 0, 0],
-    [3.314825187068521, 2.896124015972201, 0.9986419139977817, 0, 0, 0],
-    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 0, 0],
-    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 1, 0],
-])
-R4_C = np.array([
-    [0, 0, 0, 0, 0, 0],
-    [-5.6688, 0, 0, 0, 0, 0],
-    [-2.430093356833875, -0.2063599157091915, 0, 0, 0, 0],
-    [-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0, 0, 0],
-    [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160, 0, 0],
-    [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136,
-     -6.058818238834054, 0],
-])
-R4_CT = np.array([0, 0.386, 0.21, 0.63, 1, 1])
-R4_D = np.array([0.25, -0.1043, 0.1035, -0.0362, 0, 0])
-R4_H = np.array([
-    [10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823,
-     1.025137723295662, 0],
-    [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386,
-     -6.594389125716872, 0],
-    [0, 0, 0, 0, 0, 0],
-])
-
-METHODS = {"rodas5p": (R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, 5),
-           "rodas4": (R4_GAMMA, R4_A, R4_C, R4_CT, R4_D, R4_H, 4)}
+RTOL_FACTOR = 10.0        # rtol of this method = RTOL_FACTOR × Params.rtol (see attitude_tolerances)
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
@@ -660,13 +630,11 @@ LAST_STATS = {}   # njev of the last solve() (the 6-tuple return mirrors integra
 
 
 def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,
-          max_step=np.inf, first_step=0.0, max_steps=10_000_000, method="rodas5p",
-          jacobian="analytic", fixed_step=0.0):
+          max_step=np.inf, first_step=0.0, max_steps=10_000_000, jacobian="analytic",
+          fixed_step=0.0):
     """Run the Rosenbrock method; returns (status, t_reached, y_out, n_out, RosenbrockDense, nfev)
     like ``integrator.solve``.  nfev counts right-hand sides (stages, ∂f/∂t differences, and
     the forward-difference Jacobian's columns when ``jacobian="fd"``)."""
-    if method not in METHODS:
-        raise ValueError(f"method={method!r} is not one of {sorted(METHODS)}")
     if jacobian not in ("analytic", "fd"):
         raise ValueError(f"jacobian={jacobian!r} must be 'analytic' or 'fd'")
     if model not in (MODEL_ATTITUDE, MODEL_LINEAR):
@@ -687,10 +655,9 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e
         t_lo, t_hi = float(a1[0, 0]), float(a1[-1, 0] + a1[-1, 1])
     else:
         t_lo, t_hi = -np.inf, np.inf
-    gamma, A, C, CT, D, H, order = METHODS[method]
     jk = JAC_ANALYTIC if jacobian == "analytic" else JAC_FD
     status, t_reached, y_out, n_out, rows, n_rows, nfev, njev = rosenbrock_nb(
-        int(model), jk, gamma, A, C, CT, D, H, order, float(t0), y0, float(t_end), float(rtol),
+        int(model), jk, R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, 5, float(t0), y0, float(t_end), float(rtol),
         atol_v, float(max_step), float(first_step), float(fixed_step), t_out,
         np.ascontiguousarray(p, dtype=np.float64), a1, a2, a3, int(max_steps), t_lo, t_hi)
     LAST_STATS.clear()
@@ -700,12 +667,31 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e
 
 
 def attitude_tolerances(rtol, I1_kg_m2):
-    """(rtol, atol vector) of this method for the simulation's rtol; see ``simulate_with``."""
+    """(rtol, atol vector) of this method that give the accuracy DOP853 has at ``rtol``.
+
+    RTOL_FACTOR × rtol with simulate.attitude_atol's scaling of it.  Why 10×: the closed loop
+    contracts every attitude error within ~1/ξ, so the global error is the local one, and
+    Rodas5P's error estimate (its embedded 4th-order solution) overstates the error of the
+    5th-order solution it keeps.  Measured on the paper runs (one revolution + 2 days, against
+    DOP853 at rtol 1e-11, after the first revolution), Params.rtol = 1e-9:
+
+        run         method            steps/day   max|Δb| m/s²   max angle error °
+        II solar    DOP853 1e-9          8,930      5.2e-10         4.7e-6 (θ), 1.6e-7
+        II solar    Rodas5P 1e-9         2,913      2.4e-10         3.9e-7
+        II solar    Rodas5P 1e-8         1,599      5.6e-10         3.5e-7
+        II solar    Rodas5P 3e-8         1,156      8.2e-10         4.3e-7
+        I solar     DOP853 1e-9          8,868      6.5e-10         4.1e-7
+        I solar     Rodas5P 1e-8         1,712      4.3e-10         3.0e-7
+
+    so 1e-8 matches DOP853's Δb at 1e-9 with a factor ≈ 2 to the 1e-9 m/s² bound (3e-8 would
+    leave 1.2); the angles stay 25× inside 1e-5°.
+    """
     from .simulate import attitude_atol
-    return rtol, attitude_atol(rtol, I1_kg_m2)
+    r = RTOL_FACTOR * rtol
+    return r, attitude_atol(r, I1_kg_m2)
 
 
-def simulate_with(params, *, method="rodas5p", jacobian="analytic", rtol=None, atol=None):
+def simulate_with(params, *, jacobian="analytic", rtol=None, atol=None):
     """``simulate.simulate(params)`` with the attitude integrated by this module.
 
     A copy of simulate.simulate's body except for the attitude integrator call (everything
@@ -740,7 +726,7 @@ def simulate_with(params, *, method="rodas5p", jacobian="analytic", rtol=None, a
     status, t_reached, y, n_out, dense, nfev = solve(
         MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, np.zeros((1, att.W_LEN))),
         t_end=duration, rtol=r_def if rtol is None else rtol, atol=a_def if atol is None else atol,
-        method=method, jacobian=jacobian)
+        jacobian=jacobian)
     if status != STATUS_OK:
         raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "
                            f"{STATUS_TEXT[status]}")
