@@ -158,13 +158,15 @@ def runs():
         prm = preset(orbit, mode)
         rev = simulate(prm.replace(duration_s=100.0)).rev_s
         prm = prm.replace(duration_s=rev + HOURS_AFTER_REV)
-        out[orbit, mode] = (simulate(prm.replace(rtol=1e-11)), st.simulate_with(prm))
+        out[orbit, mode] = (simulate(prm.replace(rtol=1e-11)), st.simulate_with(prm),
+                            st.simulate_with(prm, strict=True))
     return out
 
 
+@pytest.mark.parametrize("strict", [False, True])
 @pytest.mark.parametrize("orbit,mode", CASES)
-def test_microacceleration_and_angles_match_the_tight_reference(runs, orbit, mode):
-    ref, run = runs[orbit, mode]
+def test_microacceleration_and_angles_match_the_tight_reference(runs, orbit, mode, strict):
+    ref, run = runs[orbit, mode][0], runs[orbit, mode][1 + strict]
     assert np.array_equal(ref.t_s, run.t_s)
     steady = run.t_s >= run.rev_s
     db = np.max(np.linalg.norm(run.df[B_COLS].to_numpy() - ref.df[B_COLS].to_numpy(), axis=1)[steady])
@@ -173,7 +175,7 @@ def test_microacceleration_and_angles_match_the_tight_reference(runs, orbit, mod
     rows = run.dense.rows
     per_day = np.sum(rows[:, 0] >= run.rev_s) / ((run.t_s[-1] - run.rev_s) / DAY)
     bmax = np.max(np.linalg.norm(ref.df[B_COLS].to_numpy(), axis=1))
-    print(f"{orbit}-{mode}: steps/day after the transient {per_day:.0f} (all {rows.shape[0]}), "
+    print(f"{orbit}-{mode}{' strict' if strict else ''}: steps/day after the transient {per_day:.0f} (all {rows.shape[0]}), "
           f"max|Δb| = {db:.1e} m/s² (max|b| {bmax:.1e}), max angle errors {da} °")
     assert db <= 1e-9
     assert np.all(da <= 1e-5)
@@ -182,7 +184,7 @@ def test_microacceleration_and_angles_match_the_tight_reference(runs, orbit, mod
 
 
 def test_dense_output_matches_the_outputs_and_refuses_times_outside(runs):
-    _, run = runs["II", "solar"]
+    run = runs["II", "solar"][1]
     t = run.t_s[::97]
     y = run.dense(t)
     assert np.allclose(y[:, :6], run.dcm_GB[::97, :2, :].reshape(-1, 6), rtol=0, atol=1e-15)

@@ -104,7 +104,7 @@ RTOL_FACTOR = 10.0        # rtol of this method = RTOL_FACTOR × Params.rtol (se
 SAFETY = 0.9
 MIN_FACTOR = 0.2
 MAX_FACTOR = 6.0          # Hairer & Wanner rodas.f (FAC1 = 1/6)
-DT_FD = 0.01              # s, central difference for ∂f/∂t (error (DT ω0)²/6 ≈ 2e-11 relative)
+DT_FD = 0.01             # s, central difference for ∂f/∂t (error (DT ω0)²/6 ≈ 2e-11 relative)
 
 
 # ---------------------------------------------------------------------------------------
@@ -666,38 +666,57 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e
     return int(status), float(t_reached), y_out, int(n_out), dense, int(nfev)
 
 
-def attitude_tolerances(rtol, I1_kg_m2):
-    """(rtol, atol vector) of this method that give the accuracy DOP853 has at ``rtol``.
+def attitude_tolerances(rtol, I1_kg_m2, strict=False):
+    """(rtol, atol vector) of this method for the simulation's ``rtol`` (Params.rtol).
 
-    RTOL_FACTOR × rtol with simulate.attitude_atol's scaling of it.  Why 10×: the closed loop
-    contracts every attitude error within ~1/ξ, so the global error is the local one, and
-    Rodas5P's error estimate (its embedded 4th-order solution) overstates the error of the
-    5th-order solution it keeps.  Measured on the paper runs (one revolution + 2 days, against
-    DOP853 at rtol 1e-11, after the first revolution), Params.rtol = 1e-9:
+    Default: RTOL_FACTOR × rtol with simulate.attitude_atol's scaling of it.  Why 10×: the
+    closed loop contracts every attitude error within ~1/ξ, so the global error is the local
+    one, and the step sizes are set by ω's atol (1e-2 × this rtol), as for DOP853.  Measured on
+    the paper runs (one revolution + 2 days, against DOP853 at rtol 1e-11, after the first
+    revolution), Params.rtol = 1e-9:
 
-        run         method            steps/day   max|Δb| m/s²   max angle error °
-        II solar    DOP853 1e-9          8,930      5.2e-10         4.7e-6 (θ), 1.6e-7
-        II solar    Rodas5P 1e-9         2,913      2.4e-10         3.9e-7
-        II solar    Rodas5P 1e-8         1,599      5.6e-10         3.5e-7
-        II solar    Rodas5P 3e-8         1,156      8.2e-10         4.3e-7
-        I solar     DOP853 1e-9          8,868      6.5e-10         4.1e-7
-        I solar     Rodas5P 1e-8         1,712      4.3e-10         3.0e-7
+        run         method             steps/day   max|Δb| m/s²   max angle error °
+        II solar    DOP853 1e-9           8,930      5.2e-10         4.7e-6 (θ = arccos s2)
+        II solar    Rodas5P 1e-9          2,913      2.4e-10         3.9e-7
+        II solar    Rodas5P 1e-8          1,599      5.6e-10         3.5e-7
+        II solar    Rodas5P 3e-8          1,156      8.2e-10         4.3e-7
+        I solar     DOP853 1e-9           8,868      6.5e-10         4.1e-7
+        I solar     Rodas5P 1e-8          1,712      4.3e-10         3.0e-7
 
-    so 1e-8 matches DOP853's Δb at 1e-9 with a factor ≈ 2 to the 1e-9 m/s² bound (3e-8 would
-    leave 1.2); the angles stay 25× inside 1e-5°.
+    so 1e-8 matches DOP853's max|Δb| at 1e-9 with a factor ≈ 2 to the 1e-9 m/s² bound (3e-8
+    would leave 1.2); the angles stay 25× inside 1e-5°.
+
+    What it does not match: away from the torque kinks DOP853 is far better than its bound
+    (Δb ~ 1e-12 m/s²), while Rodas5P's error is systematic and the size of its tolerance
+    through every step: Δb ≈ 6e-11 m/s² at the step ends, 2e-12 at θ = 0.4 of the step, 5e-11
+    at 0.8 (I solar, smooth part).  max|b| over the steady part (7.6e-6 m/s² on I solar) then
+    moves by 0.1–2e-6 of itself with the step phase at its maximum (one ulp of atol flips it),
+    against the 1e-6 of tests/test_attitude_dynamics.py::test_max_b_converged_in_rtol_full.
+    ``strict=True`` holds that test with margin: rtol 100 × rtol but ω's atol 3e-3 × rtol
+    (3e-12 rad/s at 1e-9): |Δ max|b||/max|b| = 2.0e-7 (I), 1.4e-7 (II) between Params.rtol 1e-9
+    and 1e-10, at 3,190 (I) and 3,760 (II) steps/day.
     """
     from .simulate import attitude_atol
+    if strict:
+        r = 100.0 * rtol
+        a = attitude_atol(r, I1_kg_m2)
+        a[6:9] = 3e-3 * rtol
+        return r, a
     r = RTOL_FACTOR * rtol
     return r, attitude_atol(r, I1_kg_m2)
 
 
-def simulate_with(params, *, jacobian="analytic", rtol=None, atol=None):
-    """``simulate.simulate(params)`` with the attitude integrated by this module.
+def suited(params) -> bool:
+    """True where this method beats DOP853 (benchmarks/bench_attitude_stiff.py): the solar mode
+    with the control on (stiff closed loop; 1,100–2,500 steps/day for ξ = 0.02–1 1/s against
+    DOP853's 2,200–28,000).  Orbital mode (ξ = 0.005: h ξ ≈ 0.3, not stiff; B turns at ω0, which
+    DOP853's 8th order follows with 57 s steps) and the free body stay with DOP853."""
+    return params.mode == "solar" and bool(params.control)
 
-    A copy of simulate.simulate's body except for the attitude integrator call (everything
-    else is simulate's own functions), so the two can be compared run for run.  ``rtol``/``atol``
-    default to ``attitude_tolerances(params.rtol, I1)``.
-    """
+
+def attitude_problem(params):
+    """simulate.simulate's set-up of the attitude problem (its own functions, in its order):
+    dict(orbit, t_out, y0, p, gost_table, duration, omega0, rev_s, c0)."""
     import math as _m
 
     from . import frames, simulate as sim, trajectory as tr
@@ -721,13 +740,33 @@ def simulate_with(params, *, jacobian="analytic", rtol=None, atol=None):
                             params.orbital_signs)
     y0 = np.r_[B0[0], B0[1], np.asarray(params.omega0_deg_s) * sim.DEG, np.zeros(3)]
     p = sim._kernel_params(params, orbit, omega0)
-    gost_table = orbit.gost_table[None, :]
-    r_def, a_def = attitude_tolerances(params.rtol, params.satellite.I1_kg_m2)
-    status, t_reached, y, n_out, dense, nfev = solve(
-        MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, np.zeros((1, att.W_LEN))),
-        t_end=duration, rtol=r_def if rtol is None else rtol, atol=a_def if atol is None else atol,
-        jacobian=jacobian)
+    return dict(orbit=orbit, t_out=t_out, y0=y0, p=p, gost_table=orbit.gost_table[None, :],
+                duration=duration, omega0=omega0, rev_s=rev_s, c0=c0)
+
+
+def solve_problem(params, prob, *, jacobian="analytic", rtol=None, atol=None, strict=False):
+    """This method on ``attitude_problem(params)``: (status, t_reached, y, n_out, dense, nfev)."""
+    r_def, a_def = attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict)
+    return solve(MODEL_ATTITUDE, prob["y0"], prob["t_out"], prob["p"],
+                 (prob["orbit"].dense.rows, prob["gost_table"], np.zeros((1, att.W_LEN))),
+                 t_end=prob["duration"], rtol=r_def if rtol is None else rtol,
+                 atol=a_def if atol is None else atol, jacobian=jacobian)
+
+
+def simulate_with(params, *, jacobian="analytic", rtol=None, atol=None, strict=False):
+    """``simulate.simulate(params)`` with the attitude integrated by this module.
+
+    simulate.simulate's own set-up (``attitude_problem``) and output assembly
+    (``simulate._assemble``); only the attitude integrator call differs, so the two can be
+    compared run for run.  ``rtol``/``atol`` default to ``attitude_tolerances(params.rtol, I1,
+    strict)``.
+    """
+    from . import simulate as sim
+    prob = attitude_problem(params)
+    status, t_reached, y, n_out, dense, nfev = solve_problem(params, prob, jacobian=jacobian,
+                                                             rtol=rtol, atol=atol, strict=strict)
     if status != STATUS_OK:
         raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "
                            f"{STATUS_TEXT[status]}")
-    return sim._assemble(params, orbit, dense, t_out, y, p, gost_table, omega0, rev_s, c0, nfev)
+    return sim._assemble(params, prob["orbit"], dense, prob["t_out"], y, prob["p"],
+                         prob["gost_table"], prob["omega0"], prob["rev_s"], prob["c0"], nfev)
