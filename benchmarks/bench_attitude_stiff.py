@@ -88,7 +88,7 @@ def main():
                          ("Rodas5P", lambda: st.solve_problem(prm, prob)),
                          ("strict", lambda: st.solve_problem(prm, prob, strict=True))):
             t_att, res = cpu_best(fn)
-            njev = st.LAST_STATS["njev"] if name != "DOP853" else 0
+            njev = res[4].njev if name != "DOP853" else 0
             run = assemble(prm, prob, res)
             rows = run.dense.rows
             db, da = accuracy(run, ref)

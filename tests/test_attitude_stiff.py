@@ -231,3 +231,12 @@ def test_free_rigid_body_keeps_energy_and_momentum(mode):
     dK = theory.max_relative_drift(theory.K_inertial(run))
     print(f"{mode}: |ΔT|/T = {dT:.2e}, |ΔK|/|K| = {dK:.2e}")
     assert dT <= 1e-10 and dK <= 1e-10
+
+
+def test_call_convention_matches_the_dop853_integrator():
+    # simulate.simulate can call either solve() with the same arguments (module docstring)
+    from workbench import integrator
+    assert st.MODEL_ATTITUDE == integrator.MODEL_ATTITUDE
+    for code in (integrator.STATUS_OK, integrator.STATUS_STEP_TOO_SMALL, integrator.STATUS_NONFINITE,
+                 integrator.STATUS_MAX_STEPS):
+        assert st.STATUS_TEXT[code] == integrator.STATUS_TEXT[code]

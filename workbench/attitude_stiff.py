@@ -24,7 +24,24 @@ tried and needs 16,000 steps/day in solar mode at rtol 1e-9: its error constant 
 The Jacobian J = ∂f/∂y is analytic (``attitude_jacobian_nb``: the right-hand side of
 attitude.py differentiated term by term) or by forward differences; ∂f/∂t by a central
 difference (the explicit time dependence runs through the orbit's dense output, the Sun and the
-sidereal time).  Each accepted step stores one dense row [t, h, y (n), y_new (n), q1, q2, q3].
+sidereal time).  Each accepted step stores one dense row [t, h, y (n), y_new (n), q1, q2, q3]
+(62 floats = 496 B per step for the attitude, against DOP853's 98 = 784 B).  After each step,
+and at every interpolated instant, the rows b1, b2 of B are put back on BBᵀ = I
+(``_orthonormalise``).
+
+Wiring into simulate.simulate (the lead's change; ``simulate_with`` is the same run today):
+add ``from . import attitude_stiff`` and replace the ``integrator.solve(...)`` call and its
+status check by
+
+    solver = attitude_stiff if attitude_stiff.suited(params) else integrator
+    rtol, atol = (attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict=True)
+                  if solver is attitude_stiff else (params.rtol, attitude_atol(params.rtol, params.satellite.I1_kg_m2)))
+    status, t_reached, y, n_out, dense, nfev = solver.solve(
+        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, np.zeros((1, att.W_LEN))),
+        t_end=duration, rtol=rtol, atol=atol)
+    if status != solver.STATUS_OK: ... solver.STATUS_TEXT[status] ...
+
+(``strict=False`` for the faster default tolerances; see ``attitude_tolerances``.)
 """
 from __future__ import annotations
 
@@ -602,6 +619,7 @@ class RosenbrockDense:
     rows: np.ndarray  # (n_steps, 2 + 5n)
     n: int
     orthonormalise: bool = False   # attitude state: put b1, b2 back on BBᵀ = I (see _orthonormalise)
+    njev: int = 0                  # Jacobian evaluations of the run (one per step attempt series)
 
     @property
     def t_min(self) -> float:
@@ -626,14 +644,11 @@ class RosenbrockDense:
         return out[0] if np.ndim(t) == 0 else out
 
 
-LAST_STATS = {}   # njev of the last solve() (the 6-tuple return mirrors integrator.solve)
-
-
 def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,
           max_step=np.inf, first_step=0.0, max_steps=10_000_000, jacobian="analytic",
           fixed_step=0.0):
-    """Run the Rosenbrock method; returns (status, t_reached, y_out, n_out, RosenbrockDense, nfev)
-    like ``integrator.solve``.  nfev counts right-hand sides (stages, ∂f/∂t differences, and
+    """Run Rodas5P; returns (status, t_reached, y_out, n_out, RosenbrockDense, nfev) like
+    ``integrator.solve`` (same model id, arrays and status codes 0–3; 4: singular matrix).  nfev counts right-hand sides (stages, ∂f/∂t differences, and
     the forward-difference Jacobian's columns when ``jacobian="fd"``)."""
     if jacobian not in ("analytic", "fd"):
         raise ValueError(f"jacobian={jacobian!r} must be 'analytic' or 'fd'")
@@ -660,9 +675,7 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e
         int(model), jk, R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, 5, float(t0), y0, float(t_end), float(rtol),
         atol_v, float(max_step), float(first_step), float(fixed_step), t_out,
         np.ascontiguousarray(p, dtype=np.float64), a1, a2, a3, int(max_steps), t_lo, t_hi)
-    LAST_STATS.clear()
-    LAST_STATS.update(njev=int(njev), steps=int(n_rows))
-    dense = RosenbrockDense(rows, y0.size, model == MODEL_ATTITUDE) if n_rows else None
+    dense = RosenbrockDense(rows, y0.size, model == MODEL_ATTITUDE, int(njev)) if n_rows else None
     return int(status), float(t_reached), y_out, int(n_out), dense, int(nfev)
 
 
