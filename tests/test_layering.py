@@ -5,8 +5,8 @@ import sys
 from pathlib import Path
 
 PHYSICS = ["timescales", "sun", "geodesy", "geopotential", "atmosphere_gost", "frames", "dense", "orbit",
-           "control", "attitude", "microaccel", "integrator", "trajectory", "analysis",
-           "spaceweather", "atmosphere_msis", "atmosphere_compare"]
+           "control", "attitude", "attitude_stiff", "microaccel", "integrator", "trajectory", "analysis",
+           "spaceweather", "atmosphere_msis", "atmosphere_compare", "density_table"]
 PACKAGE = Path(__file__).resolve().parents[1] / "workbench"
 
 
