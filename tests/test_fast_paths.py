@@ -118,7 +118,12 @@ def test_rhs_with_sun_table_matches_the_exact_rhs(solar_short):
 def test_assembly_kernel_equals_the_frame_formulas(solar_short):
     run = solar_short
     p = sim._kernel_params(run.params, run.orbit, run.omega0_rad_s)
-    y = run.dense(run.t_s)
+    # the states the kernel assembled from: B's rows, ω and H of the run (a re-evaluation of the
+    # continuous solution would differ from the integrator's own output values by ~1e-13)
+    df = run.df
+    omega = np.radians(df[["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]].to_numpy())
+    h = df[["H1_Nms", "H2_Nms", "H3_Nms"]].to_numpy() / run.params.satellite.I1_kg_m2
+    y = np.ascontiguousarray(np.hstack([run.dcm_GB[:, 0, :], run.dcm_GB[:, 1, :], omega, h]))
     w = att.attitude_terms_many_nb(run.t_s, y, p, run.orbit.dense.rows, run.orbit.gost_table[None, :])
     r_G, v_G, s_G = w[:, att.W_RG:att.W_RG + 3], w[:, att.W_RG + 3:att.W_RG + 6], w[:, att.W_RG + 6:att.W_RG + 9]
     B = np.stack([y[:, :3], y[:, 3:6], np.cross(y[:, :3], y[:, 3:6])], axis=1)

@@ -25,6 +25,7 @@ import pandas as pd
 
 from . import atmosphere_gost as gost
 from . import attitude as att
+from . import attitude_stiff
 from . import frames, integrator, microaccel
 from . import orbit as _o
 from . import trajectory as tr
@@ -712,17 +713,55 @@ def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
     gost_table = orbit.gost_table[None, :] if rho_table is None else rho_table
     segments = (tr.day_segments(p, duration, att.P_DOY, att.P_YEAR, att.P_SEC0)
                 if params.aero else ())
-    status, t_reached, y, n_out, dense, nfev = integrator.solve(
-        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, _work_array(p, duration)),
-        t_end=duration, rtol=params.rtol, atol=attitude_atol(params.rtol, params.satellite.I1_kg_m2),
-        segments=segments, progress=attitude_progress, keep_dense=keep_dense)
+    arrays = (orbit.dense.rows, gost_table, _work_array(p, duration))
+    if attitude_stiff.suited(params):   # the stiff closed loop of the solar mode: Rodas5P
+        status, t_reached, y, n_out, dense, nfev = _solve_stiff(
+            params, y0, t_out, p, arrays, duration, segments, attitude_progress, keep_dense)
+    else:
+        status, t_reached, y, n_out, dense, nfev = integrator.solve(
+            integrator.MODEL_ATTITUDE, y0, t_out, p, arrays, t_end=duration, rtol=params.rtol,
+            atol=attitude_atol(params.rtol, params.satellite.I1_kg_m2), segments=segments,
+            progress=attitude_progress, keep_dense=keep_dense)
     if status != integrator.STATUS_OK:
         raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "
-                           f"{integrator.STATUS_TEXT[status]}")
+                           f"{attitude_stiff.STATUS_TEXT.get(status, integrator.STATUS_TEXT.get(status))}")
     run = _assemble(params, orbit, dense, t_out, y, p, gost_table, omega0, rev_s, c0, nfev)
     if progress is not None:
         progress(duration, duration)
     return run
+
+
+def _solve_stiff(params, y0, t_out, p, arrays, duration, segments, progress, keep_dense):
+    """The attitude by Rodas5P (attitude_stiff, docs/model.md §11), restarted at each segment's
+    start (0 h UTC, where GOST's day changes) as integrator.solve does; same return convention.
+    Tolerances: attitude_stiff.attitude_tolerances(strict=True), which hold every accuracy test
+    of the DOP853 path (max|b| converged to 1e-6 of itself when rtol tightens 10×)."""
+    rtol, atol = attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict=True)
+    bounds = [0.0] + [float(tb) for tb, _ in segments] + [float(duration)]
+    ps = [p] + [pb for _, pb in segments]
+    y_out = np.full((t_out.size, y0.size), np.nan)
+    rows, nfev, njev, n_done, y_start = [], 0, 0, 0, np.asarray(y0, dtype=np.float64)
+    status, t_reached = attitude_stiff.STATUS_OK, 0.0
+    for j, pj in enumerate(ps):
+        t0, t1 = bounds[j], bounds[j + 1]
+        take = np.nonzero((t_out > t0) & (t_out <= t1) | ((j == 0) & (t_out == t0)))[0]
+        status, t_reached, yj, nj, dj, fj = attitude_stiff.solve(
+            integrator.MODEL_ATTITUDE, y_start, t_out[take], pj, arrays, t0=t0, t_end=t1,
+            rtol=rtol, atol=atol)
+        nfev += fj
+        y_out[take[:nj]] = yj[:nj]
+        n_done += nj
+        if status != attitude_stiff.STATUS_OK or dj is None:
+            break
+        njev += dj.njev
+        if keep_dense:
+            rows.append(dj.rows)
+        y_start = dj(t1)
+        if progress is not None:
+            progress(t1, duration)
+    dense = (attitude_stiff.RosenbrockDense(np.concatenate(rows), y0.size, True, njev)
+             if keep_dense and rows and status == attitude_stiff.STATUS_OK else None)
+    return status, t_reached, y_out, n_done, dense, nfev
 
 
 def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev):
