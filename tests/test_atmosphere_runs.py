@@ -112,3 +112,16 @@ def test_the_cli_runs_a_chosen_atmosphere(tmp_path, capsys):
     assert exit_.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--atmosphere" in err[0] and "nrlmsis2.1" in err[0]
+
+
+@pytest.mark.slow   # twelve paper-length runs: about 15 s (CI runs it)
+def test_the_atmosphere_command_writes_its_set(tmp_path, capsys):
+    from workbench import cli
+    assert cli.main(["atmosphere", "--out", str(tmp_path)]) == 0
+    for name in ("atmosphere_solar.rrd", "atmosphere_orbital.rrd", "atmosphere.csv", "atmosphere.md"):
+        assert (tmp_path / name).stat().st_size > 0
+    text = (tmp_path / "atmosphere.md").read_text()
+    for v in sensitivity.VARIANTS:
+        assert f"orbit II, orbital: {v}" in text
+    t_ns, _ = recording.read_scalars(tmp_path / "atmosphere_orbital.rrd", "/orbit_II/orbital/msis_observed/series")
+    assert len(t_ns) > 20000

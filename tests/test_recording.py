@@ -122,7 +122,7 @@ def test_steady_views_have_a_y_range_that_fits_their_data(runs, transients, view
         lo, hi = v["y_range"]
         shown = _shown(v, runs)
         if not shown:                                         # φ, on its own entity
-            assert v["name"].split(": ", 1)[1].startswith("φ"), v["name"]
+            assert "φ, Sun–orbit-plane angle" in v["name"], v["name"]
             continue
         vals = np.concatenate([_expected(runs[k])[_window(v, runs[k], transients[k]), i] for k, i in shown])
         assert lo <= vals.min() and vals.max() <= hi, v["name"]

@@ -378,8 +378,8 @@ def atmosphere(args) -> int:
     atomic.write_text(out / "atmosphere.csv", table.to_csv())
     text = ("# The paper's runs under three atmospheres\n\n"
             + "\n".join(f"* `{k}`: {v}" for k, v in sensitivity.VARIANT_TEXT.items()) + "\n\n"
-            + _markdown(table.reset_index().assign(run=lambda d: d.orbit + ", " + d["mode"]).set_index(
-                ["run", "variant"]).drop(columns=["orbit", "mode"])) + "\n\n## Claims whose verdict changes\n\n"
+            + _markdown(table.set_axis([f"orbit {o}, {m}: {v}" for o, m, v in table.index]).rename_axis(
+                "run: atmosphere")) + "\n\n## Claims whose verdict changes\n\n"
             + (_markdown(changed.set_index("claim")) if len(changed) else "none") + "\n")
     atomic.write_text(out / "atmosphere.md", text)
     print()

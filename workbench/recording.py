@@ -632,20 +632,23 @@ def _comparison(lay, members):
     views = [rrb.StateTimelineView(
         name="phases (t): " + "; ".join(f"{lay.titles[j]} transient {lay.transients[j]:.0f} s" for j in members),
         origin="/", contents=[f"+ {lay.prefixes[j]}/phases/**" for j in members], time_view=FULL_RANGE)]
+    # the quantity leads each title (a title names every run's colour after it, which runs off
+    # the view for more than two runs: then the legend names them)
+    legend = rrb.PlotLegend(corner="LeftTop", visible=len(members) > 2)
     for s in series:
         rng = y_range([pooled[s.key]])
         ov = {f"{lay.prefixes[j]}/series": _only(series, {s.key}, RUN_COLORS[n % len(RUN_COLORS)], lay.titles[j])
               for n, j in enumerate(members)}
         views.append(rrb.TimeSeriesView(
-            name=f"{key}: {s.label} ({s.unit}), {mode}, whole run", origin="/",
+            name=f"{s.label} ({s.unit}), {mode}, whole run — {key}", origin="/",
             contents=[f"+ {lay.prefixes[j]}/series" for j in members], overrides=ov, axis_x=FULL_RANGE,
             axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
-            plot_legend=rrb.PlotLegend(visible=False)))
+            plot_legend=legend))
     phi = [lay.runs[j].df["phi_deg"].to_numpy()[lay.window_mask(j, "whole")] for j in members]
     views.append(rrb.TimeSeriesView(
-        name=f"{key}: φ, Sun–orbit-plane angle (deg), {mode}, whole run", origin="/",
+        name=f"φ, Sun–orbit-plane angle (deg), {mode}, whole run — {key}", origin="/",
         contents=[f"+ {lay.prefixes[j]}/phi" for j in members], axis_x=FULL_RANGE,
-        axis_y=rrb.ScalarAxis(range=y_range(phi)), plot_legend=rrb.PlotLegend(visible=False),
+        axis_y=rrb.ScalarAxis(range=y_range(phi)), plot_legend=legend,
         overrides={f"{lay.prefixes[j]}/phi": rr.SeriesLines(colors=[RUN_COLORS[n % len(RUN_COLORS)]],
                                                             names=[lay.titles[j]]) for n, j in enumerate(members)}))
     names = " vs ".join(lay.titles[j] for j in members)
