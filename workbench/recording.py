@@ -632,9 +632,9 @@ def _comparison(lay, members):
     views = [rrb.StateTimelineView(
         name="phases (t): " + "; ".join(f"{lay.titles[j]} transient {lay.transients[j]:.0f} s" for j in members),
         origin="/", contents=[f"+ {lay.prefixes[j]}/phases/**" for j in members], time_view=FULL_RANGE)]
-    # the quantity leads each title (a title names every run's colour after it, which runs off
-    # the view for more than two runs: then the legend names them)
-    legend = rrb.PlotLegend(corner="LeftTop", visible=len(members) > 2)
+    # the quantity leads each title, the runs' colours follow it (a legend here would list every
+    # hidden series of the runs' entities and cover the data)
+    legend = rrb.PlotLegend(visible=False)
     for s in series:
         rng = y_range([pooled[s.key]])
         ov = {f"{lay.prefixes[j]}/series": _only(series, {s.key}, RUN_COLORS[n % len(RUN_COLORS)], lay.titles[j])
