@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from workbench import campaign as c
-from workbench import orbit_family
+from workbench import merit, orbit_family
 from workbench.simulate import Params
 
 SHORT_S = 7000.0  # one revolution (5509 s) + a steady part of 1491 s
@@ -193,6 +193,13 @@ def test_cli_serial_campaign_writes_the_table(tmp_path, capsys):
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert pngs == ["campaign_map_orbital_2004-03-01.png", "campaign_merit.png"]
     assert all((out / "figures" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)
+    # one run opened in full again from the store: its own parameters, the same figures of merit
+    run = c.open_run(out, "2004-03-01", "orbital", recording_path=tmp_path / "one.rrd")
+    assert c.params_key(run.params) == t["key"].iloc[0]
+    assert merit.run_merit(run)["pt0_b_max_m_s2"] == t["pt0_b_max_m_s2"].iloc[0]
+    assert (tmp_path / "one.rrd").stat().st_size > 0
+    with pytest.raises(ValueError, match="epoch='2004-03-05'"):
+        c.open_run(out, "2004-03-05", "orbital")
     # the recording: the table's figures of merit on the epoch timeline, in µg where they are b
     from workbench import recording
     t_ns, v = recording.read_scalars(out / "campaign.rrd", "campaign/b_max_at_P_ug/orbital", timeline="epoch")

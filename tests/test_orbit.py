@@ -124,6 +124,13 @@ def test_reentry_stops_with_clear_error_and_keeps_partial():
     part = exc.value.partial
     assert 0 < part.t_s[-1] < DAY
     assert np.all(part.altitude_km() >= 120.0)
+    # output asked only at the ends (as simulate does): the partial solution still holds every
+    # accepted step up to the re-entry, not only t = 0
+    with pytest.raises(tr.ReentryError) as exc:
+        tr.propagate(state, DAY, t_out=np.array([0.0, DAY]), c0_m2_kg=2.0)
+    part = exc.value.partial
+    assert len(part.t_s) > 10 and part.t_s[-1] == pytest.approx(part.dense.t_max) and part.t_s[-1] > 1000.0
+    assert part.altitude_km().min() < 130.0 and np.all(part.altitude_km() >= 120.0)
 
 
 @pytest.mark.parametrize("kwargs, field", [

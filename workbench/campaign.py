@@ -438,3 +438,48 @@ def write_figures(table, plist, out_dir):
         best = g.loc[g["vol_frac_le_1ug"].idxmax()]
         runs[f"{mode}_{best['epoch_utc'][:10]}"] = simulate(by_key[best["key"]])
     return campaign_figures.save_campaign_figures(table, out_dir, runs)
+
+
+# ---------------------------------------------------------------------------
+# one run of a campaign opened in full
+# ---------------------------------------------------------------------------
+
+def _from_jsonable(x):
+    from . import orbit, simulate as sim, trajectory as tr
+    classes = {"Params": sim.Params, "Satellite": sim.Satellite, "InitialState": orbit.InitialState,
+               "AtmosphereIndices": tr.AtmosphereIndices}
+    if isinstance(x, dict) and "__class__" in x:
+        cls = classes[x["__class__"]]
+        fields = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: _from_jsonable(v) for k, v in x.items() if k in fields})
+    if isinstance(x, list):
+        return tuple(_from_jsonable(v) for v in x)
+    return x
+
+
+def params_from_json(text: str) -> Params:
+    """The Params a row of the store was run with (the inverse of ``params_json``)."""
+    doc = json.loads(text)
+    return _from_jsonable(doc["params"])
+
+
+def open_run(out, epoch, mode, xi_1_s=None, recording_path=None):
+    """The run of ``epoch`` and ``mode`` (and ξ, if the campaign swept it) of the campaign stored in
+    ``out``, simulated again in full from its stored parameters: a ``simulate.Run`` (the same
+    numbers the figures of merit came from), and its Rerun recording if ``recording_path``."""
+    table = read_results(out)
+    when = parse_utc(epoch)
+    ok = table[(table["status"] == "ok") & (table["mode"] == mode)]
+    ok = ok[[parse_utc(e) == when for e in ok["epoch_utc"]]]
+    if xi_1_s is not None:
+        ok = ok[np.isclose(ok["xi_1_s"], float(xi_1_s))]
+    if len(ok) != 1:
+        have = sorted({(e, m) for e, m in zip(table["epoch_utc"], table["mode"])})[:6]
+        raise ValueError(f"epoch={epoch!r}, mode={mode!r}"
+                         + (f", xi_1_s={xi_1_s}" if xi_1_s is not None else "")
+                         + f": {len(ok)} finished runs match in {out} (runs there include {have})")
+    run = simulate(params_from_json(ok["params_json"].iloc[0]))
+    if recording_path is not None:
+        from . import recording
+        recording.write_recording(recording_path, [run], recording_id=Path(recording_path).stem)
+    return run

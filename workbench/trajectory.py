@@ -221,6 +221,16 @@ def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n
         if status == integrator.STATUS_NONFINITE and drag:
             h_km = geodetic_height_m(dense(t_reached)[:3]) * 1e-3 if dense else float("nan")
             when = datetime64_ns(initial.epoch_utc) + np.timedelta64(int(t_reached * 1e9), "ns")
+            if dense is not None:   # what was computed, at every accepted step (not only t_out)
+                t_done = dense.step_times
+                y_done = dense(t_done)
+                sol = OrbitSolution(initial.epoch_utc, t_done, y_done[:, :3], y_done[:, 3:], dense,
+                                    gravity, p, table, nfev, rho_table)
+            if h_km > 0.5 * (GOST_MIN_KM + GOST_MAX_KM):
+                raise ReentryError(
+                    f"orbit {initial.name} rose above the GOST model's {GOST_MAX_KM:g} km after "
+                    f"t = {t_reached:.1f} s ({when} UTC; last accepted altitude {h_km:.1f} km); "
+                    f"the partial solution is in .partial", sol)
             raise ReentryError(
                 f"re-entry: orbit {initial.name} fell below the GOST model's 120 km after "
                 f"t = {t_reached:.1f} s ({when} UTC; last accepted altitude {h_km:.1f} km); "
