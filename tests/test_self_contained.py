@@ -64,6 +64,13 @@ def test_the_first_run_announces_the_compilation(tmp_path):
         assert not warmup.cold_kernels()
         second = run()
         assert second.returncode == 0 and "compiling" not in second.stdout
+        # bad input with a cold cache: the error, one line, and no simulation first
+        import shutil
+        shutil.rmtree(env["NUMBA_CACHE_DIR"])
+        bad = subprocess.run([sys.executable, "-m", "workbench", "run", "--xi", "-1"], capture_output=True,
+                             text=True, env=env, cwd=tmp_path, timeout=600)
+        assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+        assert "xi_1_s" in bad.stderr
     finally:
         if old is None:
             os.environ.pop("NUMBA_CACHE_DIR", None)

@@ -52,6 +52,7 @@ import numba as nb
 import numpy as np
 
 from . import attitude as att
+from . import integrator
 from .attitude import (MODE_SOLAR, P_AERO, P_CONTROL, P_GRAVITY, P_I1, P_I2, P_I3, P_L,
                        P_LAW8_N1N2, P_MODE, P_MU, P_OMEGA_E, P_R, P_SB, P_SIGN1, P_SIGN2, P_XI,
                        P_ZB, P_ZC, W_RG, W_RHO, attitude_rhs_nb, attitude_terms_nb)
@@ -613,35 +614,15 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
 
 
 @dataclass(frozen=True)
-class RosenbrockDense:
-    """Continuous extension of a finished run (same interface as integrator.DenseSolution)."""
+class RosenbrockDense(integrator.DenseSolution):
+    """Continuous extension of a finished run: integrator.DenseSolution's interface, rows of
+    Rodas5P's order-4 extension (n_steps, 2 + 5n)."""
 
-    rows: np.ndarray  # (n_steps, 2 + 5n)
-    n: int
     orthonormalise: bool = False   # attitude state: put b1, b2 back on BBᵀ = I (see _orthonormalise)
     njev: int = 0                  # Jacobian evaluations of the run (one per step attempt series)
 
-    @property
-    def t_min(self) -> float:
-        return float(self.rows[0, 0])
-
-    @property
-    def t_max(self) -> float:
-        return float(self.rows[-1, 0] + self.rows[-1, 1])
-
-    @property
-    def step_times(self) -> np.ndarray:
-        return np.append(self.rows[:, 0], self.t_max)
-
-    def __call__(self, t):
-        t_arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
-        lo, hi = self.t_min, self.t_max
-        if t_arr.size and (t_arr.min() < lo or t_arr.max() > hi):
-            bad = t_arr[(t_arr < lo) | (t_arr > hi)][0]
-            raise ValueError(f"t={bad!r} s is outside the solution's span {lo}..{hi} s")
-        out = np.empty((t_arr.size, self.n))
+    def _evaluate(self, t_arr, out):
         dense_many_nb(self.rows, self.n, t_arr, out, self.orthonormalise)
-        return out[0] if np.ndim(t) == 0 else out
 
 
 def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,

@@ -399,8 +399,12 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
                                 duration_s=args.duration, atmosphere=args.atmosphere,
                                 space_weather=args.space_weather)
     except ValueError as exc:
+        from . import warmup
+        warmup.interrupted_line()
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
+    from . import warmup
+    warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
     print(f"campaign: {len(epochs)} epochs × {len(args.mode)} modes × {len(args.xi or [None])} ξ "
           f"= {len(plist)} runs → {args.out}", file=sys.stderr, flush=True)
     t0 = time.perf_counter()

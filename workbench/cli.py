@@ -252,8 +252,10 @@ def orbits(args) -> int:
     import numpy as np
 
     from . import trajectory as tr
+    from . import warmup
     from .orbit import ORBITS
 
+    warmup.finish()
     print("Propagating orbits I and II (2 days, EGM96 16×16 + GOST drag) …", flush=True)
     print("| orbit | epoch (UTC) | φ(0), deg | altitude, km | nodal period, s | density, kg/m³ |")
     print("|---|---|---|---|---|---|")
@@ -278,7 +280,7 @@ def _save_figures(runs, out_dir, cancel: threading.Event):
 
 
 def reproduce(args) -> int:
-    from . import atomic, claims, recording
+    from . import atomic, claims, recording, warmup
     from .simulate import PAPER_RUNS, preset
 
     out = check_output_folder("--out", args.out)
@@ -297,6 +299,7 @@ def reproduce(args) -> int:
     from concurrent.futures import ThreadPoolExecutor
     work = ThreadPoolExecutor(max_workers=2)
     try:
+        warmup.finish()
         t0 = time.perf_counter()
         steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
         step = _Progress(steps)
@@ -362,10 +365,11 @@ def reproduce(args) -> int:
 
 def atmosphere(args) -> int:
     """The paper's four runs under three atmospheres: two recordings and the comparison table."""
-    from . import atomic, recording, sensitivity
+    from . import atomic, recording, sensitivity, warmup
     out = check_output_folder("--out", args.out)
     for name in ("atmosphere_solar.rrd", "atmosphere_orbital.rrd", "atmosphere.csv", "atmosphere.md"):
         check_output_file("--out", str(out / name))
+    warmup.finish()
     t0 = time.perf_counter()
     step = _Progress(5)
     runs = step("12 runs: 4 cases × 3 atmospheres", sensitivity.run_variants)
@@ -389,7 +393,7 @@ def atmosphere(args) -> int:
 
 
 def run_one(args) -> int:
-    from . import atomic, claims, recording
+    from . import atomic, claims, recording, warmup
     from .simulate import Params, check_fits, estimate
     from .trajectory import AtmosphereIndices
 
@@ -412,6 +416,7 @@ def run_one(args) -> int:
         if target:
             atomic.remove_stale_temporaries(Path(target).absolute().parent)
     e = estimate(params)
+    warmup.finish()                  # the arguments are good: compile what a run needs, if cold
     t0 = time.perf_counter()
     print(f"running orbit {args.orbit}, {args.mode} …", flush=True)
     if e.seconds > PROGRESS_MIN_S:
@@ -509,19 +514,23 @@ def _error_line(prog, command, exc):
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["campaign"]:   # its own parser (and Dask) only when asked for
+        from . import warmup
+        if not ({"-h", "--help"} & set(argv)):
+            warmup.announce()
         from . import campaign
         return campaign.campaign_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)   # bad arguments and --help end here, before the models load
     from . import warmup
+    warmup.announce()                # says so, before the kernels compile (some at import)
     try:
-        warmup.warm_up()                 # says so when the kernels must be compiled first
+        from .simulate import OffBoardWarning
     except BaseException as exc:
         if _interrupted(exc):
-            print(f"\n{parser.prog}: interrupted", file=sys.stderr)
+            warmup.interrupted_line()
+            print(f"{parser.prog}: interrupted", file=sys.stderr)
             return 130
         raise
-    from .simulate import OffBoardWarning
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", OffBoardWarning)
@@ -534,6 +543,7 @@ def main(argv=None) -> int:
                 return orbits(args)
             return run_one(args)
     except BaseException as exc:
+        warmup.interrupted_line()
         if _interrupted(exc):   # Ctrl-C, also as numba's SystemError from inside a kernel
             if sys.stdout.isatty():
                 print(flush=True)  # end a stage line left open

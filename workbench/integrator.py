@@ -295,8 +295,12 @@ class DenseSolution:
             bad = t_arr[(t_arr < lo) | (t_arr > hi)][0]
             raise ValueError(f"t={bad!r} s is outside the solution's span {lo}..{hi} s")
         out = np.empty((t_arr.size, self.n))
-        dense_many_nb(self.rows, self.n, t_arr, out)
+        self._evaluate(t_arr, out)
         return out[0] if np.ndim(t) == 0 else out
+
+    def _evaluate(self, t_arr, out):
+        """The method's continuous extension at t_arr (inside the span) into out (DOP853's here)."""
+        dense_many_nb(self.rows, self.n, t_arr, out)
 
 
 def _writable(a):

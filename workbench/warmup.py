@@ -40,13 +40,24 @@ def cold_kernels() -> list[str]:
     return cold
 
 
-def warm_up(say=print) -> float | None:
-    """Compile the kernels once if the cache is cold; returns the seconds it took (None if warm)."""
-    if not cold_kernels():
-        return None
+_started: list[float] = []   # the announcement's time, until finish() reports it
+
+
+def announce(say=print) -> bool:
+    """If the cache is cold, say so (before anything is compiled) and start the clock."""
+    if _started or not cold_kernels():
+        return bool(_started)
     say("compiling the numerical kernels once (first run only, about a minute on 2 cores) …",
         end="", flush=True)
-    t0 = time.perf_counter()
+    _started.append(time.perf_counter())
+    return True
+
+
+def finish(say=print) -> float | None:
+    """After ``announce``: compile what a run needs (one tiny run per mode) and report the time;
+    does nothing when nothing was announced."""
+    if not _started:
+        return None
     from . import claims
     from .simulate import preset, simulate
     for orbit, mode in (("I", "solar"), ("II", "orbital")):
@@ -55,6 +66,19 @@ def warm_up(say=print) -> float | None:
         run.b_at([[0.0, 0.0, 0.0], [1.0, 0.5, 0.5]])
         run.field_stats([[0.0, 0.0, 0.0]], steady=False)
         run.dense(run.t_s[-1])
-    dt = time.perf_counter() - t0
+    dt = time.perf_counter() - _started.pop()
     say(f" {dt:.0f} s", flush=True)
     return dt
+
+
+def interrupted_line(say=print) -> None:
+    """End an announcement left open by an error before ``finish`` (the error has its own line)."""
+    if _started:
+        _started.clear()
+        say("", flush=True)
+
+
+def warm_up(say=print) -> float | None:
+    """announce + finish: compile the kernels once if the cache is cold; the seconds it took (None if warm)."""
+    announce(say)
+    return finish(say)
