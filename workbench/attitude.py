@@ -57,6 +57,21 @@ W_RG = 38        # r_G (3), v_G (3), s_G (3)
 W_LEN = 47
 
 
+@nb.njit(inline="always")
+def orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE):
+    """(|r|, X1, X2, X3) of the orbital frame (frames.dcm_GO) in Greenwich components, from r_G (m)
+    and the Earth-relative v_G (m/s): X3 = r̂, X2 = (r × v_abs)/|…| with v_abs = v + ω_E ŷ3 × r,
+    X1 = X2 × X3.  Scalars in and out (inlined into the kernels)."""
+    vax, vay, vaz = vx - wE * ry, vy + wE * rx, vz
+    r = math.sqrt(rx * rx + ry * ry + rz * rz)
+    X3x, X3y, X3z = rx / r, ry / r, rz / r
+    X2x, X2y, X2z = ry * vaz - rz * vay, rz * vax - rx * vaz, rx * vay - ry * vax
+    q = math.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
+    X2x, X2y, X2z = X2x / q, X2y / q, X2z / q
+    X1x, X1y, X1z = X2y * X3z - X2z * X3y, X2z * X3x - X2x * X3z, X2x * X3y - X2y * X3x
+    return r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z
+
+
 @nb.njit(nt.UniTuple(F8, 5)(RO1, F8), cache=True)
 def sun_exact_nb(p, t):
     """(u_x, u_y, u_z, cos GAST, sin GAST) at t: the Sun's unit vector in the true equator and
@@ -131,13 +146,7 @@ def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
     w[W_RG + 6], w[W_RG + 7], w[W_RG + 8] = sx, sy, sz
     # orbital frame: X3 = r̂, X2 = (r × v_abs)/|…|, X1 = X2 × X3; v_abs = v + ω_E ŷ3 × r
     wE = p[P_OMEGA_E]
-    vax, vay, vaz = vx - wE * ry, vy + wE * rx, vz
-    r = math.sqrt(rx * rx + ry * ry + rz * rz)
-    X3x, X3y, X3z = rx / r, ry / r, rz / r
-    X2x, X2y, X2z = ry * vaz - rz * vay, rz * vax - rx * vaz, rx * vay - ry * vax
-    q = math.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
-    X2x, X2y, X2z = X2x / q, X2y / q, X2z / q
-    X1x, X1y, X1z = X2y * X3z - X2z * X3y, X2z * X3x - X2x * X3z, X2x * X3y - X2y * X3x
+    r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z = orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE)
     # body components (Bᵀ ·): x = Bᵀ r, v = Bᵀ v_G, s = Bᵀ s_G, n = Bᵀ X2
     x1 = b11 * rx + b21 * ry + b31 * rz
     x2 = b12 * rx + b22 * ry + b32 * rz
@@ -301,13 +310,7 @@ def assemble_nb(t, y, p, orbit_rows, gost_table, point, cols, G, b_drag, dcm_GB,
         vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
         sx, sy, sz = w[W_RG + 6], w[W_RG + 7], w[W_RG + 8]
         # orbital frame (frames.dcm_GO): X3 = r̂, X2 = (r × v_abs)^, X1 = X2 × X3
-        vax, vay, vaz = vx - wE * ry, vy + wE * rx, vz
-        r = math.sqrt(rx * rx + ry * ry + rz * rz)
-        X3x, X3y, X3z = rx / r, ry / r, rz / r
-        X2x, X2y, X2z = ry * vaz - rz * vay, rz * vax - rx * vaz, rx * vay - ry * vax
-        q = math.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
-        X2x, X2y, X2z = X2x / q, X2y / q, X2z / q
-        X1x, X1y, X1z = X2y * X3z - X2z * X3y, X2z * X3x - X2x * X3z, X2x * X3y - X2y * X3x
+        r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z = orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE)
         A = dcm_OB[i]
         for j in range(3):
             cx, cy, cz = B[0, j], B[1, j], B[2, j]  # body axis x_j in Greenwich components

@@ -236,12 +236,7 @@ def attitude_jacobian_from_terms_nb(y, p, w, J):
     rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
     vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
     sx, sy, sz = w[W_RG + 6], w[W_RG + 7], w[W_RG + 8]
-    vax, vay, vaz = vx - wE * ry, vy + wE * rx, vz
-    r = math.sqrt(rx * rx + ry * ry + rz * rz)
-    X3x, X3y, X3z = rx / r, ry / r, rz / r
-    X2x, X2y, X2z = ry * vaz - rz * vay, rz * vax - rx * vaz, rx * vay - ry * vax
-    q = math.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
-    X2x, X2y, X2z = X2x / q, X2y / q, X2z / q
+    r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z = att.orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE)
     b = y
     b31 = b[1] * b[5] - b[2] * b[4]
     b32 = b[2] * b[3] - b[0] * b[5]
