@@ -54,7 +54,13 @@ W_RHO = 27       # density, kg/m³
 W_SV = 28        # S_v/m |v| ... see below: c ρ |v| = ρ (π R²|v1| + S_b|v2| + 2RL√(v2²+v3²))/m
 W_A = 29         # dcm_OB of the target frame (row-major, 9)
 W_RG = 38        # r_G (3), v_G (3), s_G (3)
-W_LEN = 47
+W_FR = 47        # |r| and the orbital frame X1, X2, X3 in Greenwich axes (10)
+# The part of the work vector that depends on t only (the orbit, the Sun, the frame, ρ:
+# ``time_terms_nb``) is reused by ``attitude_rhs_nb`` at an unchanged t while w[W_TON] = 1
+# (set by attitude_stiff's integrator, whose last stages and next f share t + h).
+W_TKEY = 57      # the t of the time-only part in w
+W_TON = 58       # 1: reuse it when t == w[W_TKEY]; 0 (callers' zeroed work vectors): never
+W_LEN = 59
 
 
 @nb.njit(inline="always")
@@ -120,8 +126,42 @@ def sun_table_nb(p, sun, t):
 
 
 @nb.njit(cache=True)
-def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
-    """``attitude_terms_nb`` given the Sun u (true of date) and cos/sin of the sidereal angle.
+def time_terms_nb(t, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
+    """The part of ``terms_nb`` that depends on t alone: r_G, v_G, s_G, |r|, the orbital
+    frame and ρ into w (the costly part: dense output, geodetic height, GOST)."""
+    # orbit at t from its dense output: r_G, v_G
+    # n = 6 from the row width (a literal 6 would compile dense_eval_nb a second time)
+    dense_eval_nb(orbit_rows, (orbit_rows.shape[1] - 2) // (N_POLY + 1), t, w[W_RG:W_RG + 6])
+    rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
+    vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
+    # Sun in Greenwich axes: u turned by the sidereal angle about ŷ3 (RA − GAST = longitude)
+    sx, sy, sz = ux * cg + uy * sg, uy * cg - ux * sg, uz
+    w[W_RG + 6], w[W_RG + 7], w[W_RG + 8] = sx, sy, sz
+    # orbital frame: X3 = r̂, X2 = (r × v_abs)/|…|, X1 = X2 × X3; v_abs = v + ω_E ŷ3 × r
+    wE = p[P_OMEGA_E]
+    r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z = orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE)
+    w[W_FR], w[W_FR + 1], w[W_FR + 2], w[W_FR + 3] = r, X1x, X1y, X1z
+    w[W_FR + 4], w[W_FR + 5], w[W_FR + 6] = X2x, X2y, X2z
+    w[W_FR + 7], w[W_FR + 8], w[W_FR + 9] = X3x, X3y, X3z
+    # density (a function of the position, i.e. of t)
+    rho = 0.0
+    if p[P_AERO] != 0.0 and p[P_RHO_TABLE] != 0.0:
+        rho = table_eval_nb(gost_table, t)
+    elif p[P_AERO] != 0.0:
+        table = gost_table[0]
+        # cos φ of the bulge apex (atmosphere_gost.cos_phi_apex_nb): the Sun's Greenwich
+        # direction turned east by φ1, dotted with r̂
+        c1, s1_ = p[P_COS_PHI1], p[P_SIN_PHI1]
+        cphi = (rx * (sx * c1 - sy * s1_) + ry * (sy * c1 + sx * s1_) + rz * sz) / r
+        # p[P_DOY]: the day of the instant, updated by the driver at each 0 h UTC
+        rho = density_nb(height_one_step_m(rx, ry, rz) * 1e-3, cphi, p[P_DOY], p[P_F107],
+                         p[P_F81], p[P_KP], p[P_F0], table)
+    w[W_RHO] = rho
+
+
+@nb.njit(cache=True)
+def state_terms_nb(y, p, w):
+    """The rest of ``terms_nb``: torques and rates at y, given w from ``time_terms_nb``.
 
     Written with scalars only: this is the hot path (≈ 3e5 calls per paper run) and small
     temporary arrays would cost more than the arithmetic.
@@ -136,17 +176,12 @@ def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
     b33 = b11 * b22 - b12 * b21
     om1, om2, om3 = y[6], y[7], y[8]
     H1, H2, H3 = y[9] * I1, y[10] * I1, y[11] * I1
-    # orbit at t from its dense output: r_G, v_G
-    # n = 6 from the row width (a literal 6 would compile dense_eval_nb a second time)
-    dense_eval_nb(orbit_rows, (orbit_rows.shape[1] - 2) // (N_POLY + 1), t, w[W_RG:W_RG + 6])
     rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
     vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
-    # Sun in Greenwich axes: u turned by the sidereal angle about ŷ3 (RA − GAST = longitude)
-    sx, sy, sz = ux * cg + uy * sg, uy * cg - ux * sg, uz
-    w[W_RG + 6], w[W_RG + 7], w[W_RG + 8] = sx, sy, sz
-    # orbital frame: X3 = r̂, X2 = (r × v_abs)/|…|, X1 = X2 × X3; v_abs = v + ω_E ŷ3 × r
-    wE = p[P_OMEGA_E]
-    r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z = orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE)
+    sx, sy, sz = w[W_RG + 6], w[W_RG + 7], w[W_RG + 8]
+    r, X1x, X1y, X1z = w[W_FR], w[W_FR + 1], w[W_FR + 2], w[W_FR + 3]
+    X2x, X2y, X2z = w[W_FR + 4], w[W_FR + 5], w[W_FR + 6]
+    X3x, X3y, X3z = w[W_FR + 7], w[W_FR + 8], w[W_FR + 9]
     # body components (Bᵀ ·): x = Bᵀ r, v = Bᵀ v_G, s = Bᵀ s_G, n = Bᵀ X2
     x1 = b11 * rx + b21 * ry + b31 * rz
     x2 = b12 * rx + b22 * ry + b32 * rz
@@ -181,26 +216,12 @@ def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
     v2a = abs(v2)
     v23 = math.sqrt(v2 * v2 + v3 * v3)
     R, L, Sb = p[P_R], p[P_L], p[P_SB]
-    rho = 0.0
+    rho = w[W_RHO]
     Ma2 = Ma3 = 0.0
-    if p[P_AERO] != 0.0 and p[P_RHO_TABLE] != 0.0:
-        rho = table_eval_nb(gost_table, t)
+    if p[P_AERO] != 0.0:
         P1 = p[P_ZC] * (math.pi * R * R * v1a + 2.0 * R * L * v23) + p[P_ZB] * Sb * v2a
         Ma2 = rho * v3 * P1
         Ma3 = -rho * v2 * P1
-    elif p[P_AERO] != 0.0:
-        table = gost_table[0]
-        # cos φ of the bulge apex (atmosphere_gost.cos_phi_apex_nb): the Sun's Greenwich
-        # direction turned east by φ1, dotted with r̂
-        c1, s1_ = p[P_COS_PHI1], p[P_SIN_PHI1]
-        cphi = (rx * (sx * c1 - sy * s1_) + ry * (sy * c1 + sx * s1_) + rz * sz) / r
-        # p[P_DOY]: the day of the instant, updated by the driver at each 0 h UTC
-        rho = density_nb(height_one_step_m(rx, ry, rz) * 1e-3, cphi, p[P_DOY], p[P_F107],
-                         p[P_F81], p[P_KP], p[P_F0], table)
-        P1 = p[P_ZC] * (math.pi * R * R * v1a + 2.0 * R * L * v23) + p[P_ZB] * Sb * v2a
-        Ma2 = rho * v3 * P1
-        Ma3 = -rho * v2 * P1
-    w[W_RHO] = rho
     w[W_SV] = rho * (math.pi * R * R * v1a + Sb * v2a + 2.0 * R * L * v23) / p[P_MASS]
     # control torque M_c = I1 m, laws (8) and (14) (see control.py)
     m1 = m2 = m3 = 0.0
@@ -232,6 +253,13 @@ def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
     w[W_A + 6], w[W_A + 7], w[W_A + 8] = a31, a32, a33
 
 
+@nb.njit(cache=True)
+def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
+    """``attitude_terms_nb`` given the Sun u (true of date) and cos/sin of the sidereal angle."""
+    time_terms_nb(t, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg)
+    state_terms_nb(y, p, w)
+
+
 @nb.njit(nt.void(F8, RO1, RO1, RO2, RO2, RW1), cache=True)
 def attitude_terms_nb(t, y, p, orbit_rows, gost_table, w):
     """Fill the work vector w (W_LEN) with torques, rates and frame quantities at (t, y),
@@ -250,11 +278,14 @@ def attitude_rhs_nb(t, y, p, a1, a2, a3, out):
             out[k] = np.nan
         return
     w = a3[0]  # work vector supplied by the caller (no allocation per call)
-    if p[P_SUN_DT] > 0.0 and a3.shape[0] >= 5:
-        ux, uy, uz, cg, sg = sun_table_nb(p, a3[1:], t)
-    else:
-        ux, uy, uz, cg, sg = sun_exact_nb(p, t)
-    terms_nb(t, y, p, a1, a2, w, ux, uy, uz, cg, sg)
+    if not (w[W_TON] == 1.0 and w[W_TKEY] == t):
+        if p[P_SUN_DT] > 0.0 and a3.shape[0] >= 5:
+            ux, uy, uz, cg, sg = sun_table_nb(p, a3[1:], t)
+        else:
+            ux, uy, uz, cg, sg = sun_exact_nb(p, t)
+        time_terms_nb(t, p, a1, a2, w, ux, uy, uz, cg, sg)
+        w[W_TKEY] = t
+    state_terms_nb(y, p, w)
     wE = p[P_OMEGA_E]
     om = y[6:9]
     # Poisson (4): db1/dt = b1 × ω + ω_E b2, db2/dt = b2 × ω − ω_E b1

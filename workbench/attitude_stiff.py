@@ -177,7 +177,7 @@ def _dfdt(model, t, y, p, a1, a2, a3, ft, f1, f2, t_lo, t_hi):
 
 
 @nb.njit(cache=True)
-def _jacobian(model, jac_kind, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp):
+def _jacobian(model, jac_kind, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp, S):
     if model == MODEL_LINEAR:
         n = y.size
         for i in range(n):
@@ -185,7 +185,7 @@ def _jacobian(model, jac_kind, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp):
                 J[i, j] = a1[i, j]
     elif jac_kind == JAC_ANALYTIC:
         # a3[0] holds attitude_terms_nb(t, y): the caller's last right-hand side was f(t, y)
-        attitude_jacobian_from_terms_nb(y, p, a3[0], J)
+        attitude_jacobian_from_terms_nb(y, p, a3[0], J, S)
     else:
         _jac_fd(model, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp)
 
@@ -210,12 +210,12 @@ def _dbody(U1, U2, U3, y, D):
 
 
 @nb.njit(cache=True)
-def attitude_jacobian_from_terms_nb(y, p, w, J):
+def attitude_jacobian_from_terms_nb(y, p, w, J, S):
     """J = ∂f/∂y (12×12) of ``attitude.attitude_rhs_nb`` at (t, y), given w = the work vector
     that ``attitude_terms_nb(t, y, ...)`` filled (r_G, v_G, s_G, ρ).  Term by term: Poisson (4),
     Euler (7) with M_g, M_a and M_c (laws (8), (14)), the gyro equation (6).  The density, the
     orbit and the Sun do not depend on y; sign(v1), sign(v2) of M_a are taken at y (the kinks
-    of |v1|, |v2| have no derivative)."""
+    of |v1|, |v2| have no derivative).  S: scratch (7, 3, 9), so that a step allocates nothing."""
     I1, I2, I3 = p[P_I1], p[P_I2], p[P_I3]
     lam = I1 / I3
     mu_ = (I2 - I3) / I1
@@ -250,18 +250,15 @@ def attitude_jacobian_from_terms_nb(y, p, w, J):
     n1 = b[0] * X2x + b[3] * X2y + b31 * X2z
     n2 = b[1] * X2x + b[4] * X2y + b32 * X2z
     n3 = b[2] * X2x + b[5] * X2y + b33 * X2z
-    Dx = np.empty((3, 6))
-    Dv = np.empty((3, 6))
-    Ds = np.empty((3, 6))
-    Dn = np.empty((3, 6))
-    D3 = np.empty((3, 6))
+    Dx, Dv, Ds, Dn, D3 = S[0, :, :6], S[1, :, :6], S[2, :, :6], S[3, :, :6], S[4, :, :6]
     _dbody(rx, ry, rz, y, Dx)
     _dbody(vx, vy, vz, y, Dv)
     _dbody(sx, sy, sz, y, Ds)
     _dbody(X2x, X2y, X2z, y, Dn)
     _dbody(X3x, X3y, X3z, y, D3)
     # external torques M_g + M_a (N m) by b1, b2
-    dMe = np.zeros((3, 6))
+    dMe = S[5, :, :6]
+    dMe[:, :] = 0.0
     if p[P_GRAVITY] != 0.0:
         k = 3.0 * p[P_MU] / r**5
         for c in range(6):
@@ -282,7 +279,8 @@ def attitude_jacobian_from_terms_nb(y, p, w, J):
             dMe[1, c] += rho * (P1 * Dv[2, c] + v3 * dP1)
             dMe[2, c] -= rho * (P1 * Dv[1, c] + v2 * dP1)
     # control m = M_c / I1 (1/s²) by (b1, b2, ω)
-    dm = np.zeros((3, 9))
+    dm = S[6]
+    dm[:, :] = 0.0
     if p[P_CONTROL] != 0.0:
         xi = p[P_XI]
         xi2 = xi * xi
@@ -338,7 +336,7 @@ def attitude_jacobian_from_terms_nb(y, p, w, J):
 def attitude_jacobian_nb(t, y, p, orbit_rows, gost_table, w, J):
     """J = ∂f/∂y (12×12) of ``attitude.attitude_rhs_nb`` at (t, y); w: a work vector (W_LEN)."""
     attitude_terms_nb(t, y, p, orbit_rows, gost_table, w)
-    attitude_jacobian_from_terms_nb(y, p, w, J)
+    attitude_jacobian_from_terms_nb(y, p, w, J, np.empty((7, 3, 9)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -346,52 +344,68 @@ def attitude_jacobian_nb(t, y, p, orbit_rows, gost_table, w, J):
 # ---------------------------------------------------------------------------------------
 
 @nb.njit(cache=True)
-def _lu(M, piv):
+def _lu(M, piv, n1):
+    """LU with partial pivoting of M, block lower triangular with blocks [0, n1), [n1, n):
+    M[:n1, n1:] = 0 (the attitude: h = H/I1 does not feed back into b1, b2, ω, so the first 9
+    columns of J's last 3 rows are the only coupling).  Each diagonal block is factorised in
+    place, the pivots searched within it; M[n1:, :n1] is kept for the solve.  n1 = n: plain LU."""
     n = M.shape[0]
-    for k in range(n):
-        q = k
-        amax = abs(M[k, k])
-        for i in range(k + 1, n):
-            if abs(M[i, k]) > amax:
-                amax = abs(M[i, k])
-                q = i
-        piv[k] = q
-        if amax == 0.0 or not math.isfinite(amax):
-            return False
-        if q != k:
-            for j in range(n):
-                tmp = M[k, j]
-                M[k, j] = M[q, j]
-                M[q, j] = tmp
-        inv = 1.0 / M[k, k]
-        for i in range(k + 1, n):
-            M[i, k] *= inv
-            fac = M[i, k]
-            if fac != 0.0:
-                for j in range(k + 1, n):
-                    M[i, j] -= fac * M[k, j]
+    for b in range(2):
+        lo, hi = (0, n1) if b == 0 else (n1, n)
+        for k in range(lo, hi):
+            q = k
+            amax = abs(M[k, k])
+            for i in range(k + 1, hi):
+                if abs(M[i, k]) > amax:
+                    amax = abs(M[i, k])
+                    q = i
+            piv[k] = q
+            if amax == 0.0 or not math.isfinite(amax):
+                return False
+            if q != k:
+                for j in range(lo, hi):
+                    tmp = M[k, j]
+                    M[k, j] = M[q, j]
+                    M[q, j] = tmp
+            inv = 1.0 / M[k, k]
+            for i in range(k + 1, hi):
+                M[i, k] *= inv
+                fac = M[i, k]
+                if fac != 0.0:
+                    for j in range(k + 1, hi):
+                        M[i, j] -= fac * M[k, j]
     return True
 
 
 @nb.njit(cache=True)
-def _lu_solve(M, piv, b):
+def _lu_solve(M, piv, n1, b):
+    """Solve M x = b in place with _lu's factors: the first block, then the second against
+    b[n1:] − M[n1:, :n1] x[:n1]."""
     n = M.shape[0]
-    for k in range(n):
-        q = piv[k]
-        if q != k:
-            tmp = b[k]
-            b[k] = b[q]
-            b[q] = tmp
-    for i in range(n):
-        acc = b[i]
-        for j in range(i):
-            acc -= M[i, j] * b[j]
-        b[i] = acc
-    for i in range(n - 1, -1, -1):
-        acc = b[i]
-        for j in range(i + 1, n):
-            acc -= M[i, j] * b[j]
-        b[i] = acc / M[i, i]
+    for blk in range(2):
+        lo, hi = (0, n1) if blk == 0 else (n1, n)
+        if blk == 1:
+            for i in range(n1, n):
+                acc = b[i]
+                for j in range(n1):
+                    acc -= M[i, j] * b[j]
+                b[i] = acc
+        for k in range(lo, hi):
+            q = piv[k]
+            if q != k:
+                tmp = b[k]
+                b[k] = b[q]
+                b[q] = tmp
+        for i in range(lo, hi):
+            acc = b[i]
+            for j in range(lo, i):
+                acc -= M[i, j] * b[j]
+            b[i] = acc
+        for i in range(hi - 1, lo - 1, -1):
+            acc = b[i]
+            for j in range(i + 1, hi):
+                acc -= M[i, j] * b[j]
+            b[i] = acc / M[i, i]
 
 
 # ---------------------------------------------------------------------------------------
@@ -444,6 +458,14 @@ def _orthonormalise(y):
 
 
 @nb.njit(cache=True)
+def _finite(v):
+    for x in v:
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@nb.njit(cache=True)
 def _err_norm(k_err, y, y_new, rtol, atol):
     s = 0.0
     n = y.size
@@ -466,6 +488,8 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
     rows = np.empty((cap, width))
     y_out = np.full((t_out.size, n), np.nan)
     K = np.empty((s_n, n))
+    Ch = np.empty(s_n)
+    S = np.empty((7, 3, 9))
     y = y0.copy()
     f = np.empty(n)
     ft = np.empty(n)
@@ -477,6 +501,8 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
     J = np.empty((n, n))
     M = np.empty((n, n))
     piv = np.empty(n, np.int64)
+    # the attitude's iteration matrix is block lower triangular (see _lu); others: full
+    n1 = 9 if (model == MODEL_ATTITUDE and n == 12) else n
     _rhs(model, t0, y, p, a1, a2, a3, f)
     nfev = 1
     njev = 0
@@ -485,7 +511,7 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
     while k_out < t_out.size and t_out[k_out] <= t0:
         y_out[k_out] = y0
         k_out += 1
-    if not np.all(np.isfinite(f)):
+    if not _finite(f):
         return STATUS_NONFINITE, t, y_out, k_out, rows[:0], 0, nfev, njev
     err_exp = -1.0 / order
     if fixed_step > 0.0:
@@ -511,7 +537,7 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
             status = STATUS_MAX_STEPS
             break
         # Jacobian and ∂f/∂t at the start of the step (kept through rejections)
-        _jacobian(model, jac_kind, t, y, f, p, a1, a2, a3, J, ftmp, ftmp2)
+        _jacobian(model, jac_kind, t, y, f, p, a1, a2, a3, J, ftmp, ftmp2, S)
         if model == MODEL_ATTITUDE and jac_kind == JAC_FD:
             nfev += n
         _dfdt(model, t, y, p, a1, a2, a3, ft, ftmp, ftmp2, t_lo, t_hi)
@@ -534,7 +560,7 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
                 for j in range(n):
                     M[i, j] = -J[i, j]
                 M[i, i] += gh
-            if not _lu(M, piv):
+            if not _lu(M, piv, n1):
                 status = STATUS_SINGULAR
                 break
             for st in range(s_n):
@@ -549,12 +575,15 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
                         u[j] = acc
                     _rhs(model, t + CT[st] * h, u, p, a1, a2, a3, rhs)
                     nfev += 1
+                hd = h * D[st]
+                for q in range(st):
+                    Ch[q] = C[st, q] / h
                 for j in range(n):
-                    acc = rhs[j] + h * D[st] * ft[j]
+                    acc = rhs[j] + hd * ft[j]
                     for q in range(st):
-                        acc += C[st, q] / h * K[q, j]
+                        acc += Ch[q] * K[q, j]
                     K[st, j] = acc
-                _lu_solve(M, piv, K[st])
+                _lu_solve(M, piv, n1, K[st])
             for j in range(n):
                 y_new[j] = u[j] + K[s_n - 1, j]
             err = _err_norm(K[s_n - 1], y, y_new, rtol, atol)
@@ -602,7 +631,7 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
             y[j] = y_new[j]
         _rhs(model, t, y, p, a1, a2, a3, f)
         nfev += 1
-        if not np.all(np.isfinite(f)):
+        if not _finite(f):
             status = STATUS_NONFINITE
             break
     return status, t, y_out, k_out, rows[:n_rows].copy(), n_rows, nfev, njev
@@ -647,10 +676,21 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e
     else:
         t_lo, t_hi = -np.inf, np.inf
     jk = JAC_ANALYTIC if jacobian == "analytic" else JAC_FD
-    status, t_reached, y_out, n_out, rows, n_rows, nfev, njev = rosenbrock_nb(
-        int(model), jk, R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, 5, float(t0), y0, float(t_end), float(rtol),
-        atol_v, float(max_step), float(first_step), float(fixed_step), t_out,
-        np.ascontiguousarray(p, dtype=np.float64), a1, a2, a3, int(max_steps), t_lo, t_hi)
+    cache = model == MODEL_ATTITUDE and a3.ndim == 2 and a3.shape[1] >= att.W_LEN
+    if cache:
+        # four stages and the next step's f share t + h: the right-hand side keeps its
+        # time-only part (orbit, Sun, frame, ρ) there; the key is cleared because p (GOST's d)
+        # changes between calls at the same t
+        a3[0, att.W_TON], a3[0, att.W_TKEY] = 1.0, np.nan
+    try:
+        status, t_reached, y_out, n_out, rows, n_rows, nfev, njev = rosenbrock_nb(
+            int(model), jk, R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, 5, float(t0), y0,
+            float(t_end), float(rtol), atol_v, float(max_step), float(first_step),
+            float(fixed_step), t_out, np.ascontiguousarray(p, dtype=np.float64), a1, a2, a3,
+            int(max_steps), t_lo, t_hi)
+    finally:
+        if cache:
+            a3[0, att.W_TON] = 0.0
     dense = RosenbrockDense(rows, y0.size, model == MODEL_ATTITUDE, int(njev)) if n_rows else None
     return int(status), float(t_reached), y_out, int(n_out), dense, int(nfev)
 
