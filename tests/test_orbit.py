@@ -133,6 +133,25 @@ def test_reentry_stops_with_clear_error_and_keeps_partial():
     assert part.altitude_km().min() < 130.0 and np.all(part.altitude_km() >= 120.0)
 
 
+def test_orbit_rising_above_the_model_is_named_so():
+    # Passes the up-front check (apogee radius − equatorial radius = 1495 km ≤ 1500 km) but the
+    # apogee lies over 51.6° N, where the ellipsoid is 13 km lower: the geodetic height crosses
+    # 1500 km half a revolution later and GOST has no density there.
+    mu = load_egm96().mu_m3_s2
+    lat = np.radians(-51.6)
+    r_p, r_a = 6378137.0 + 420e3, 6378137.0 + 1495e3
+    r = r_p * np.array([np.cos(lat), 0.0, np.sin(lat)])   # perigee at the southernmost point
+    v_abs = np.array([0.0, np.sqrt(mu * (2 / r_p - 2 / (r_p + r_a))), 0.0])   # east, horizontal
+    v_G = v_abs - np.cross([0.0, 0.0, 7.292115e-5], r)
+    state = orbit.InitialState("high", "2004-02-15T01:49:26Z", tuple(r), tuple(v_G), 0.0)
+    assert state.height_range_km()[1] <= tr.GOST_MAX_KM
+    with pytest.raises(tr.ReentryError, match=r"rose above the GOST model's 1500 km after t = ") as exc:
+        tr.propagate(state, 6000.0, 10.0)
+    part = exc.value.partial
+    assert 2000.0 < part.t_s[-1] < 3500.0                      # about half a revolution
+    assert 1450.0 < part.altitude_km().max() <= tr.GOST_MAX_KM
+
+
 @pytest.mark.parametrize("kwargs, field", [
     (dict(initial="III"), "orbit"),
     (dict(duration_s=0.0), "duration_s"),
