@@ -289,3 +289,27 @@ def test_the_max_b_in_a_title_is_that_runs_own(runs, views):
         for name in steady:
             got = float(re.search(r"max\|b\| ([0-9.e+-]+) µm/s²", name).group(1))
             assert got == pytest.approx(want, rel=5e-3), name
+
+
+def test_more_runs_than_a_title_holds_get_a_colour_key(tmp_path):
+    # three runs of one mode: the whole-run titles point to a key view, whose document names
+    # every run with its colour in the order RUN_COLORS is applied
+    three = [simulate(preset(o, "solar", duration_s=1200.0, step_after_s=10.0, **kw))
+             for o, kw in (("I", {}), ("II", {}), ("I", dict(space_weather="observed")))]
+    path = recording.write_recording(tmp_path / "three.rrd", three, "three_test")
+    views = recording.blueprint_views(path)
+    keys = [v for v in views if v["class"] == "TextDocument" and v["origin"] == recording.key_entity("solar")]
+    assert len(keys) == 1
+    whole = [v for v in _series_views(views) if "whole run" in v["name"]]
+    assert whole and all(v["name"].endswith("3 runs, colours in the key") for v in whole)
+    chunks = list(rr.chunk.RrdReader(str(path)).stream().filter(content=recording.key_entity("solar"),
+                                                                    is_static=True))
+    rb = chunks[0].to_record_batch()
+    text = rb.column([c for c in rb.schema.names if c.endswith("text")][0]).to_pylist()[0][0]
+    titles = [recording.run_title(r) for r in three]
+    assert len(set(titles)) == 3
+    at = [text.index(f"**{recording.COLOR_WORDS[n]}** {t.replace(', solar', '', 1)}") for n, t in enumerate(titles)]
+    assert at == sorted(at)
+    # two runs keep the colours in the titles and have no key view
+    assert not any(v["origin"].startswith("key/") for v in recording.blueprint_views(
+        recording.write_recording(tmp_path / "two.rrd", three[:2], "two_test")))

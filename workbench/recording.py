@@ -63,6 +63,7 @@ BRIGHT = [255, 225, 60]     # magnitudes |b|, |H|, |Ḣ|: bright on the viewer's
 XYZ = [RED, BLUE, GREEN]
 RUN_COLORS = [[255, 150, 30], [40, 210, 255], [120, 230, 90], [240, 110, 220], [240, 240, 240], [170, 140, 255]]
 COLOR_WORDS = ["orange", "cyan", "green", "pink", "white", "violet"]
+KEY_IN_TITLE_MAX = 2   # more runs of one mode: their colours go to a key view, not the titles
 FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.infinite(),
                                                   end=rr.TimeRangeBoundary.infinite()))
 
@@ -627,11 +628,15 @@ def _comparison(lay, members):
     short = [lay.titles[j].replace(f", {mode}", "", 1) for j in members]
     if len(members) == 1:
         key = short[0]
-    else:
+    elif len(members) <= KEY_IN_TITLE_MAX:
         key = ", ".join(f"{lab} {COLOR_WORDS[n % len(COLOR_WORDS)]}" for n, lab in enumerate(short))
+    else:   # a title cannot hold them all: the colours are listed in a key view beside the phases
+        key = f"{len(members)} runs, colours in the key"
     views = [rrb.StateTimelineView(
         name="phases (t): " + "; ".join(f"{lay.titles[j]} transient {lay.transients[j]:.0f} s" for j in members),
         origin="/", contents=[f"+ {lay.prefixes[j]}/phases/**" for j in members], time_view=FULL_RANGE)]
+    if len(members) > KEY_IN_TITLE_MAX:
+        views.append(rrb.TextDocumentView(name=f"key: the runs' colours ({mode})", origin=key_entity(mode)))
     # the quantity leads each title, the runs' colours follow it (a legend here would list every
     # hidden series of the runs' entities and cover the data)
     legend = rrb.PlotLegend(visible=False)
@@ -702,6 +707,19 @@ def blueprint_for(runs, title="", transients=None) -> rrb.Blueprint:
     return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="t", state="collapsed"), collapse_panels=True)
 
 
+def key_entity(mode: str) -> str:
+    return f"key/{mode}"
+
+
+def colour_key(titles, mode: str) -> str:
+    """Markdown: the colour of each run in the whole-run views (RUN_COLORS' order), two runs a
+    line (a key view is one grid cell: six runs fit without scrolling)."""
+    items = [f"**{COLOR_WORDS[n % len(COLOR_WORDS)]}** {t.replace(f', {mode}', '', 1)}"
+             for n, t in enumerate(titles)]
+    lines = [" · ".join(items[k:k + 2]) for k in range(0, len(items), 2)]
+    return f"{mode} orientation:  \n" + "  \n".join(lines)
+
+
 def write_recording(path, runs, recording_id: str, *, title: str = "") -> Path:
     """Write runs side by side into one .rrd with the blueprint embedded; atomic replace."""
     runs = list(runs)
@@ -711,6 +729,11 @@ def write_recording(path, runs, recording_id: str, *, title: str = "") -> Path:
             rec.save(str(tmp), default_blueprint=blueprint_for(runs, title, transients))
             for run, tr in zip(runs, transients):
                 log_run(rec, run, transient=tr)
+            for mode in dict.fromkeys(r.params.mode for r in runs):
+                titles = [run_title(r) for r in runs if r.params.mode == mode]
+                if len(titles) > KEY_IN_TITLE_MAX:
+                    rec.log(key_entity(mode), rr.TextDocument(colour_key(titles, mode),
+                                                              media_type=rr.MediaType.MARKDOWN), static=True)
     return Path(path)
 
 
