@@ -19,7 +19,7 @@ Printed: the order measured on a stiff scalar test problem (should be ≈ 4), th
 solar paper run, half a day after the first revolution, fixed steps h started from the reference
 state: the max errors in B (b1, b2) and ω against DOP853 at rtol 1e-11, beside Rodas5P at the
 simulation's tolerances (adaptive).  Measured (December 2026): order 3.8, 4.0, 4.1; B error 2.9e-9
-(30 s), 1.4e-8 (60 s), 9.9e-8 (120 s) against Rodas5P's 6.2e-11 at 3,270 steps/day.
+(30 s), 1.4e-8 (60 s), 9.9e-8 (120 s) against Rodas5P's 8.5e-11 at 3,270 steps/day.
 """
 from __future__ import annotations
 

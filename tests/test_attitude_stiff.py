@@ -158,7 +158,7 @@ def runs():
         prm = preset(orbit, mode)
         rev = simulate(prm.replace(duration_s=100.0)).rev_s
         prm = prm.replace(duration_s=rev + HOURS_AFTER_REV)
-        out[orbit, mode] = (simulate(prm.replace(rtol=1e-11)), st.simulate_with(prm),
+        out[orbit, mode] = (st.simulate_dop853(prm.replace(rtol=1e-11)), st.simulate_with(prm),
                             st.simulate_with(prm, strict=True))
     return out
 

@@ -29,19 +29,9 @@ sidereal time).  Each accepted step stores one dense row [t, h, y (n), y_new (n)
 and at every interpolated instant, the rows b1, b2 of B are put back on BBᵀ = I
 (``_orthonormalise``).
 
-Wiring into simulate.simulate (the lead's change; ``simulate_with`` is the same run today):
-add ``from . import attitude_stiff`` and replace the ``integrator.solve(...)`` call and its
-status check by
-
-    solver = attitude_stiff if attitude_stiff.suited(params) else integrator
-    rtol, atol = (attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict=True)
-                  if solver is attitude_stiff else (params.rtol, attitude_atol(params.rtol, params.satellite.I1_kg_m2)))
-    status, t_reached, y, n_out, dense, nfev = solver.solve(
-        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, np.zeros((1, att.W_LEN))),
-        t_end=duration, rtol=rtol, atol=atol)
-    if status != solver.STATUS_OK: ... solver.STATUS_TEXT[status] ...
-
-(``strict=False`` for the faster default tolerances; see ``attitude_tolerances``.)
+``simulate.simulate`` integrates the solar mode with the control on by this method (``suited``)
+at ``attitude_tolerances(strict=True)``; ``simulate_with`` runs it on any mode at chosen
+tolerances and ``simulate_dop853`` the same set-up by DOP853, the two compared in the tests.
 """
 from __future__ import annotations
 
@@ -744,58 +734,33 @@ def suited(params) -> bool:
 
 
 def attitude_problem(params):
-    """simulate.simulate's set-up of the attitude problem (its own functions, in its order):
-    dict(orbit, t_out, y0, p, gost_table, duration, omega0, rev_s, c0)."""
-    import math as _m
-
-    from . import frames, simulate as sim, trajectory as tr
-    from .sun import sun_unit_G
-    init = params.initial_state
-    mu = tr.load_egm96(params.n_max).mu_m3_s2
-    omega0 = sim._mean_motion(mu, np.array(init.r_G_m), np.array(init.v_G_m_s), frames.OMEGA_E_RAD_S)
-    rev_s = 2 * _m.pi / omega0
-    duration = params.duration_s if params.duration_s is not None else rev_s + 2 * sim.DAY_S
-    c0 = params.c0_m2_kg
-    if c0 is None:
-        span = min(rev_s, duration)
-        first = tr.propagate(init, span, min(60.0, span), n_max=params.n_max,
-                             indices=params.indices, rtol=1e-10)
-        c0 = sim.nominal_c0(params, first)
-    orbit = tr.propagate(init, duration, t_out=np.array([0.0, duration]), n_max=params.n_max,
-                         c0_m2_kg=c0, indices=params.indices)
-    t_out = sim.output_times(rev_s, duration, params.step_first_rev_s, params.step_after_s)
-    s0 = sun_unit_G(init.epoch_utc, 0.0)
-    B0 = sim.nominal_dcm_GB(params.mode, np.array(init.r_G_m), np.array(init.v_G_m_s), s0,
-                            params.orbital_signs)
-    y0 = np.r_[B0[0], B0[1], np.asarray(params.omega0_deg_s) * sim.DEG, np.zeros(3)]
-    p = sim._kernel_params(params, orbit, omega0)
-    return dict(orbit=orbit, t_out=t_out, y0=y0, p=p, gost_table=orbit.gost_table[None, :],
-                duration=duration, omega0=omega0, rev_s=rev_s, c0=c0)
+    """simulate.simulate's set-up of the attitude problem (``simulate.attitude_problem``):
+    dict(orbit, t_out, y0, p, gost_table, arrays, segments, duration, omega0, rev_s, c0)."""
+    from .simulate import attitude_problem as problem
+    return problem(params)
 
 
 def solve_problem(params, prob, *, jacobian="analytic", rtol=None, atol=None, strict=False):
-    """This method on ``attitude_problem(params)``: (status, t_reached, y, n_out, dense, nfev)."""
+    """This method on ``attitude_problem(params)`` in one piece (GOST's day of the epoch
+    throughout, no restart at 0 h UTC): (status, t_reached, y, n_out, dense, nfev)."""
     r_def, a_def = attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict)
-    return solve(MODEL_ATTITUDE, prob["y0"], prob["t_out"], prob["p"],
-                 (prob["orbit"].dense.rows, prob["gost_table"], np.zeros((1, att.W_LEN))),
+    return solve(MODEL_ATTITUDE, prob["y0"], prob["t_out"], prob["p"], prob["arrays"],
                  t_end=prob["duration"], rtol=r_def if rtol is None else rtol,
                  atol=a_def if atol is None else atol, jacobian=jacobian)
 
 
-def simulate_with(params, *, jacobian="analytic", rtol=None, atol=None, strict=False):
-    """``simulate.simulate(params)`` with the attitude integrated by this module.
-
-    simulate.simulate's own set-up (``attitude_problem``) and output assembly
-    (``simulate._assemble``); only the attitude integrator call differs, so the two can be
-    compared run for run.  ``rtol``/``atol`` default to ``attitude_tolerances(params.rtol, I1,
-    strict)``.
-    """
+def simulate_with(params, *, rtol=None, atol=None, strict=False):
+    """``simulate.simulate(params)`` with the attitude integrated by this method, whatever the
+    mode, at ``attitude_tolerances(params.rtol, I1, strict)`` (or the given rtol/atol): the same
+    set-up, restarts and output assembly, so the two integrators compare run for run."""
     from . import simulate as sim
-    prob = attitude_problem(params)
-    status, t_reached, y, n_out, dense, nfev = solve_problem(params, prob, jacobian=jacobian,
-                                                             rtol=rtol, atol=atol, strict=strict)
-    if status != STATUS_OK:
-        raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "
-                           f"{STATUS_TEXT[status]}")
-    return sim._assemble(params, prob["orbit"], dense, prob["t_out"], y, prob["p"],
-                         prob["gost_table"], prob["omega0"], prob["rev_s"], prob["c0"], nfev)
+    r_def, a_def = attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict)
+    return sim._simulate(params, None, None, True,
+                         (r_def if rtol is None else rtol, a_def if atol is None else atol))
+
+
+def simulate_dop853(params):
+    """``simulate.simulate(params)`` with the attitude integrated by DOP853 at params.rtol
+    whatever the mode: the independent reference of this method's accuracy tests."""
+    from . import simulate as sim
+    return sim._simulate(params, None, None, False)

@@ -678,29 +678,23 @@ def _orbit_with_tabulated_density(params: Params, init, duration, c0, progress):
 KEEP_DENSE_MAX_S = 3 * DAY_S
 
 
-def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
-    """Run the model: orbit, attitude, and the figure quantities at the output times.
-
-    Before any work, ``check_fits`` refuses a run that would not fit in memory.
-    ``progress(t_done_s, duration_s)``: called at the start, about every 0.3 s of wall time
-    during the integrations (orbit, then attitude; the result does not depend on it) and at the end.
-    ``keep_dense``: keep the attitude's continuous solution (``Run.dense``, 784 B per step);
-    None keeps it for runs up to KEEP_DENSE_MAX_S (3 days) and drops it (None) beyond.
-    """
-    check_fits(params)
-    if progress is not None:
-        progress(0.0, params.run_duration_s)
+def _timing(params: Params):
+    """(ω0, one revolution, run duration), s: the mean motion of the initial state."""
     init = params.initial_state
     mu = tr.load_egm96(params.n_max).mu_m3_s2
     omega0 = _mean_motion(mu, np.array(init.r_G_m), np.array(init.v_G_m_s), frames.OMEGA_E_RAD_S)
     rev_s = 2 * math.pi / omega0
     duration = params.duration_s if params.duration_s is not None else rev_s + 2 * DAY_S
-    if keep_dense is None:
-        keep_dense = duration <= KEEP_DENSE_MAX_S
-    orbit_progress = attitude_progress = None
-    if progress is not None:  # the orbit takes about a fifth of a run's integration time
-        orbit_progress = lambda t, total: progress(0.2 * t, duration)
-        attitude_progress = lambda t, total: progress(0.2 * duration + 0.8 * t, duration)
+    return omega0, rev_s, duration
+
+
+def attitude_problem(params: Params, orbit_progress=None) -> dict:
+    """``simulate``'s set-up of the attitude integration (also what attitude_stiff's method
+    comparisons integrate): dict(orbit, t_out, y0, p, gost_table, arrays, segments, duration,
+    omega0, rev_s, c0).  ``arrays``: the right-hand side's (orbit rows, density column or table,
+    work vector with the Sun's knots); ``segments``: the restarts at 0 h UTC (GOST's day)."""
+    init = params.initial_state
+    omega0, rev_s, duration = _timing(params)
     c0, orbit, rho_table = _orbit_for(params, init, rev_s, duration, orbit_progress)
     t_out = output_times(rev_s, duration, params.step_first_rev_s, params.step_after_s)
     # initial attitude (paper §2, §3): the ideal one, h(0) = 0, ω(0) from the parameters
@@ -714,9 +708,41 @@ def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
     segments = (tr.day_segments(p, duration, att.P_DOY, att.P_YEAR, att.P_SEC0)
                 if params.aero else ())
     arrays = (orbit.dense.rows, gost_table, _work_array(p, duration))
-    if attitude_stiff.suited(params):   # the stiff closed loop of the solar mode: Rodas5P
+    return dict(orbit=orbit, t_out=t_out, y0=y0, p=p, gost_table=gost_table, arrays=arrays,
+                segments=segments, duration=duration, omega0=omega0, rev_s=rev_s, c0=c0)
+
+
+def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
+    """Run the model: orbit, attitude, and the figure quantities at the output times.
+
+    Before any work, ``check_fits`` refuses a run that would not fit in memory.
+    ``progress(t_done_s, duration_s)``: called at the start, about every 0.3 s of wall time
+    during the integrations (orbit, then attitude; the result does not depend on it) and at the end.
+    ``keep_dense``: keep the attitude's continuous solution (``Run.dense``, 784 B per step);
+    None keeps it for runs up to KEEP_DENSE_MAX_S (3 days) and drops it (None) beyond.
+    """
+    return _simulate(params, progress, keep_dense, attitude_stiff.suited(params))
+
+
+def _simulate(params: Params, progress, keep_dense, stiff, stiff_tolerances=None) -> Run:
+    """``simulate`` with the attitude integrator chosen by the caller: Rodas5P (``stiff``, at
+    ``stiff_tolerances`` = (rtol, atol) or its strict default) or DOP853 at params.rtol."""
+    check_fits(params)
+    if progress is not None:
+        progress(0.0, params.run_duration_s)
+    duration = _timing(params)[2]
+    if keep_dense is None:
+        keep_dense = duration <= KEEP_DENSE_MAX_S
+    orbit_progress = attitude_progress = None
+    if progress is not None:  # the orbit takes about a fifth of a run's integration time
+        orbit_progress = lambda t, total: progress(0.2 * t, duration)
+        attitude_progress = lambda t, total: progress(0.2 * duration + 0.8 * t, duration)
+    prob = attitude_problem(params, orbit_progress)
+    y0, t_out, p, arrays, segments = prob["y0"], prob["t_out"], prob["p"], prob["arrays"], prob["segments"]
+    if stiff:   # the stiff closed loop of the solar mode: Rodas5P
         status, t_reached, y, n_out, dense, nfev = _solve_stiff(
-            params, y0, t_out, p, arrays, duration, segments, attitude_progress, keep_dense)
+            params, y0, t_out, p, arrays, duration, segments, attitude_progress, keep_dense,
+            stiff_tolerances)
     else:
         status, t_reached, y, n_out, dense, nfev = integrator.solve(
             integrator.MODEL_ATTITUDE, y0, t_out, p, arrays, t_end=duration, rtol=params.rtol,
@@ -725,18 +751,21 @@ def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
     if status != integrator.STATUS_OK:
         raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "
                            f"{attitude_stiff.STATUS_TEXT.get(status, integrator.STATUS_TEXT.get(status))}")
-    run = _assemble(params, orbit, dense, t_out, y, p, gost_table, omega0, rev_s, c0, nfev)
+    run = _assemble(params, prob["orbit"], dense, t_out, y, p, prob["gost_table"], prob["omega0"],
+                    prob["rev_s"], prob["c0"], nfev)
     if progress is not None:
         progress(duration, duration)
     return run
 
 
-def _solve_stiff(params, y0, t_out, p, arrays, duration, segments, progress, keep_dense):
+def _solve_stiff(params, y0, t_out, p, arrays, duration, segments, progress, keep_dense,
+                 tolerances=None):
     """The attitude by Rodas5P (attitude_stiff, docs/model.md §11), restarted at each segment's
     start (0 h UTC, where GOST's day changes) as integrator.solve does; same return convention.
     Tolerances: attitude_stiff.attitude_tolerances(strict=True), which hold every accuracy test
     of the DOP853 path (max|b| converged to 1e-6 of itself when rtol tightens 10×)."""
-    rtol, atol = attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict=True)
+    rtol, atol = (attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict=True)
+                  if tolerances is None else tolerances)
     bounds = [0.0] + [float(tb) for tb, _ in segments] + [float(duration)]
     ps = [p] + [pb for _, pb in segments]
     y_out = np.full((t_out.size, y0.size), np.nan)
