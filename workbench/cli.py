@@ -268,19 +268,11 @@ def orbits(args) -> int:
     return 0
 
 
-def _save_figures(runs, out_dir, cancel: threading.Event):
-    """figures.save_paper_figures run by run, stopping between runs once ``cancel`` is set."""
-    from . import figures
-    paths = []
-    for key, run in runs.items():
-        if cancel.is_set():
-            break
-        paths += figures.save_paper_figures({key: run}, out_dir)
-    return paths
-
-
-def reproduce(args) -> int:
-    from . import atomic, claims, recording, warmup
+def reproduce(args, figure_pool=None) -> int:
+    """The paper's four runs, both recordings, the figures, the summary and the claims.  The
+    PNGs are drawn by ``figure_pool`` (a ``figure_worker.FigurePool``, started by ``main``
+    before the models load; made here if not given), stopped here in any case."""
+    from . import atomic, claims, figures, warmup
     from .simulate import PAPER_RUNS, preset
 
     out = check_output_folder("--out", args.out)
@@ -292,11 +284,12 @@ def reproduce(args) -> int:
     staging = atomic.temporary_name(out / "reproduce")
     atomic.discard(staging)
     staging.mkdir(parents=True)
-    cancel = threading.Event()
-    pool = None
     # independent runs side by side on two threads (the integrator and the assembly kernel
     # release the GIL; runs of one orbit share it through simulate's orbit cache)
     from concurrent.futures import ThreadPoolExecutor
+    if not args.no_figures and figure_pool is None:
+        from .figure_worker import FigurePool
+        figure_pool = FigurePool()
     work = ThreadPoolExecutor(max_workers=2)
     try:
         warmup.finish()
@@ -311,21 +304,25 @@ def reproduce(args) -> int:
         point_jobs = {} if args.no_sweep else {
             m: {xi: work.submit(claims._sweep_point, b, xi) for xi in x if xi != known}
             for m, (b, x, known) in bases.items()}
+        from . import recording   # Rerun loads while the runs go on
         runs = {}
+
+        def finish(key):
+            run = jobs[key].result()
+            if figure_pool is not None:   # its figures drawn by the other processes from now on
+                figure_pool.draw(staging / "figures", {key: figures.PanelData.of(run)})
+            return run
+
         for orbit, mode in PAPER_RUNS:
             runs[(orbit, mode)] = step(f"orbit {orbit}, {mode} orientation: orbit + attitude + b",
-                                       jobs[(orbit, mode)].result)
-        fig_job = None
-        if not args.no_figures:  # drawn in a thread while the claims' runs (numba, no GIL) go on
-            pool = ThreadPoolExecutor(max_workers=1)
-            fig_job = pool.submit(_save_figures, runs, staging / "figures", cancel)
+                                       finish, (orbit, mode))
+        met_jobs = {k: work.submit(claims.metrics, r) for k, r in runs.items()}
         step(f"recording {out / 'solar_orientation.rrd'}", recording.write_recording,
              staging / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
              "solar_orientation", title="solar orientation: orbits I and II")
         step(f"recording {out / 'orbital_orientation.rrd'}", recording.write_recording,
              staging / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
              "orbital_orientation", title="orbital orientation: orbits II and I")
-        met_jobs = {k: work.submit(claims.metrics, r) for k, r in runs.items()}
         mets = step("claims and summary", lambda: {k: f.result() for k, f in met_jobs.items()})
         sweeps = {}
         paper_key = {"solar": ("I", "solar"), "orbital": ("II", "orbital")}
@@ -334,18 +331,17 @@ def reproduce(args) -> int:
                 b, x, known = bases[m]
                 sweeps[m] = step(label, lambda: claims.xi_sweep(
                     b, x, {known: mets[paper_key[m]], **{xi: f.result() for xi, f in point_jobs[m].items()}}))
-        if fig_job is not None:
-            pngs = step("figures 1а–3г (PNG, drawn meanwhile)", fig_job.result)
+        if figure_pool is not None:
+            pngs = step("figures 1а–3г (PNG, drawn meanwhile in two processes)", figure_pool.result)
             print(f"      {len(pngs)} figures in {out / 'figures'}")
         summary = claims.summary(runs, mets)
         report = claims.claims_report(runs, sweeps, mets)
         text = _write_tables(staging, summary, report)
         _swap_in(staging, out)
     finally:
-        cancel.set()                 # an interrupted job: stop the figure thread, then clean up
+        if figure_pool is not None:  # an interrupted job: the figure workers stop first, then clean up
+            figure_pool.stop()
         work.shutdown(wait=True, cancel_futures=True)
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
         atomic.discard(staging)
         if created and not any(out.iterdir()):
             out.rmdir()            # a first run that did not finish leaves no empty folder
@@ -521,6 +517,23 @@ def main(argv=None) -> int:
         return campaign.campaign_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)   # bad arguments and --help end here, before the models load
+    figure_pool = None
+    if args.command == "reproduce" and not args.no_figures:
+        try:
+            check_output_folder("--out", args.out)
+        except BadOutput as exc:
+            print(_error_line(parser.prog, args.command, exc), file=sys.stderr)
+            return 2
+        from .figure_worker import FigurePool
+        figure_pool = FigurePool()   # matplotlib loads on the other core while the models load here
+    try:
+        return _main(parser, args, figure_pool)
+    finally:
+        if figure_pool is not None:
+            figure_pool.stop()
+
+
+def _main(parser, args, figure_pool) -> int:
     from . import warmup
     warmup.announce()                # says so, before the kernels compile (some at import)
     try:
@@ -536,7 +549,7 @@ def main(argv=None) -> int:
             warnings.simplefilter("always", OffBoardWarning)
             warnings.showwarning = _one_line_warning
             if args.command == "reproduce":
-                return reproduce(args)
+                return reproduce(args, figure_pool)
             if args.command == "atmosphere":
                 return atmosphere(args)
             if args.command == "orbits":

@@ -40,13 +40,16 @@ A line with at most ``MAX_POINTS`` samples is drawn as is.
 """
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from . import atomic
+
+if TYPE_CHECKING:   # matplotlib is imported where a figure is drawn: recording.py uses this
+    from matplotlib.figure import Figure   # module's helpers without drawing anything
 
 PAPER_FIGURES = {("I", "solar"): "1", ("II", "solar"): "2", ("II", "orbital"): "3"}
 
@@ -90,6 +93,7 @@ def transient_s(run) -> float:
 
 MAX_POINTS = 5000   # per line on the two-day panels
 DPI = 120
+PNG_COMPRESS_LEVEL = 2   # zlib level: ~10 % larger files than the default 6, encoded in half the time
 MODE_TEXT = {"solar": "solar orientation", "orbital": "orbital orientation"}
 
 
@@ -141,8 +145,40 @@ def _angles(mode):
     return [("gamma_deg", "γ"), delta, ("beta_deg", "β"), ("theta_deg", "ϑ")]
 
 
-def _title(run, panel: str) -> str:
-    orbit, mode = run.params.orbit_name, run.params.mode
+COLUMNS = ("gamma_deg", "delta_prime_deg", "delta_deg", "beta_deg", "theta_deg", "omega1_deg_s",
+           "omega2_deg_s", "omega3_deg_s", "b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2", "H1_Nms",
+           "H2_Nms", "H3_Nms", "H_norm_Nms", "Hdot1_Nm", "Hdot2_Nm", "Hdot3_Nm", "Hdot_norm_Nm")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PanelData:
+    """What the panels need of a run, as plain arrays: picklable and light (no ``Params``, no
+    pandas), so another process can draw the figures (``figure_worker``).  ``figure`` and
+    ``save_paper_figures`` take it in place of a ``Run``."""
+    orbit: str
+    mode: str
+    rev_s: float
+    transient_s: float          # the end of the transient, as ``transient_s(run)`` measures it
+    t_s: np.ndarray
+    columns: dict               # name in COLUMNS -> float64 array beside t_s
+
+    @classmethod
+    def of(cls, run, transient: float | None = None) -> "PanelData":
+        df = run.df
+        return cls(run.params.orbit_name, run.params.mode, float(run.rev_s),
+                   float(transient_s(run) if transient is None else transient), df.index.to_numpy(),
+                   {c: df[c].to_numpy() for c in COLUMNS if c in df.columns})
+
+
+def _data(run, panel) -> PanelData:
+    """``run`` as PanelData; the transient (a reference run) only for the first-revolution panels."""
+    if isinstance(run, PanelData):
+        return run
+    return PanelData.of(run, None if panel in "аб" else float("nan"))
+
+
+def _title(data: PanelData, panel: str) -> str:
+    orbit, mode = data.orbit, data.mode
     num = PAPER_FIGURES.get((orbit, mode))
     # "Fig. 1, panel б": run together, "1б" reads as "16" in the default font
     head = f"Fig. {num}, panel {panel}" if num else f"Panel {panel} (no figure in the paper)"
@@ -153,12 +189,12 @@ def _title(run, panel: str) -> str:
     return f"{head} — orbit {orbit}, {MODE_TEXT.get(mode, mode)}: {what}\n{subject}"
 
 
-def _window(run, panel: str):
-    df = run.df
-    t = df.index.to_numpy()
+def _window(data: PanelData, panel: str):
+    """(selected samples, time scale, x label, decimate) of a panel's time window."""
+    sel = data.t_s < data.rev_s if panel in "аб" else data.t_s >= data.rev_s
     if panel in "аб":
-        return df[t < run.rev_s], 60.0, "t (min)", False
-    return df[t >= run.rev_s], 3600.0, "t (h)", True
+        return sel, 60.0, "t (min)", False
+    return sel, 3600.0, "t (h)", True
 
 
 def _plot(ax, t, y, decimate, **kw):
@@ -236,24 +272,30 @@ _VECTORS = {  # quantity: (columns, labels, unit, symbol, factor)
 
 
 def figure(run, panel) -> Figure:
-    """Panel "а", "б", "в" or "г" (or "a", "b", "c", "d") of ``run``'s paper figure."""
+    """Panel "а", "б", "в" or "г" (or "a", "b", "c", "d") of ``run``'s paper figure (``run``: a
+    ``Run`` or its ``PanelData``)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     panel = _panel(panel)
-    df, scale, xlabel, decimate = _window(run, panel)
-    t = df.index.to_numpy() / scale
+    data = _data(run, panel)
+    sel, scale, xlabel, decimate = _window(data, panel)
+    t = data.t_s[sel] / scale
     first = panel in "аб"
-    t_from = transient_s(run) / scale if first else -np.inf
+    t_from = data.transient_s / scale if first else -np.inf
     motion = panel in "ав"
     late = t >= t_from
+    col = lambda name: data.columns[name][sel]   # noqa: E731
     # strips: (series as (y, label, colour, width), unit, y label, is b)
     strips, heights = [], []
     if motion:
-        for i, (col, sym) in enumerate(_angles(run.params.mode)):
-            y = df[col].to_numpy()
-            strips.append(([(y if col == "theta_deg" else _rewrap(y), sym, f"C{i}", 0.9)], "deg", f"{sym} (deg)", False))
+        for i, (name, sym) in enumerate(_angles(data.mode)):
+            y = col(name)
+            strips.append(([(y if name == "theta_deg" else _rewrap(y), sym, f"C{i}", 0.9)], "deg", f"{sym} (deg)", False))
             heights.append(1.0)
     for q in (("omega", "b") if motion else ("H", "Hdot")):
         cols, labels, unit, sym, factor = _VECTORS[q]
-        ys = [df[c].to_numpy() * factor for c in cols]
+        ys = [col(c) * factor for c in cols]
         for group in group_by_scale([y[late] for y in ys] if late.any() else ys):
             series = [(ys[k], labels[k], "k" if labels[k].startswith("|") else f"C{k}",
                        1.3 if labels[k].startswith("|") else 0.9) for k in group]
@@ -283,7 +325,7 @@ def figure(run, panel) -> Figure:
     else:
         axes[0].text(0.5, 0.5, "no data in this time window", transform=axes[0].transAxes,
                      ha="center", va="center")
-    fig.suptitle(_title(run, panel), fontsize=11)
+    fig.suptitle(_title(data, panel), fontsize=11)
     if motion:
         fig.subplots_adjust(left=0.12, right=0.90, bottom=0.05, top=0.92, hspace=0.36)   # room for the µg axis
     else:
@@ -297,8 +339,9 @@ def file_stem(orbit: str, mode: str) -> str:
     return f"fig{num}" if num else f"orbit{orbit}_{mode}_"
 
 
-def save_paper_figures(runs: dict, out_dir) -> list[Path]:
-    """Write the four panels of every run in ``runs`` ({(orbit, mode): Run}) as PNGs.
+def save_paper_figures(runs: dict, out_dir, panels=PANELS) -> list[Path]:
+    """Write the four panels (or those in ``panels``) of every run in ``runs`` ({(orbit, mode):
+    Run or PanelData}) as PNGs.
 
     Names: ``fig<N><a|b|c|d>.png`` for the paper's panels а–г (``fig1a.png`` … ``fig3d.png``),
     ``orbit<O>_<mode>_<a|b|c|d>.png`` for the others (``orbitI_orbital_a.png`` …).  Each PNG is
@@ -310,13 +353,12 @@ def save_paper_figures(runs: dict, out_dir) -> list[Path]:
     paths = []
     for (orbit, mode), run in runs.items():
         stem = file_stem(orbit, mode)
-        for panel in PANELS:
+        wanted = [_panel(p) for p in panels]
+        data = _data(run, "а" if {"а", "б"} & set(wanted) else "в")
+        for panel in wanted:
             path = out_dir / f"{stem}{LATIN[panel]}.png"
-            fig = figure(run, panel)
-            try:
-                with atomic.atomic_target(path) as tmp:
-                    fig.savefig(tmp, format="png", dpi=DPI)
-            finally:
-                fig.clear()
+            fig = figure(data, panel)   # dropped afterwards, not cleared: clearing costs a draw's third
+            with atomic.atomic_target(path) as tmp:
+                fig.savefig(tmp, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
             paths.append(path)
     return paths
