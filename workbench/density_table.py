@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from .dense import find_row_nb
 
@@ -43,6 +42,8 @@ def pieces(duration_s: float, breaks_s) -> list[tuple[float, float]]:
 
 def build(knots_per_piece, values_per_piece) -> np.ndarray:
     """The table (n_cells, ROW_LEN) from each piece's knots and the function's values there."""
+    from scipy.interpolate import CubicSpline   # here: scipy.interpolate costs ~0.3 s to import,
+    #                                             and the paper's runs (GOST, constant indices) need no table
     rows = []
     for t, v in zip(knots_per_piece, values_per_piece):
         t = np.asarray(t, float)

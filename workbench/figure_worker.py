@@ -1,16 +1,19 @@
-"""The paper's PNG figures drawn in a second process while ``reproduce`` computes.
+"""The paper's PNG figures drawn in other processes while ``reproduce`` computes.
 
 Drawing is pure Python under the GIL (matplotlib); in a thread it would take turns with the
-recordings and the claims.  A separate interpreter draws on the other core instead, and it
-starts at once, so its imports (numpy, matplotlib: no numba, no pandas) overlap the parent's.
+recordings and the claims.  Worker processes draw on the other core instead.  One interpreter
+starts at once, so its imports (numpy, matplotlib: no numba, no pandas) overlap the parent's,
+and forks the second worker when they are done.  While no run has come, each makes the blank
+figures it will draw into (``figures.blank_figure``) in a lowest-priority thread.
 
-Protocol (pickles over pipes).  Parent → worker, on stdin: ``("draw", folder, {(orbit, mode):
-figures.PanelData})`` for each run as soon as it is ready, then ``("end",)``.  Worker → parent,
-on stdout: ``("warning", one line)`` for each warning while drawing, then ``("done", [paths])``
-or, after a failure, ``("error", one line)``.  The worker ignores SIGINT (a Ctrl-C reaches
-the whole process group): the parent, which prints the one "interrupted" line, stops it
-(``stop``: SIGTERM, then wait) before it removes the staging folder, so nothing is written
-afterwards.  A worker whose parent has gone (killed) stops at its next figure.
+Protocol (pickles over one pair of pipes per worker).  Parent → worker: ``("draw", folder,
+{(orbit, mode): figures.PanelData}, panels)`` for each run as soon as it is ready, then
+``("end",)``.  Worker → parent: ``("warning", one line)`` for each warning while drawing, then
+``("done", [paths])`` or, after a failure, ``("error", one line)``.  The workers ignore SIGINT
+(a Ctrl-C reaches the whole process group): the parent, which prints the one "interrupted"
+line, stops them (``FigurePool.stop``: SIGTERM to the first, which ends the forked one and
+waits for it) before it removes the staging folder, so nothing is written afterwards.  A
+worker whose parent has gone (killed) stops at its next figure.
 """
 from __future__ import annotations
 
@@ -28,83 +31,134 @@ STOP_TIMEOUT_S = 10.0
 
 
 class FigureWorkerError(RuntimeError):
-    """The figure worker failed; the message is one line saying where and why."""
+    """Drawing the figures failed; the message is one line saying where and why."""
 
 
 class FigureWorkerWarning(UserWarning):
     """A warning raised while the worker drew (matplotlib's, say), passed on to the parent."""
 
 
-class FigureWorker:
-    """Parent side: the constructor starts the process; ``draw(folder, runs)`` any number of
-    times, ``result()`` (the paths written, or FigureWorkerError), ``stop()`` (always, e.g. in a
-    ``finally``; again is harmless)."""
+class _Channel:
+    """One drawing process as the parent sees it: a pipe to it, a pipe from it."""
 
-    def __init__(self):
-        self._stderr = tempfile.TemporaryFile()
-        package_root = str(Path(__file__).resolve().parents[1])   # this tree's workbench, in the worker too
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-            [package_root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
-        self._proc = subprocess.Popen([sys.executable, "-m", "workbench.figure_worker"], env=env,
-                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr)
-        self._finished = False
+    def __init__(self, to_worker, from_worker, gone_why):
+        self._to, self._from, self._gone_why = to_worker, from_worker, gone_why
+        self.finished = False
 
     def draw(self, folder, runs: dict, panels=None):
-        """Queue ``runs`` ({(orbit, mode): PanelData}) to be drawn into ``folder`` (the panels
-        ``panels``, default all four)."""
         self._send(("draw", str(folder), runs, tuple(panels or ())))
 
-    def result(self) -> list[Path]:
-        """Wait for every queued figure; the paths written, in order.  Warnings raised while
-        drawing are raised again here, as ``FigureWorkerWarning``."""
+    def end(self):
         self._send(("end",))
-        self._proc.stdin.close()
-        kind, *rest = self._final()
-        if kind == "error":
-            raise FigureWorkerError(f"drawing the figures: {rest[0]}")
-        return [Path(p) for p in rest[0]]
+        self._to.close()
 
-    def _final(self):
-        """The worker's messages up to its last ("done" or "error"); warnings re-raised."""
+    def final(self):
+        """Its messages up to its last ("done", paths) or ("error", line); warnings re-raised."""
         try:
             while True:
-                msg = pickle.load(self._proc.stdout)
+                msg = pickle.load(self._from)
                 if msg[0] == "warning":
-                    warnings.warn(f"while drawing the figures: {msg[1]}", FigureWorkerWarning, stacklevel=3)
+                    warnings.warn(f"while drawing the figures: {msg[1]}", FigureWorkerWarning, stacklevel=4)
                 elif msg[0] in ("done", "error"):
-                    self._finished = True
+                    self.finished = True
                     return msg
         except EOFError:
-            self._proc.wait()
-            raise FigureWorkerError(f"the figure worker exited with status {self._proc.returncode} "
-                                    f"before finishing{self._last_stderr_line()}") from None
+            raise FigureWorkerError(f"a figure process ended before finishing{self._gone_why()}") from None
 
     def _send(self, msg):
         try:
-            pickle.dump(msg, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-            self._proc.stdin.flush()
-        except (BrokenPipeError, ValueError):   # the worker is gone: its last word, if any, says why
-            kind, *rest = self._final()
+            pickle.dump(msg, self._to, protocol=pickle.HIGHEST_PROTOCOL)
+            self._to.flush()
+        except (BrokenPipeError, ValueError):   # the process is gone: its last word, if any, says why
+            kind, *rest = self.final()
             raise FigureWorkerError(f"drawing the figures: {rest[0]}" if kind == "error" else
-                                    "the figure worker stopped reading") from None
+                                    "a figure process stopped reading") from None
 
-    def _last_stderr_line(self) -> str:
-        self._stderr.seek(0)
-        lines = [ln for ln in self._stderr.read().decode(errors="replace").splitlines() if ln.strip()]
-        return f": {lines[-1].strip()}" if lines else ""
-
-    def stop(self):
-        """End the worker (at once, unless it has finished) and wait for it."""
-        proc = self._proc
-        if self._stderr.closed:
-            return
-        if proc.poll() is None and not self._finished:
-            proc.terminate()
-        for f in (proc.stdin, proc.stdout):
+    def close(self):
+        for f in (self._to, self._from):
             try:
                 f.close()
-            except (OSError, ValueError):   # an unflushed pipe to a dead worker
+            except (OSError, ValueError):   # an unflushed pipe to a dead process
                 pass
+
+
+class FigurePool:
+    """Processes drawing the PNGs, each its share of every run's panels (one of the tall а/в
+    and one of the short б/г), so the figures go on on whichever core is free.
+
+    One interpreter is started (at once: its imports overlap the parent's); once it has
+    imported matplotlib it forks the others, so they cost no imports of their own, and it ends
+    them (SIGTERM, then waits for them) when it is ended.  ``draw(folder, runs)`` any number of
+    times, then ``result()`` (the paths written, or FigureWorkerError); ``stop()`` always (in a
+    ``finally``; again is harmless): it ends the processes unless they have finished.
+    """
+
+    SHARES = (("a", "d"), ("b", "c"))   # panels а, г and б, в (Latin names: argv-safe)
+
+    def __init__(self, n_runs=4, shares=SHARES):
+        """``n_runs``: how many runs will come (reproduce: the paper's four), for the blanks."""
+        self.shares = shares
+        self._keys = []
+        self._stderr = tempfile.TemporaryFile()
+        plans = ["".join(share) * n_runs for share in shares]
+        pipes = [(os.pipe(), os.pipe()) for _ in shares[1:]]    # (to the forked one, from it)
+        argv = [plans[0]]
+        for plan, ((r_in, _), (_, w_out)) in zip(plans[1:], pipes):
+            argv += [plan, str(r_in), str(w_out)]
+        package_root = str(Path(__file__).resolve().parents[1])   # this tree's workbench, there too
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+            [package_root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+        ends = [fd for (r_in, _), (_, w_out) in pipes for fd in (r_in, w_out)]
+        try:
+            self._proc = subprocess.Popen([sys.executable, "-m", "workbench.figure_worker", *argv], env=env,
+                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
+                                          pass_fds=ends)
+        finally:
+            for fd in ends:          # the workers' ends, theirs alone now
+                os.close(fd)
+        self._channels = [_Channel(self._proc.stdin, self._proc.stdout, self._why)]
+        self._channels += [_Channel(os.fdopen(w_in, "wb"), os.fdopen(r_out, "rb"), self._why)
+                           for (_, w_in), (r_out, _) in pipes]
+
+    def draw(self, folder, runs: dict):
+        """Queue ``runs`` ({(orbit, mode): figures.PanelData}) to be drawn into ``folder``."""
+        self._keys += list(runs)
+        for channel, panels in zip(self._channels, self.shares):
+            channel.draw(folder, runs, panels)
+
+    def result(self) -> list[Path]:
+        """Wait for every queued figure; every path written, in the order of
+        ``figures.save_paper_figures``.  Warnings raised while drawing are raised again here
+        (``FigureWorkerWarning``); the first failure raises FigureWorkerError."""
+        from .figures import LATIN, PANELS, file_stem
+        for channel in self._channels:
+            channel.end()
+        finals = [channel.final() for channel in self._channels]
+        for kind, what in finals:
+            if kind == "error":
+                raise FigureWorkerError(f"drawing the figures: {what}")
+        paths = [Path(p) for _, what in finals for p in what]
+        stems = [file_stem(*key) for key in self._keys]
+        letters = [LATIN[p] for p in PANELS]
+        return sorted(paths, key=lambda p: (stems.index(p.name[:-5]), letters.index(p.name[-5])))
+
+    def _why(self) -> str:
+        self._proc.poll()
+        status = "" if self._proc.returncode is None else f" (status {self._proc.returncode})"
+        self._stderr.seek(0)
+        lines = [ln for ln in self._stderr.read().decode(errors="replace").splitlines() if ln.strip()]
+        return status + (f": {lines[-1].strip()}" if lines else "")
+
+    def stop(self):
+        """End the processes (at once, unless they have finished) and wait for them."""
+        if self._stderr.closed:
+            return
+        for channel in self._channels[1:]:   # a forked one reads to the end and stops
+            channel.close()
+        proc = self._proc
+        if proc.poll() is None and not all(c.finished for c in self._channels):
+            proc.terminate()                 # it ends the forked ones, then itself
+        self._channels[0].close()
         try:
             proc.wait(timeout=STOP_TIMEOUT_S)
         except subprocess.TimeoutExpired:
@@ -113,45 +167,31 @@ class FigureWorker:
         self._stderr.close()
 
 
-class FigurePool:
-    """Two workers, each drawing its share of every run's panels (one of the tall а/в and one
-    of the short б/г), so the figures finish on whichever core is free; ``draw``, ``result``,
-    ``stop`` as for one FigureWorker.  The workers are started at once."""
-
-    SHARES = (("а", "г"), ("б", "в"))
-
-    def __init__(self, shares=SHARES):
-        self.shares = shares
-        self.workers = [FigureWorker() for _ in shares]
-        self._keys = []
-
-    def draw(self, folder, runs: dict):
-        self._keys += list(runs)
-        for w, panels in zip(self.workers, self.shares):
-            w.draw(folder, runs, panels)
-
-    def result(self) -> list[Path]:
-        """Every path written, in the order of ``figures.save_paper_figures``."""
-        from .figures import LATIN, PANELS, file_stem
-        paths = [p for w in self.workers for p in w.result()]
-        stems = [file_stem(*key) for key in self._keys]
-        letters = [LATIN[p] for p in PANELS]
-        return sorted(paths, key=lambda p: (stems.index(p.name[:-5]), letters.index(p.name[-5])))
-
-    def stop(self):
-        for w in self.workers:
-            w.stop()
+BLANK_NICE = 19   # the thread making blank figures yields the CPU to everything else
 
 
-def _serve(stdin, stdout):
+def _make_blanks(figures, todo, blanks, stop):
+    """Make the blank figures of ``todo`` (motion or not, in order) until ``stop`` is set, at the
+    lowest priority (Linux: this thread alone), so the parent's imports and runs, which the
+    figures wait for, keep their core."""
+    if sys.platform.startswith("linux"):
+        try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), BLANK_NICE)
+        except OSError:
+            pass
+    for motion in todo:
+        if stop.is_set():
+            return
+        blanks[motion].append(figures.blank_figure(motion))
+
+
+def _serve(stdin, stdout, plan=""):
     """Worker side: draw what arrives, in order; a reader thread takes the parent's messages
-    off the pipe at once, so the parent never waits for a figure being drawn.  After a failure
-    it reads on to the end (the parent learns of it at ``result``) and draws nothing more."""
+    off the pipe at once, so the parent never waits for a figure being drawn.  Until the first
+    run comes, a low-priority thread makes the blank figures of ``plan`` (panel letters).
+    After a failure it reads on to the end (the parent learns of it at ``result``) and draws
+    nothing more."""
     import queue
-
-    import matplotlib                               # noqa: F401  the imports, before any data comes
-    from matplotlib.backends import backend_agg     # noqa: F401
-    from matplotlib.figure import Figure            # noqa: F401
 
     from . import figures
 
@@ -176,10 +216,19 @@ def _serve(stdin, stdout):
             inbox.put(("gone",))
 
     threading.Thread(target=read, daemon=True).start()
+    blanks = {True: [], False: []}
+    stop_blanks = threading.Event()
+    maker = threading.Thread(target=_make_blanks, daemon=True, args=(
+        figures, [figures._panel(p) in "ав" for p in plan], blanks, stop_blanks))
+    maker.start()
     parent = os.getppid()
     paths, failed = [], None
     while True:
         msg = inbox.get()
+        if maker is not None:           # data (or the end): no more blanks; those made are used
+            stop_blanks.set()
+            maker.join()
+            maker = None
         if msg[0] == "gone":
             return
         if msg[0] == "end":
@@ -192,7 +241,7 @@ def _serve(stdin, stdout):
             if failed:
                 break
             try:
-                paths += figures.save_paper_figures({key: data}, folder, panels or figures.PANELS)
+                paths += figures.save_paper_figures({key: data}, folder, panels or figures.PANELS, blanks)
             except Exception as exc:   # one line for the parent, which reports it
                 tb = exc.__traceback__
                 while tb.tb_next is not None:
@@ -202,8 +251,65 @@ def _serve(stdin, stdout):
                           .replace("\n", " "))
 
 
+def _main(argv, stdin, stdout):
+    """The started worker: import, fork one worker per further (plan, fd in, fd out) in argv,
+    draw its own share, then wait for them; on SIGTERM end them first."""
+    import gc
+    import traceback
+
+    import matplotlib                               # noqa: F401  the imports, before any data comes
+    from matplotlib.backends import backend_agg     # noqa: F401
+    from matplotlib.figure import Figure            # noqa: F401
+
+    from . import figures                           # noqa: F401
+
+    gc.freeze()     # the modules' objects: never scanned again by the collections while drawing
+    children = []
+
+    def end_all(signum, frame):
+        for pid in children:
+            try:
+                os.kill(pid, signal.SIGTERM)
+                os.waitpid(pid, 0)
+            except (ProcessLookupError, ChildProcessError):
+                pass
+        os._exit(128 + signum)
+
+    signal.signal(signal.SIGTERM, end_all)      # before the forks: no moment without it
+    plan, rest = argv[0] if argv else "", argv[1:]
+    forks = [(rest[i], int(rest[i + 1]), int(rest[i + 2])) for i in range(0, len(rest) - 2, 3)]
+    for k, (its_plan, fd_in, fd_out) in enumerate(forks):
+        pid = os.fork()
+        if pid == 0:      # a forked worker: its own pipes only; SIGTERM ends it at once
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            code = 0
+            try:
+                for _, a, b in forks[k + 1:]:
+                    os.close(a)
+                    os.close(b)
+                stdin.close()
+                stdout.close()
+                _serve(os.fdopen(fd_in, "rb"), os.fdopen(fd_out, "wb"), its_plan)
+            except BaseException:
+                traceback.print_exc()
+                code = 1
+            finally:
+                os._exit(code)
+        children.append(pid)
+        os.close(fd_in)
+        os.close(fd_out)
+    try:
+        _serve(stdin, stdout, plan)
+    finally:
+        for pid in children:   # they end when their pipe from the parent ends
+            try:
+                os.waitpid(pid, 0)
+            except ChildProcessError:
+                pass
+
+
 if __name__ == "__main__":
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C and stops this process
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C and stops these processes
     _protocol = os.fdopen(os.dup(1), "wb")           # the pickles; anything printed goes to stderr
     os.dup2(2, 1)
-    _serve(sys.stdin.buffer, _protocol)
+    _main(sys.argv[1:], sys.stdin.buffer, _protocol)

@@ -31,6 +31,7 @@ place, so an interrupted write leaves the previous recording intact.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -159,6 +160,12 @@ def _t_col(t_s):
 
 # --- the parameters document -------------------------------------------------------------------
 def _versions():
+    return dict(_installed_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _installed_versions():
+    """Read once per process: each look-up parses a package's metadata (~2 ms)."""
     out = {}
     for pkg in ("workbench", "numpy", "scipy", "numba", "pandas", "rerun-sdk"):
         try:

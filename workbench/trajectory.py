@@ -10,7 +10,6 @@ import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import atmosphere_gost as gost
 from . import density_table, integrator
@@ -121,6 +120,7 @@ class OrbitSolution:
 
     def ascending_nodes_s(self) -> np.ndarray:
         """Times of the ascending nodes (z_G = 0, dz/dt > 0), refined on the dense output."""
+        from scipy.optimize import brentq   # here: a run needs no root finder, and it loads slowly
         steps = self.dense.step_times
         z = self.dense(steps)[:, 2]
         idx = np.nonzero((z[:-1] < 0) & (z[1:] >= 0))[0]
