@@ -1,6 +1,7 @@
 """The paper's figures (Fig. 1–3, panels а–г) drawn by ``workbench.figures``, on a short run."""
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import matplotlib.image
@@ -220,3 +221,118 @@ def test_group_by_scale_splits_a_constructed_offset():
     t = np.linspace(0, 10, 500)
     a, b, c = np.sin(t), 100 + 0.001 * np.sin(t), 2 * np.cos(t)
     assert figures.group_by_scale([a, b, c]) == [[0, 2], [1]]
+
+
+# ---------------------------------------------------------------- drawing ahead, in other processes
+def _pixels(fig):
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=figures.DPI)
+    buf.seek(0)
+    return matplotlib.image.imread(buf)
+
+
+@pytest.mark.parametrize("panel", ["а", "б", "в", "г"])
+def test_a_blank_figure_gives_the_pixels_of_a_new_one(run, panel):
+    """The axes and ticks made ahead (more axes than the panel needs, the rest hidden) change
+    nothing in the PNG: the reference is the figure made from scratch."""
+    motion = panel in "ав"
+    blank = figures.blank_figure(motion)
+    fig = figures.figure(run, panel, blank=blank)
+    assert fig is blank
+    np.testing.assert_array_equal(_pixels(fig), _pixels(figures.figure(run, panel)))
+
+
+def test_a_blank_is_used_once_and_only_for_its_kind(run):
+    blank = figures.blank_figure(False)
+    with pytest.raises(ValueError, match="blank=.* not an unused blank_figure for a motion"):
+        figures.figure(run, "а", blank=blank)            # a motion panel into a momentum blank
+    assert figures.figure(run, "б", blank=blank) is blank
+    with pytest.raises(ValueError, match="blank="):
+        figures.figure(run, "б", blank=blank)            # used
+    small = figures.blank_figure(True)
+    for ax in small.axes[2:]:                           # room for 2 strips only: a new figure instead
+        small.delaxes(ax)
+    fig = figures.figure(run, "а", blank=small)
+    assert fig is not small and len(fig.axes) >= 6
+    assert figures.figure(run, "а", blank=figures.blank_figure(True)) is not None
+
+
+def test_panel_data_is_drawn_without_pandas_or_numba(run, tmp_path):
+    """What the worker processes receive: plain arrays; drawn there with neither pandas nor
+    numba loaded, pixel for pixel the figure of the Run."""
+    import pickle
+
+    data = figures.PanelData.of(run)
+    (tmp_path / "data.pkl").write_bytes(pickle.dumps(data))
+    code = ("import pickle, sys\n"
+            "from workbench import figures\n"
+            f"data = pickle.loads(open({str(tmp_path / 'data.pkl')!r}, 'rb').read())\n"
+            f"figures.figure(data, 'а').savefig({str(tmp_path / 'a.png')!r}, dpi=figures.DPI)\n"
+            "print(sorted(m for m in ('pandas', 'numba', 'workbench.simulate') if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+    np.testing.assert_array_equal(matplotlib.image.imread(tmp_path / "a.png"), _pixels(figures.figure(run, "а")))
+
+
+def test_figure_pool_draws_every_panel_once_in_order(run, tmp_path):
+    from workbench.figure_worker import FigurePool
+
+    pool = FigurePool(n_runs=2)
+    try:
+        data = figures.PanelData.of(run)
+        pool.draw(tmp_path, {("II", "solar"): data})
+        pool.draw(tmp_path, {("I", "orbital"): data})
+        paths = pool.result()
+    finally:
+        pool.stop()
+    assert [p.name for p in paths] == [f"fig2{c}.png" for c in "abcd"] + [f"orbitI_orbital_{c}.png" for c in "abcd"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in paths)   # no temporaries
+    for p in paths[:4]:
+        np.testing.assert_array_equal(matplotlib.image.imread(p)[..., :3],
+                                      _pixels(figures.figure(run, figures._panel(p.name[-5])))[..., :3])
+    assert pool._proc.returncode == 0
+
+
+def test_figure_pool_failure_is_one_line_and_leaves_no_process(run, tmp_path):
+    import psutil
+
+    from workbench.figure_worker import FigurePool, FigureWorkerError
+
+    data = figures.PanelData.of(run)
+    broken = figures.PanelData(data.orbit, data.mode, data.rev_s, data.transient_s, data.t_s,
+                               {k: v for k, v in data.columns.items() if k != "b1_m_s2"})
+    pool = FigurePool(n_runs=1)
+    workers = psutil.Process(pool._proc.pid)
+    try:
+        pool.draw(tmp_path, {("II", "solar"): broken})
+        with pytest.raises(FigureWorkerError, match=r"orbit II, solar: KeyError: 'b1_m_s2'") as err:
+            pool.result()
+        assert "\n" not in str(err.value)
+        forked = workers.children()
+    finally:
+        pool.stop()
+    assert len(forked) == 1
+    assert not workers.is_running() and not any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE
+                                                for p in forked)
+
+
+def test_stopping_figure_pool_midway_ends_both_processes(run, tmp_path):
+    import psutil
+
+    from workbench.figure_worker import FigurePool
+
+    pool = FigurePool()
+    first = psutil.Process(pool._proc.pid)
+    data = figures.PanelData.of(run)
+    for key in (("I", "solar"), ("II", "solar"), ("II", "orbital"), ("I", "orbital")):
+        pool.draw(tmp_path / "figs", {key: data})
+    time.sleep(1.0)                                 # drawing
+    forked = first.children()
+    pool.stop()
+    assert len(forked) == 1 and not first.is_running()
+    assert not any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in forked)
+    made = sorted(p.name for p in (tmp_path / "figs").iterdir()) if (tmp_path / "figs").exists() else []
+    time.sleep(0.5)                                 # nothing is written afterwards
+    assert (sorted(p.name for p in (tmp_path / "figs").iterdir()) if (tmp_path / "figs").exists() else []) == made

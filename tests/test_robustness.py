@@ -470,3 +470,55 @@ def test_interrupted_first_reproduce_leaves_no_folder(tmp_path, monkeypatch, cap
     assert cli.main(["reproduce", "--out", str(out)]) == 130
     assert "interrupted" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------ the figure processes (issue 11)
+def test_failing_figure_process_is_one_line_exit_1_and_the_old_set_stays(tmp_path, monkeypatch, capsys):
+    import psutil
+
+    from workbench import figures
+    out = tmp_path / "recordings"
+    _old_set(out)
+    before = _snapshot(out)
+    real_of = figures.PanelData.of
+
+    def without_b1(run, transient=None):     # the worker then fails on a missing column
+        d = real_of(run, transient)
+        return figures.PanelData(d.orbit, d.mode, d.rev_s, d.transient_s, d.t_s,
+                                 {k: v for k, v in d.columns.items() if k != "b1_m_s2"})
+
+    monkeypatch.setattr(figures.PanelData, "of", without_b1)
+    assert cli.main(["reproduce", "--out", str(out), "--no-sweep"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "run failed: drawing the figures: orbit I, solar: KeyError: 'b1_m_s2'" in err[0], err
+    assert _snapshot(out) == before
+    assert not list(out.rglob(".*.tmp"))
+    assert not [p for p in psutil.Process().children(recursive=True) if p.status() != psutil.STATUS_ZOMBIE]
+
+
+def test_ctrl_c_in_a_terminal_while_figures_are_drawn_stops_every_process(tmp_path):
+    """A real Ctrl-C: SIGINT to the whole process group, as a terminal sends it, while the
+    figure processes draw; one line, status 130, the old set as it was, no process left."""
+    import psutil
+
+    out = tmp_path / "recordings"
+    _old_set(out)
+    before = _snapshot(out)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(cli.__file__).parents[1]),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    p = subprocess.Popen([sys.executable, "-m", "workbench", "reproduce", "--out", str(out), "--no-sweep"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                         start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    for line in p.stdout:                       # the runs are done: the figures are being drawn
+        if line.startswith("[5/"):
+            break
+    family = psutil.Process(p.pid).children(recursive=True)
+    os.killpg(p.pid, signal.SIGINT)
+    rest, err = p.communicate(timeout=120)
+    assert p.returncode == 130, (p.returncode, rest, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].endswith("is as it was") and "interrupted" in lines[0], err
+    assert len(family) == 2                     # the two figure processes
+    time.sleep(0.3)
+    assert not [q for q in family if q.is_running() and q.status() != psutil.STATUS_ZOMBIE]
+    assert _snapshot(out) == before and not list(out.rglob(".*.tmp"))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import os
 import signal
 import sys
@@ -135,6 +136,22 @@ def check_output_folder(option, value):
         raise BadOutput(f"{option}={value} is an existing file; give a folder")
     _check_writable_folder(option, value, path if path.exists() else path.parent)
     return path
+
+
+@contextlib.contextmanager
+def _loading():
+    """Imports without garbage collections, then their objects frozen out of later ones: the
+    models, pandas and Rerun make ~10⁵ objects that live to the end, and the collections that
+    scan them again and again while they load cost a quarter of the import time."""
+    if not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        gc.enable()
 
 
 def _interrupted(exc) -> bool:
@@ -272,8 +289,9 @@ def reproduce(args, figure_pool=None) -> int:
     """The paper's four runs, both recordings, the figures, the summary and the claims.  The
     PNGs are drawn by ``figure_pool`` (a ``figure_worker.FigurePool``, started by ``main``
     before the models load; made here if not given), stopped here in any case."""
-    from . import atomic, claims, figures, warmup
-    from .simulate import PAPER_RUNS, preset
+    with _loading():
+        from . import atomic, claims, figures, warmup
+        from .simulate import PAPER_RUNS, preset
 
     out = check_output_folder("--out", args.out)
     for folder in (out, out / "figures"):   # left by killed runs
@@ -304,7 +322,8 @@ def reproduce(args, figure_pool=None) -> int:
         point_jobs = {} if args.no_sweep else {
             m: {xi: work.submit(claims._sweep_point, b, xi) for xi in x if xi != known}
             for m, (b, x, known) in bases.items()}
-        from . import recording   # Rerun loads while the runs go on
+        with _loading():
+            from . import recording   # Rerun loads while the runs go on
         runs = {}
 
         def finish(key):
@@ -537,7 +556,8 @@ def _main(parser, args, figure_pool) -> int:
     from . import warmup
     warmup.announce()                # says so, before the kernels compile (some at import)
     try:
-        from .simulate import OffBoardWarning
+        with _loading():
+            from .simulate import OffBoardWarning
     except BaseException as exc:
         if _interrupted(exc):
             warmup.interrupted_line()

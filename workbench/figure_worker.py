@@ -263,7 +263,8 @@ def _main(argv, stdin, stdout):
 
     from . import figures                           # noqa: F401
 
-    gc.freeze()     # the modules' objects: never scanned again by the collections while drawing
+    gc.freeze()     # the modules' objects (loaded without collections): never scanned while drawing
+    gc.enable()
     children = []
 
     def end_all(signum, frame):
@@ -309,6 +310,8 @@ def _main(argv, stdin, stdout):
 
 
 if __name__ == "__main__":
+    import gc
+    gc.disable()                                   # until the imports are done (see _main)
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C and stops these processes
     _protocol = os.fdopen(os.dup(1), "wb")           # the pickles; anything printed goes to stderr
     os.dup2(2, 1)
