@@ -295,6 +295,13 @@ def test_figure_pool_draws_every_panel_once_in_order(run, tmp_path):
     assert pool._proc.returncode == 0
 
 
+def _forked(process, timeout_s=30.0):
+    t = time.monotonic()
+    while not process.children() and time.monotonic() - t < timeout_s:
+        time.sleep(0.02)
+    return process.children()
+
+
 def test_figure_pool_failure_is_one_line_and_leaves_no_process(run, tmp_path):
     import psutil
 
@@ -307,10 +314,10 @@ def test_figure_pool_failure_is_one_line_and_leaves_no_process(run, tmp_path):
     workers = psutil.Process(pool._proc.pid)
     try:
         pool.draw(tmp_path, {("II", "solar"): broken})
+        forked = _forked(workers)                   # forked once the data has come
         with pytest.raises(FigureWorkerError, match=r"orbit II, solar: KeyError: 'b1_m_s2'") as err:
             pool.result()
         assert "\n" not in str(err.value)
-        forked = workers.children()
     finally:
         pool.stop()
     assert len(forked) == 1
@@ -328,8 +335,8 @@ def test_stopping_figure_pool_midway_ends_both_processes(run, tmp_path):
     data = figures.PanelData.of(run)
     for key in (("I", "solar"), ("II", "solar"), ("II", "orbital"), ("I", "orbital")):
         pool.draw(tmp_path / "figs", {key: data})
-    time.sleep(1.0)                                 # drawing
-    forked = first.children()
+    forked = _forked(first)
+    time.sleep(0.5)                                 # drawing
     pool.stop()
     assert len(forked) == 1 and not first.is_running()
     assert not any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in forked)

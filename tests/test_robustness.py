@@ -512,6 +512,9 @@ def test_ctrl_c_in_a_terminal_while_figures_are_drawn_stops_every_process(tmp_pa
     for line in p.stdout:                       # the runs are done: the figures are being drawn
         if line.startswith("[5/"):
             break
+    t = time.monotonic()
+    while len(psutil.Process(p.pid).children(recursive=True)) < 2 and time.monotonic() - t < 30:
+        time.sleep(0.02)                        # the second is forked once the first run has come
     family = psutil.Process(p.pid).children(recursive=True)
     os.killpg(p.pid, signal.SIGINT)
     rest, err = p.communicate(timeout=120)

@@ -290,7 +290,7 @@ def reproduce(args, figure_pool=None) -> int:
     PNGs are drawn by ``figure_pool`` (a ``figure_worker.FigurePool``, started by ``main``
     before the models load; made here if not given), stopped here in any case."""
     with _loading():
-        from . import atomic, claims, figures, warmup
+        from . import atomic, figures, warmup
         from .simulate import PAPER_RUNS, preset
 
     out = check_output_folder("--out", args.out)
@@ -316,14 +316,14 @@ def reproduce(args, figure_pool=None) -> int:
         step = _Progress(steps)
         jobs = {key: work.submit(_simulate, preset(*key), f"orbit {key[0]}, {key[1]} orientation")
                 for key in PAPER_RUNS}
+        with _loading():              # while the runs go on: the claims' modules and Rerun
+            from . import claims, recording
         bases = {"solar": (preset("I", "solar"), claims.SOLAR_XI_SWEEP, 0.2),
                  "orbital": (preset("II", "orbital"), claims.ORBITAL_XI_SWEEP, 0.005)}
         # the sweeps' runs queued at once behind them: both cores stay busy meanwhile
         point_jobs = {} if args.no_sweep else {
             m: {xi: work.submit(claims._sweep_point, b, xi) for xi in x if xi != known}
             for m, (b, x, known) in bases.items()}
-        with _loading():
-            from . import recording   # Rerun loads while the runs go on
         runs = {}
 
         def finish(key):
@@ -536,6 +536,10 @@ def main(argv=None) -> int:
         return campaign.campaign_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)   # bad arguments and --help end here, before the models load
+    # one BLAS thread (unless the user set it): the models' arrays are 3-vectors and 3×3
+    # matrices, and idle BLAS threads spin after each call (~10 % of reproduce's CPU time);
+    # set before numpy loads, so also for the figure processes
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     figure_pool = None
     if args.command == "reproduce" and not args.no_figures:
         try:

@@ -2,9 +2,9 @@
 
 Drawing is pure Python under the GIL (matplotlib); in a thread it would take turns with the
 recordings and the claims.  Worker processes draw on the other core instead.  One interpreter
-starts at once, so its imports (numpy, matplotlib: no numba, no pandas) overlap the parent's,
-and forks the second worker when they are done.  While no run has come, each makes the blank
-figures it will draw into (``figures.blank_figure``) in a lowest-priority thread.
+starts at once, so its imports (numpy, matplotlib: no numba, no pandas) overlap the parent's;
+until the first run comes it makes the blank figures both workers will draw into
+(``figures.blank_figure``), then forks the second, which takes its share of them.
 
 Protocol (pickles over one pair of pipes per worker).  Parent → worker: ``("draw", folder,
 {(orbit, mode): figures.PanelData}, panels)`` for each run as soon as it is ready, then
@@ -97,6 +97,8 @@ class FigurePool:
 
     def __init__(self, n_runs=4, shares=SHARES):
         """``n_runs``: how many runs will come (reproduce: the paper's four), for the blanks."""
+        if not hasattr(os, "fork"):          # one process draws every panel
+            shares = (tuple(p for share in shares for p in share),)
         self.shares = shares
         self._keys = []
         self._stderr = tempfile.TemporaryFile()
@@ -167,30 +169,11 @@ class FigurePool:
         self._stderr.close()
 
 
-BLANK_NICE = 19   # the thread making blank figures yields the CPU to everything else
-
-
-def _make_blanks(figures, todo, blanks, stop):
-    """Make the blank figures of ``todo`` (motion or not, in order) until ``stop`` is set, at the
-    lowest priority (Linux: this thread alone), so the parent's imports and runs, which the
-    figures wait for, keep their core."""
-    if sys.platform.startswith("linux"):
-        try:
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), BLANK_NICE)
-        except OSError:
-            pass
-    for motion in todo:
-        if stop.is_set():
-            return
-        blanks[motion].append(figures.blank_figure(motion))
-
-
-def _serve(stdin, stdout, plan=""):
-    """Worker side: draw what arrives, in order; a reader thread takes the parent's messages
-    off the pipe at once, so the parent never waits for a figure being drawn.  Until the first
-    run comes, a low-priority thread makes the blank figures of ``plan`` (panel letters).
-    After a failure it reads on to the end (the parent learns of it at ``result``) and draws
-    nothing more."""
+def _serve(stdin, stdout, blanks):
+    """Worker side: draw what arrives, in order, into ``blanks`` ({motion: [blank_figure]})
+    first; a reader thread takes the parent's messages off the pipe at once, so the parent
+    never waits for a figure being drawn.  After a failure it reads on to the end (the parent
+    learns of it at ``result``) and draws nothing more."""
     import queue
 
     from . import figures
@@ -216,19 +199,10 @@ def _serve(stdin, stdout, plan=""):
             inbox.put(("gone",))
 
     threading.Thread(target=read, daemon=True).start()
-    blanks = {True: [], False: []}
-    stop_blanks = threading.Event()
-    maker = threading.Thread(target=_make_blanks, daemon=True, args=(
-        figures, [figures._panel(p) in "ав" for p in plan], blanks, stop_blanks))
-    maker.start()
     parent = os.getppid()
     paths, failed = [], None
     while True:
         msg = inbox.get()
-        if maker is not None:           # data (or the end): no more blanks; those made are used
-            stop_blanks.set()
-            maker.join()
-            maker = None
         if msg[0] == "gone":
             return
         if msg[0] == "end":
@@ -251,8 +225,25 @@ def _serve(stdin, stdout, plan=""):
                           .replace("\n", " "))
 
 
+def _blanks_until_data(figures, plans, fds):
+    """The blank figures of every share ({motion: [...]} per plan), made in plan order, one
+    after the other, until something comes on one of ``fds``.  One process, no threads, while
+    the parent loads its models: it takes the idle core and nothing from the parent's."""
+    import select
+
+    made = [{True: [], False: []} for _ in plans]
+    order = [(k, figures._panel(plan[i]) in "ав") for i in range(max(map(len, plans), default=0))
+             for k, plan in enumerate(plans) if i < len(plan)]
+    for k, motion in order:
+        if select.select(fds, [], [], 0)[0]:
+            break
+        made[k][motion].append(figures.blank_figure(motion))
+    return made
+
+
 def _main(argv, stdin, stdout):
-    """The started worker: import, fork one worker per further (plan, fd in, fd out) in argv,
+    """The started worker: import; make the blanks of every share until the first run comes;
+    fork one worker per further (plan, fd in, fd out) in argv, which takes its share's blanks;
     draw its own share, then wait for them; on SIGTERM end them first."""
     import gc
     import traceback
@@ -261,7 +252,7 @@ def _main(argv, stdin, stdout):
     from matplotlib.backends import backend_agg     # noqa: F401
     from matplotlib.figure import Figure            # noqa: F401
 
-    from . import figures                           # noqa: F401
+    from . import figures
 
     gc.freeze()     # the modules' objects (loaded without collections): never scanned while drawing
     gc.enable()
@@ -279,7 +270,9 @@ def _main(argv, stdin, stdout):
     signal.signal(signal.SIGTERM, end_all)      # before the forks: no moment without it
     plan, rest = argv[0] if argv else "", argv[1:]
     forks = [(rest[i], int(rest[i + 1]), int(rest[i + 2])) for i in range(0, len(rest) - 2, 3)]
-    for k, (its_plan, fd_in, fd_out) in enumerate(forks):
+    blanks = _blanks_until_data(figures, [plan] + [f[0] for f in forks],
+                                [stdin.fileno()] + [f[1] for f in forks])
+    for k, (_, fd_in, fd_out) in enumerate(forks):
         pid = os.fork()
         if pid == 0:      # a forked worker: its own pipes only; SIGTERM ends it at once
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -290,7 +283,7 @@ def _main(argv, stdin, stdout):
                     os.close(b)
                 stdin.close()
                 stdout.close()
-                _serve(os.fdopen(fd_in, "rb"), os.fdopen(fd_out, "wb"), its_plan)
+                _serve(os.fdopen(fd_in, "rb"), os.fdopen(fd_out, "wb"), blanks[k + 1])
             except BaseException:
                 traceback.print_exc()
                 code = 1
@@ -300,7 +293,7 @@ def _main(argv, stdin, stdout):
         os.close(fd_in)
         os.close(fd_out)
     try:
-        _serve(stdin, stdout, plan)
+        _serve(stdin, stdout, blanks[0])
     finally:
         for pid in children:   # they end when their pipe from the parent ends
             try:
