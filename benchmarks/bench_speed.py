@@ -16,7 +16,8 @@ Measured (each best of several, CPU seconds unless said):
   arrays, tables and dense rows; runs of 1 and 2.5 days, paper output steps), and the peak RSS
   growth per simulated day (separate processes; between 1 and 2.5 days, where this tree keeps
   the attitude's dense rows, and between 12 and 20 days, where it does not);
-* warm ``python -m workbench reproduce`` wall time (full, and --no-figures);
+* warm ``python -m workbench reproduce`` wall time (full, and --no-figures) and the CPU time of
+  that run (all its processes: the figures are drawn in two);
 * --year: a one-year orbital run at 60 s output steps (this tree only): peak RSS and time;
 * --compile: numba compilations of ``reproduce --no-figures --no-sweep`` with an empty cache
   (every dispatcher's signatures afterwards).
@@ -26,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -159,16 +161,25 @@ def run_py(tree, code, *argv, env_extra=None):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def reproduce_wall(tree, extra, n=2):
-    best = float("inf")
+def reproduce_times(tree, extra, n=2):
+    """Best wall time of ``reproduce`` and the CPU time (all its processes and threads) of that run."""
+    best = (float("inf"), float("nan"))
     for _ in range(n):
         with tempfile.TemporaryDirectory() as d:
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t = time.perf_counter()
             subprocess.run([sys.executable, "-m", "workbench", "reproduce", "--out", d, *extra],
                            env=dict(os.environ, PYTHONPATH=tree), cwd=tree, check=True,
                            capture_output=True)
-            best = min(best, time.perf_counter() - t)
+            wall = time.perf_counter() - t
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
+            best = min(best, (wall, cpu))
     return best
+
+
+def reproduce_wall(tree, extra, n=2):
+    return reproduce_times(tree, extra, n)[0]
 
 
 SIGS = r'''
@@ -239,9 +250,11 @@ def main():
                 w = {}
                 for _ in range(2):  # alternate the trees
                     for k, t in trees.items():
-                        w[k] = min(w.get(k, float("inf")), reproduce_wall(t, extra, n=1))
+                        w[k] = min(w.get(k, (float("inf"), float("nan"))), reproduce_times(t, extra, n=1))
                 label = "warm reproduce wall, s" + (" (--no-figures)" if extra else "")
-                print(f"{label:42s}{w['this']:12.4g}{w['base']:16.4g}{w['this'] / w['base']:9.3f}")
+                print(f"{label:42s}{w['this'][0]:12.4g}{w['base'][0]:16.4g}{w['this'][0] / w['base'][0]:9.3f}")
+                label = "  CPU of that run, s (all processes)"
+                print(f"{label:42s}{w['this'][1]:12.4g}{w['base'][1]:16.4g}{w['this'][1] / w['base'][1]:9.3f}")
         if args.year:
             y = run_py(ROOT, PEAK, "orbital", "II", "365", "60")
             print(f"one-year orbital run, 60 s output: peak RSS {y['peak_rss_MB']:.0f} MB, "

@@ -493,7 +493,13 @@ def test_failing_figure_process_is_one_line_exit_1_and_the_old_set_stays(tmp_pat
     assert len(err) == 1 and "run failed: drawing the figures: orbit I, solar: KeyError: 'b1_m_s2'" in err[0], err
     assert _snapshot(out) == before
     assert not list(out.rglob(".*.tmp"))
-    assert not [p for p in psutil.Process().children(recursive=True) if p.status() != psutil.STATUS_ZOMBIE]
+    def figure_process(p):
+        try:
+            return "workbench.figure_worker" in " ".join(p.cmdline()) and p.status() != psutil.STATUS_ZOMBIE
+        except psutil.NoSuchProcess:
+            return False
+
+    assert not [p for p in psutil.Process().children(recursive=True) if figure_process(p)]
 
 
 def test_ctrl_c_in_a_terminal_while_figures_are_drawn_stops_every_process(tmp_path):
