@@ -324,18 +324,20 @@ def reproduce(args, figure_pool=None) -> int:
         point_jobs = {} if args.no_sweep else {
             m: {xi: work.submit(claims._sweep_point, b, xi) for xi in x if xi != known}
             for m, (b, x, known) in bases.items()}
-        runs = {}
+        runs, references = {}, {}
 
         def finish(key):
             run = jobs[key].result()
             if figure_pool is not None:   # its figures drawn by the other processes from now on
-                figure_pool.draw(staging / "figures", {key: figures.PanelData.of(run)})
+                ref = references[key] = claims.unperturbed(run)   # the claims' too
+                figure_pool.draw(staging / "figures",
+                                 {key: figures.PanelData.of(run, figures.transient_s(run, ref))})
             return run
 
         for orbit, mode in PAPER_RUNS:
             runs[(orbit, mode)] = step(f"orbit {orbit}, {mode} orientation: orbit + attitude + b",
                                        finish, (orbit, mode))
-        met_jobs = {k: work.submit(claims.metrics, r) for k, r in runs.items()}
+        met_jobs = {k: work.submit(claims.metrics, r, references.get(k)) for k, r in runs.items()}
         step(f"recording {out / 'solar_orientation.rrd'}", recording.write_recording,
              staging / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
              "solar_orientation", title="solar orientation: orbits I and II")

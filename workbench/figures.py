@@ -63,10 +63,12 @@ MARGIN = 0.08              # y limits from the steady data: its extent plus this
 _TRANSIENTS: dict = {}
 
 
-def transient_s(run) -> float:
+def transient_s(run, reference=None) -> float:
     """End of the transient as ``claims.metrics`` measures it: ω within 1 % of its initial
     error from the same run started without that error (first revolution), for good.
-    Remembered per parameter set (a run is a function of its parameters)."""
+    Remembered per parameter set (a run is a function of its parameters).  ``reference``: that
+    run if made already (``claims.unperturbed(run)``); used when its parameters are the ones
+    this would run, else made here."""
     try:
         return _TRANSIENTS[run.params]
     except (KeyError, TypeError):
@@ -80,7 +82,8 @@ def transient_s(run) -> float:
     if span < 10 * p.step_first_rev_s:
         value = float(run.t_s[0])
     else:
-        ref = simulate(p.replace(omega0_deg_s=tuple(np.degrees(_omega_target_B(run))), duration_s=span))
+        wanted = p.replace(omega0_deg_s=tuple(np.degrees(_omega_target_B(run))), duration_s=span)
+        ref = reference if reference is not None and reference.params == wanted else simulate(wanted)
         cols = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
         n = min(len(ref.df), len(run.df))
         dev = np.linalg.norm(np.radians(run.df[cols].to_numpy()[:n] - ref.df[cols].to_numpy()[:n]), axis=1)
