@@ -223,7 +223,7 @@ def test_group_by_scale_splits_a_constructed_offset():
     assert figures.group_by_scale([a, b, c]) == [[0, 2], [1]]
 
 
-# ---------------------------------------------------------------- drawing ahead, in other processes
+# ---------------------------------------------------------------- drawing in other processes
 def _pixels(fig):
     import io
 
@@ -231,32 +231,6 @@ def _pixels(fig):
     fig.savefig(buf, format="png", dpi=figures.DPI)
     buf.seek(0)
     return matplotlib.image.imread(buf)
-
-
-@pytest.mark.parametrize("panel", ["а", "б", "в", "г"])
-def test_a_blank_figure_gives_the_pixels_of_a_new_one(run, panel):
-    """The axes and ticks made ahead (more axes than the panel needs, the rest hidden) change
-    nothing in the PNG: the reference is the figure made from scratch."""
-    motion = panel in "ав"
-    blank = figures.blank_figure(motion)
-    fig = figures.figure(run, panel, blank=blank)
-    assert fig is blank
-    np.testing.assert_array_equal(_pixels(fig), _pixels(figures.figure(run, panel)))
-
-
-def test_a_blank_is_used_once_and_only_for_its_kind(run):
-    blank = figures.blank_figure(False)
-    with pytest.raises(ValueError, match="blank=.* not an unused blank_figure for a motion"):
-        figures.figure(run, "а", blank=blank)            # a motion panel into a momentum blank
-    assert figures.figure(run, "б", blank=blank) is blank
-    with pytest.raises(ValueError, match="blank="):
-        figures.figure(run, "б", blank=blank)            # used
-    small = figures.blank_figure(True)
-    for ax in small.axes[2:]:                           # room for 2 strips only: a new figure instead
-        small.delaxes(ax)
-    fig = figures.figure(run, "а", blank=small)
-    assert fig is not small and len(fig.axes) >= 6
-    assert figures.figure(run, "а", blank=figures.blank_figure(True)) is not None
 
 
 def test_panel_data_is_drawn_without_pandas_or_numba(run, tmp_path):
@@ -279,7 +253,7 @@ def test_panel_data_is_drawn_without_pandas_or_numba(run, tmp_path):
 def test_figure_pool_draws_every_panel_once_in_order(run, tmp_path):
     from workbench.figure_worker import FigurePool
 
-    pool = FigurePool(n_runs=2)
+    pool = FigurePool()
     try:
         data = figures.PanelData.of(run)
         pool.draw(tmp_path, {("II", "solar"): data})
@@ -310,7 +284,7 @@ def test_figure_pool_failure_is_one_line_and_leaves_no_process(run, tmp_path):
     data = figures.PanelData.of(run)
     broken = figures.PanelData(data.orbit, data.mode, data.rev_s, data.transient_s, data.t_s,
                                {k: v for k, v in data.columns.items() if k != "b1_m_s2"})
-    pool = FigurePool(n_runs=1)
+    pool = FigurePool()
     workers = psutil.Process(pool._proc.pid)
     try:
         pool.draw(tmp_path, {("II", "solar"): broken})

@@ -2,9 +2,10 @@
 
 Drawing is pure Python under the GIL (matplotlib); in a thread it would take turns with the
 recordings and the claims.  Worker processes draw on the other core instead.  One interpreter
-starts at once, so its imports (numpy, matplotlib: no numba, no pandas) overlap the parent's;
-until the first run comes it makes the blank figures both workers will draw into
-(``figures.blank_figure``), then forks the second, which takes its share of them.
+starts at once, so its imports (numpy, matplotlib: no numba, no pandas) overlap the parent's,
+and forks the second when they are done (it costs no imports of its own).  (Figures made
+ahead while the parent loads, axes and ticks ready, were tried: they cost as much CPU as they
+saved, on a machine whose two cores are both busy by then.)
 
 Protocol (pickles over one pair of pipes per worker).  Parent → worker: ``("draw", folder,
 {(orbit, mode): figures.PanelData}, panels)`` for each run as soon as it is ready, then
@@ -95,18 +96,14 @@ class FigurePool:
 
     SHARES = (("a", "d"), ("b", "c"))   # panels а, г and б, в (Latin names: argv-safe)
 
-    def __init__(self, n_runs=4, shares=SHARES):
-        """``n_runs``: how many runs will come (reproduce: the paper's four), for the blanks."""
+    def __init__(self, shares=SHARES):
         if not hasattr(os, "fork"):          # one process draws every panel
             shares = (tuple(p for share in shares for p in share),)
         self.shares = shares
         self._keys = []
         self._stderr = tempfile.TemporaryFile()
-        plans = ["".join(share) * n_runs for share in shares]
-        pipes = [(os.pipe(), os.pipe()) for _ in shares[1:]]    # (to the forked one, from it)
-        argv = [plans[0]]
-        for plan, ((r_in, _), (_, w_out)) in zip(plans[1:], pipes):
-            argv += [plan, str(r_in), str(w_out)]
+        pipes = [(os.pipe(), os.pipe()) for _ in shares[1:]]    # (to a forked one, from it)
+        argv = [str(fd) for (r_in, _), (_, w_out) in pipes for fd in (r_in, w_out)]
         package_root = str(Path(__file__).resolve().parents[1])   # this tree's workbench, there too
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(
             [package_root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
@@ -169,11 +166,10 @@ class FigurePool:
         self._stderr.close()
 
 
-def _serve(stdin, stdout, blanks):
-    """Worker side: draw what arrives, in order, into ``blanks`` ({motion: [blank_figure]})
-    first; a reader thread takes the parent's messages off the pipe at once, so the parent
-    never waits for a figure being drawn.  After a failure it reads on to the end (the parent
-    learns of it at ``result``) and draws nothing more."""
+def _serve(stdin, stdout):
+    """Worker side: draw what arrives, in order; a reader thread takes the parent's messages
+    off the pipe at once, so the parent never waits for a figure being drawn.  After a failure
+    it reads on to the end (the parent learns of it at ``result``) and draws nothing more."""
     import queue
 
     from . import figures
@@ -215,7 +211,7 @@ def _serve(stdin, stdout, blanks):
             if failed:
                 break
             try:
-                paths += figures.save_paper_figures({key: data}, folder, panels or figures.PANELS, blanks)
+                paths += figures.save_paper_figures({key: data}, folder, panels or figures.PANELS)
             except Exception as exc:   # one line for the parent, which reports it
                 tb = exc.__traceback__
                 while tb.tb_next is not None:
@@ -225,25 +221,8 @@ def _serve(stdin, stdout, blanks):
                           .replace("\n", " "))
 
 
-def _blanks_until_data(figures, plans, fds):
-    """The blank figures of every share ({motion: [...]} per plan), made in plan order, one
-    after the other, until something comes on one of ``fds``.  One process, no threads, while
-    the parent loads its models: it takes the idle core and nothing from the parent's."""
-    import select
-
-    made = [{True: [], False: []} for _ in plans]
-    order = [(k, figures._panel(plan[i]) in "ав") for i in range(max(map(len, plans), default=0))
-             for k, plan in enumerate(plans) if i < len(plan)]
-    for k, motion in order:
-        if select.select(fds, [], [], 0)[0]:
-            break
-        made[k][motion].append(figures.blank_figure(motion))
-    return made
-
-
 def _main(argv, stdin, stdout):
-    """The started worker: import; make the blanks of every share until the first run comes;
-    fork one worker per further (plan, fd in, fd out) in argv, which takes its share's blanks;
+    """The started worker: import, fork one worker per further (fd in, fd out) pair in argv,
     draw its own share, then wait for them; on SIGTERM end them first."""
     import gc
     import traceback
@@ -252,7 +231,7 @@ def _main(argv, stdin, stdout):
     from matplotlib.backends import backend_agg     # noqa: F401
     from matplotlib.figure import Figure            # noqa: F401
 
-    from . import figures
+    from . import figures   # noqa: F401
 
     gc.freeze()     # the modules' objects (loaded without collections): never scanned while drawing
     gc.enable()
@@ -268,22 +247,19 @@ def _main(argv, stdin, stdout):
         os._exit(128 + signum)
 
     signal.signal(signal.SIGTERM, end_all)      # before the forks: no moment without it
-    plan, rest = argv[0] if argv else "", argv[1:]
-    forks = [(rest[i], int(rest[i + 1]), int(rest[i + 2])) for i in range(0, len(rest) - 2, 3)]
-    blanks = _blanks_until_data(figures, [plan] + [f[0] for f in forks],
-                                [stdin.fileno()] + [f[1] for f in forks])
-    for k, (_, fd_in, fd_out) in enumerate(forks):
+    forks = [(int(argv[i]), int(argv[i + 1])) for i in range(0, len(argv) - 1, 2)]
+    for k, (fd_in, fd_out) in enumerate(forks):
         pid = os.fork()
         if pid == 0:      # a forked worker: its own pipes only; SIGTERM ends it at once
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
             code = 0
             try:
-                for _, a, b in forks[k + 1:]:
+                for a, b in forks[k + 1:]:
                     os.close(a)
                     os.close(b)
                 stdin.close()
                 stdout.close()
-                _serve(os.fdopen(fd_in, "rb"), os.fdopen(fd_out, "wb"), blanks[k + 1])
+                _serve(os.fdopen(fd_in, "rb"), os.fdopen(fd_out, "wb"))
             except BaseException:
                 traceback.print_exc()
                 code = 1
@@ -293,7 +269,7 @@ def _main(argv, stdin, stdout):
         os.close(fd_in)
         os.close(fd_out)
     try:
-        _serve(stdin, stdout, blanks[0])
+        _serve(stdin, stdout)
     finally:
         for pid in children:   # they end when their pipe from the parent ends
             try:

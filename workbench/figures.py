@@ -274,11 +274,6 @@ _VECTORS = {  # quantity: (columns, labels, unit, symbol, factor)
 }
 
 
-BLANK_STRIPS = {True: 9, False: 4}   # axes of a blank figure: the most the paper's runs need (motion,
-#                                      momentum panels); a panel with more strips is drawn from scratch
-TICKS_AHEAD = {"x": 6, "y": 6}       # ticks made ahead on each axis of a blank figure (those runs' counts)
-
-
 def _new_figure(motion: bool):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -287,47 +282,9 @@ def _new_figure(motion: bool):
     return fig
 
 
-def blank_figure(motion: bool) -> Figure:
-    """A figure made ahead of its data, for ``figure(..., blank=...)``: BLANK_STRIPS stacked axes
-    sharing x, styled, TICKS_AHEAD ticks made on each.  Making axes and ticks is over a third of a
-    panel's cost; the figure worker does it while it waits for the runs.  The figure drawn into
-    it is the one ``figure`` makes from scratch, pixel for pixel (tests/test_figures.py)."""
-    n = BLANK_STRIPS[bool(motion)]
-    fig = _new_figure(motion)
-    for ax in fig.subplots(n, 1, sharex=True, gridspec_kw={"height_ratios": [1.0] * n}):
-        _style(ax)                             # before the ticks are made: each is made styled
-        ax.xaxis.get_major_ticks(TICKS_AHEAD["x"])
-        ax.yaxis.get_major_ticks(TICKS_AHEAD["y"])
-    fig._blank_motion = bool(motion)
-    return fig
-
-
-def _fill_blank(fig, motion, heights):
-    """The first len(heights) axes of a blank figure laid out as ``subplots`` would, the rest
-    hidden; None (the blank left as it was) when it has fewer axes than that."""
-    from matplotlib.gridspec import GridSpec
-    if getattr(fig, "_blank_motion", None) is not motion:
-        kind = "motion (а, в)" if motion else "momentum (б, г)"
-        raise ValueError(f"blank={fig!r} is not an unused blank_figure for a {kind} panel")
-    if len(heights) > len(fig.axes):
-        return None
-    del fig._blank_motion                      # used once
-    grid = GridSpec(len(heights), 1, figure=fig, height_ratios=heights)
-    axes = fig.axes[:len(heights)]
-    for i, ax in enumerate(axes):
-        ax.set_subplotspec(grid[i, 0])
-    for ax in fig.axes[len(heights):]:
-        ax.set_visible(False)
-    if len(heights) < len(fig.axes):         # the new bottom row shows the x tick labels
-        axes[-1].xaxis.set_tick_params(which="both", labelbottom=True)
-        axes[-1].xaxis.offsetText.set_visible(True)
-    return axes
-
-
-def figure(run, panel, *, blank=None) -> Figure:
+def figure(run, panel) -> Figure:
     """Panel "а", "б", "в" or "г" (or "a", "b", "c", "d") of ``run``'s paper figure (``run``: a
-    ``Run`` or its ``PanelData``); drawn into ``blank`` (an unused ``blank_figure`` of the
-    panel's kind) if given and it has room for the panel's strips, else into a new figure."""
+    ``Run`` or its ``PanelData``)."""
     panel = _panel(panel)
     data = _data(run, panel)
     sel, scale, xlabel, decimate = _window(data, panel)
@@ -353,20 +310,15 @@ def figure(run, panel, *, blank=None) -> Figure:
             name = sym if len(group) == len(cols) or len(group) > 1 else labels[group[0]]
             strips.append((series, unit, f"{name} ({unit})", q == "b"))
             heights.append(1.8 if len(group) > 1 else 1.1)
-    axes = None if blank is None else _fill_blank(blank, motion, heights)
-    if axes is None:
-        fig = _new_figure(motion)
-        axes = list(np.atleast_1d(fig.subplots(len(strips), 1, sharex=True,
-                                               gridspec_kw={"height_ratios": heights})))
-    else:
-        fig = blank
+    fig = _new_figure(motion)
+    axes = list(np.atleast_1d(fig.subplots(len(strips), 1, sharex=True,
+                                           gridspec_kw={"height_ratios": heights})))
     for ax, (series, unit, ylabel, is_b) in zip(axes, strips):
         hs = [_plot(ax, t, y, decimate, lw=w, color=c, label=lab) for y, lab, c, w in series]
         if len(series) > 1:
             _legend(ax, hs)
         ax.set_ylabel(ylabel, fontsize=10)
-        if fig is not blank:
-            _style(ax)
+        _style(ax)
         if is_b:
             ug = ax.secondary_yaxis("right", functions=(lambda x: x / G0_M_S2, lambda x: x * G0_M_S2))
             ug.set_ylabel("µg", fontsize=10)
@@ -394,10 +346,9 @@ def file_stem(orbit: str, mode: str) -> str:
     return f"fig{num}" if num else f"orbit{orbit}_{mode}_"
 
 
-def save_paper_figures(runs: dict, out_dir, panels=PANELS, blanks=None) -> list[Path]:
+def save_paper_figures(runs: dict, out_dir, panels=PANELS) -> list[Path]:
     """Write the four panels (or those in ``panels``) of every run in ``runs`` ({(orbit, mode):
-    Run or PanelData}) as PNGs; ``blanks`` ({motion: [blank_figure(motion), …]}, used up) are
-    drawn into first.
+    Run or PanelData}) as PNGs.
 
     Names: ``fig<N><a|b|c|d>.png`` for the paper's panels а–г (``fig1a.png`` … ``fig3d.png``),
     ``orbit<O>_<mode>_<a|b|c|d>.png`` for the others (``orbitI_orbital_a.png`` …).  Each PNG is
@@ -413,12 +364,7 @@ def save_paper_figures(runs: dict, out_dir, panels=PANELS, blanks=None) -> list[
         data = _data(run, "а" if {"а", "б"} & set(wanted) else "в")
         for panel in wanted:
             path = out_dir / f"{stem}{LATIN[panel]}.png"
-            spare = (blanks or {}).get(panel in "ав")
-            blank = spare.pop() if spare else None
-            # dropped afterwards, not cleared: clearing costs a third of a draw
-            fig = figure(data, panel, blank=blank)
-            if blank is not None and fig is not blank:
-                spare.append(blank)            # too few axes for this panel: for another
+            fig = figure(data, panel)   # dropped afterwards, not cleared: clearing costs a third of a draw
             with atomic.atomic_target(path) as tmp:
                 fig.savefig(tmp, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
             paths.append(path)
