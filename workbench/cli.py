@@ -550,7 +550,14 @@ def main(argv=None) -> int:
             print(_error_line(parser.prog, args.command, exc), file=sys.stderr)
             return 2
         from .figure_worker import FigurePool
-        figure_pool = FigurePool()   # matplotlib loads on the other core while the models load here
+        try:
+            figure_pool = FigurePool()   # matplotlib loads on the other core while the models load here
+        except KeyboardInterrupt:
+            print(f"{parser.prog}: interrupted; {args.out} is as it was", file=sys.stderr)
+            return 130
+        except OSError as exc:
+            print(f"{parser.prog}: run failed: the figure processes could not start ({exc})", file=sys.stderr)
+            return 1
     try:
         return _main(parser, args, figure_pool)
     finally:
