@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import os
 import signal
 import sys
@@ -135,6 +136,22 @@ def check_output_folder(option, value):
         raise BadOutput(f"{option}={value} is an existing file; give a folder")
     _check_writable_folder(option, value, path if path.exists() else path.parent)
     return path
+
+
+@contextlib.contextmanager
+def _loading():
+    """Imports without garbage collections, then their objects frozen out of later ones: the
+    models, pandas and Rerun make ~10⁵ objects that live to the end, and the collections that
+    scan them again and again while they load cost a quarter of the import time."""
+    if not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        gc.enable()
 
 
 def _interrupted(exc) -> bool:
@@ -268,20 +285,13 @@ def orbits(args) -> int:
     return 0
 
 
-def _save_figures(runs, out_dir, cancel: threading.Event):
-    """figures.save_paper_figures run by run, stopping between runs once ``cancel`` is set."""
-    from . import figures
-    paths = []
-    for key, run in runs.items():
-        if cancel.is_set():
-            break
-        paths += figures.save_paper_figures({key: run}, out_dir)
-    return paths
-
-
-def reproduce(args) -> int:
-    from . import atomic, claims, recording, warmup
-    from .simulate import PAPER_RUNS, preset
+def reproduce(args, figure_pool=None) -> int:
+    """The paper's four runs, both recordings, the figures, the summary and the claims.  The
+    PNGs are drawn by ``figure_pool`` (a ``figure_worker.FigurePool``, started by ``main``
+    before the models load; made here if not given), stopped here in any case."""
+    with _loading():
+        from . import atomic, figures, warmup
+        from .simulate import PAPER_RUNS, preset
 
     out = check_output_folder("--out", args.out)
     for folder in (out, out / "figures"):   # left by killed runs
@@ -292,11 +302,12 @@ def reproduce(args) -> int:
     staging = atomic.temporary_name(out / "reproduce")
     atomic.discard(staging)
     staging.mkdir(parents=True)
-    cancel = threading.Event()
-    pool = None
     # independent runs side by side on two threads (the integrator and the assembly kernel
     # release the GIL; runs of one orbit share it through simulate's orbit cache)
     from concurrent.futures import ThreadPoolExecutor
+    if not args.no_figures and figure_pool is None:
+        from .figure_worker import FigurePool
+        figure_pool = FigurePool()
     work = ThreadPoolExecutor(max_workers=2)
     try:
         warmup.finish()
@@ -305,27 +316,34 @@ def reproduce(args) -> int:
         step = _Progress(steps)
         jobs = {key: work.submit(_simulate, preset(*key), f"orbit {key[0]}, {key[1]} orientation")
                 for key in PAPER_RUNS}
+        with _loading():              # while the runs go on: the claims' modules and Rerun
+            from . import claims, recording
         bases = {"solar": (preset("I", "solar"), claims.SOLAR_XI_SWEEP, 0.2),
                  "orbital": (preset("II", "orbital"), claims.ORBITAL_XI_SWEEP, 0.005)}
         # the sweeps' runs queued at once behind them: both cores stay busy meanwhile
         point_jobs = {} if args.no_sweep else {
             m: {xi: work.submit(claims._sweep_point, b, xi) for xi in x if xi != known}
             for m, (b, x, known) in bases.items()}
-        runs = {}
+        runs, references = {}, {}
+
+        def finish(key):
+            run = jobs[key].result()
+            if figure_pool is not None:   # its figures drawn by the other processes from now on
+                ref = references[key] = claims.unperturbed(run)   # the claims' too
+                figure_pool.draw(staging / "figures",
+                                 {key: figures.PanelData.of(run, figures.transient_s(run, ref))})
+            return run
+
         for orbit, mode in PAPER_RUNS:
             runs[(orbit, mode)] = step(f"orbit {orbit}, {mode} orientation: orbit + attitude + b",
-                                       jobs[(orbit, mode)].result)
-        fig_job = None
-        if not args.no_figures:  # drawn in a thread while the claims' runs (numba, no GIL) go on
-            pool = ThreadPoolExecutor(max_workers=1)
-            fig_job = pool.submit(_save_figures, runs, staging / "figures", cancel)
+                                       finish, (orbit, mode))
+        met_jobs = {k: work.submit(claims.metrics, r, references.get(k)) for k, r in runs.items()}
         step(f"recording {out / 'solar_orientation.rrd'}", recording.write_recording,
              staging / "solar_orientation.rrd", [runs[("I", "solar")], runs[("II", "solar")]],
              "solar_orientation", title="solar orientation: orbits I and II")
         step(f"recording {out / 'orbital_orientation.rrd'}", recording.write_recording,
              staging / "orbital_orientation.rrd", [runs[("II", "orbital")], runs[("I", "orbital")]],
              "orbital_orientation", title="orbital orientation: orbits II and I")
-        met_jobs = {k: work.submit(claims.metrics, r) for k, r in runs.items()}
         mets = step("claims and summary", lambda: {k: f.result() for k, f in met_jobs.items()})
         sweeps = {}
         paper_key = {"solar": ("I", "solar"), "orbital": ("II", "orbital")}
@@ -334,18 +352,17 @@ def reproduce(args) -> int:
                 b, x, known = bases[m]
                 sweeps[m] = step(label, lambda: claims.xi_sweep(
                     b, x, {known: mets[paper_key[m]], **{xi: f.result() for xi, f in point_jobs[m].items()}}))
-        if fig_job is not None:
-            pngs = step("figures 1а–3г (PNG, drawn meanwhile)", fig_job.result)
+        if figure_pool is not None:
+            pngs = step("figures 1а–3г (PNG, drawn meanwhile in two processes)", figure_pool.result)
             print(f"      {len(pngs)} figures in {out / 'figures'}")
         summary = claims.summary(runs, mets)
         report = claims.claims_report(runs, sweeps, mets)
         text = _write_tables(staging, summary, report)
         _swap_in(staging, out)
     finally:
-        cancel.set()                 # an interrupted job: stop the figure thread, then clean up
+        if figure_pool is not None:  # an interrupted job: the figure workers stop first, then clean up
+            figure_pool.stop()
         work.shutdown(wait=True, cancel_futures=True)
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
         atomic.discard(staging)
         if created and not any(out.iterdir()):
             out.rmdir()            # a first run that did not finish leaves no empty folder
@@ -521,10 +538,39 @@ def main(argv=None) -> int:
         return campaign.campaign_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)   # bad arguments and --help end here, before the models load
+    # one BLAS thread (unless the user set it): the models' arrays are 3-vectors and 3×3
+    # matrices, and idle BLAS threads spin after each call (~10 % of reproduce's CPU time);
+    # set before numpy loads, so also for the figure processes
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    figure_pool = None
+    if args.command == "reproduce" and not args.no_figures:
+        try:
+            check_output_folder("--out", args.out)
+        except BadOutput as exc:
+            print(_error_line(parser.prog, args.command, exc), file=sys.stderr)
+            return 2
+        from .figure_worker import FigurePool
+        try:
+            figure_pool = FigurePool()   # matplotlib loads on the other core while the models load here
+        except KeyboardInterrupt:
+            print(f"{parser.prog}: interrupted; {args.out} is as it was", file=sys.stderr)
+            return 130
+        except OSError as exc:
+            print(f"{parser.prog}: run failed: the figure processes could not start ({exc})", file=sys.stderr)
+            return 1
+    try:
+        return _main(parser, args, figure_pool)
+    finally:
+        if figure_pool is not None:
+            figure_pool.stop()
+
+
+def _main(parser, args, figure_pool) -> int:
     from . import warmup
     warmup.announce()                # says so, before the kernels compile (some at import)
     try:
-        from .simulate import OffBoardWarning
+        with _loading():
+            from .simulate import OffBoardWarning
     except BaseException as exc:
         if _interrupted(exc):
             warmup.interrupted_line()
@@ -536,7 +582,7 @@ def main(argv=None) -> int:
             warnings.simplefilter("always", OffBoardWarning)
             warnings.showwarning = _one_line_warning
             if args.command == "reproduce":
-                return reproduce(args)
+                return reproduce(args, figure_pool)
             if args.command == "atmosphere":
                 return atmosphere(args)
             if args.command == "orbits":
