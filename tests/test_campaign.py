@@ -214,7 +214,9 @@ def test_a_run_lost_with_its_worker_is_reported_not_stored_and_resumed(tmp_path)
     from dask.distributed import Client, LocalCluster
 
     out = tmp_path / "camp"
-    p = [Params(orbit="II", mode="solar", duration_s=30000.0)]  # long enough to be caught running
+    # ten days: about half a second of work, so the 10 ms poll below catches it running (30 000 s,
+    # 20 ms since the stiff integrator got faster, could finish first)
+    p = [Params(orbit="II", mode="solar", duration_s=10 * 86400.0)]
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
             LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address="127.0.0.1:0",
                          silence_logs=50) as cluster, Client(cluster, set_as_default=False) as client:
