@@ -157,6 +157,7 @@ def time_terms_nb(t, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
         rho = density_nb(height_one_step_m(rx, ry, rz) * 1e-3, cphi, p[P_DOY], p[P_F107],
                          p[P_F81], p[P_KP], p[P_F0], table)
     w[W_RHO] = rho
+    w[W_TKEY] = t   # whoever fills this part records its t (attitude_rhs_nb reuses it by that key)
 
 
 @nb.njit(cache=True)
@@ -284,7 +285,6 @@ def attitude_rhs_nb(t, y, p, a1, a2, a3, out):
         else:
             ux, uy, uz, cg, sg = sun_exact_nb(p, t)
         time_terms_nb(t, p, a1, a2, w, ux, uy, uz, cg, sg)
-        w[W_TKEY] = t
     state_terms_nb(y, p, w)
     wE = p[P_OMEGA_E]
     om = y[6:9]

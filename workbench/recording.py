@@ -632,7 +632,7 @@ def _comparison(lay, members):
     mode = lay.runs[members[0]].params.mode
     series = series_of(mode)
     pooled = lay.data(members[0], "whole", members)
-    short = [lay.titles[j].replace(f", {mode}", "", 1) for j in members]
+    short = [_short_title(lay.titles[j], mode) for j in members]
     if len(members) == 1:
         key = short[0]
     elif len(members) <= KEY_IN_TITLE_MAX:
@@ -714,6 +714,11 @@ def blueprint_for(runs, title="", transients=None) -> rrb.Blueprint:
     return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="t", state="collapsed"), collapse_panels=True)
 
 
+def _short_title(title: str, mode: str) -> str:
+    """A run's title without its mode (the runs a comparison or key lists share it)."""
+    return title.replace(f", {mode}", "", 1)
+
+
 def key_entity(mode: str) -> str:
     return f"key/{mode}"
 
@@ -721,8 +726,7 @@ def key_entity(mode: str) -> str:
 def colour_key(titles, mode: str) -> str:
     """Markdown: the colour of each run in the whole-run views (RUN_COLORS' order), two runs a
     line (a key view is one grid cell: six runs fit without scrolling)."""
-    items = [f"**{COLOR_WORDS[n % len(COLOR_WORDS)]}** {t.replace(f', {mode}', '', 1)}"
-             for n, t in enumerate(titles)]
+    items = [f"**{COLOR_WORDS[n % len(COLOR_WORDS)]}** {_short_title(t, mode)}" for n, t in enumerate(titles)]
     lines = [" · ".join(items[k:k + 2]) for k in range(0, len(items), 2)]
     return f"{mode} orientation:  \n" + "  \n".join(lines)
 
