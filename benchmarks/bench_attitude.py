@@ -43,11 +43,11 @@ import scipy
 from scipy.integrate import solve_ivp
 from scipy.integrate._ivp.rk import DOP853
 
-from workbench import attitude as att
-from workbench import frames, integrator
-from workbench import simulate as sim
-from workbench import trajectory as tr
-from workbench.sun import sun_unit_G
+from workbench.dynamics import attitude as att
+from workbench.dynamics import frames, integrator
+from workbench.study import simulate as sim
+from workbench.dynamics import trajectory as tr
+from workbench.environment.sun import sun_unit_G
 from _common import best_of, fresh_subprocess  # noqa: E402  (benchmarks/ is on sys.path)
 
 N_REP = 5          # per paper run
@@ -327,7 +327,7 @@ def run_basilisk():
 FIRST_CALL = """
 import json, time
 t0 = time.perf_counter()
-from workbench import simulate
+from workbench.study import simulate
 t1 = time.perf_counter()
 simulate.simulate(simulate.preset('I', 'solar'))
 t2 = time.perf_counter()

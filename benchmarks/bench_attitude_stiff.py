@@ -1,4 +1,4 @@
-"""Rodas5P (workbench/attitude_stiff.py) against DOP853 (workbench/integrator.py) for the attitude,
+"""Rodas5P (workbench/dynamics/attitude_stiff.py) against DOP853 (workbench/dynamics/integrator.py) for the attitude,
 in the same process: steps/day per mode, right-hand-side and Jacobian evaluations, CPU time of the
 attitude integration and of the whole run, accuracy against DOP853 at rtol 1e-11.
 
@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from workbench import attitude as att
-from workbench import attitude_stiff as st
-from workbench import integrator
-from workbench import simulate as sim
+from workbench.dynamics import attitude as att
+from workbench.dynamics import attitude_stiff as st
+from workbench.dynamics import integrator
+from workbench.study import simulate as sim
 
 DAY = 86400.0
 N_REP = 3
@@ -60,8 +60,8 @@ def per_day(rows, t0, t1):
 
 
 def main():
-    diff = subprocess.run(["git", "diff", "-U0", "082441a", "--", "workbench/integrator.py",
-                           "workbench/dense.py", "workbench/attitude.py", "workbench/control.py"],
+    diff = subprocess.run(["git", "diff", "-U0", "082441a", "--", "workbench/dynamics/integrator.py",
+                           "workbench/numerics/dense.py", "workbench/dynamics/attitude.py", "workbench/dynamics/control.py"],
                           capture_output=True, text=True).stdout
     changed = [ln for ln in diff.splitlines() if ln[:1] in "+-" and ln[:3] not in ("+++", "---")]
     print(f"attitude RHS + DOP853 against 082441a: {len(changed)} changed lines"
@@ -75,18 +75,18 @@ def main():
     summary = {}
     for orbit, mode in CASES:
         prm = sim.preset(orbit, mode)
-        prob = st.attitude_problem(prm)
+        prob = sim.attitude_problem(prm)
         ref = assemble(prm, prob, integrator.solve(
             integrator.MODEL_ATTITUDE, prob["y0"], prob["t_out"], prob["p"],
             (prob["orbit"].dense.rows, prob["gost_table"], np.zeros((1, att.W_LEN))),
             t_end=prob["duration"], rtol=1e-11, atol=sim.attitude_atol(1e-11, prm.satellite.I1_kg_m2)))
-        sim.simulate(prm), st.simulate_with(prm)                                   # warm-up
+        sim.simulate(prm), sim.simulate_rodas5p(prm)                                   # warm-up
         t_whole = {"DOP853": cpu_best(lambda: sim.simulate(prm))[0],
-                   "Rodas5P": cpu_best(lambda: st.simulate_with(prm))[0],
-                   "strict": cpu_best(lambda: st.simulate_with(prm, strict=True))[0]}
+                   "Rodas5P": cpu_best(lambda: sim.simulate_rodas5p(prm))[0],
+                   "strict": cpu_best(lambda: sim.simulate_rodas5p(prm, strict=True))[0]}
         for name, fn in (("DOP853", lambda: dop853(prm, prob)),
-                         ("Rodas5P", lambda: st.solve_problem(prm, prob)),
-                         ("strict", lambda: st.solve_problem(prm, prob, strict=True))):
+                         ("Rodas5P", lambda: sim.solve_rodas5p_problem(prm, prob)),
+                         ("strict", lambda: sim.solve_rodas5p_problem(prm, prob, strict=True))):
             t_att, res = cpu_best(fn)
             njev = res[4].njev if name != "DOP853" else 0
             run = assemble(prm, prob, res)
@@ -109,9 +109,9 @@ def main():
                      ("orbital", 0.005), ("orbital", 0.02), ("orbital", 0.05), ("orbital", 0.2)):
         prm = sim.preset("II", mode, xi_1_s=xi)
         prm = prm.replace(duration_s=sim.simulate(prm.replace(duration_s=100.0)).rev_s + DAY)
-        prob = st.attitude_problem(prm)
+        prob = sim.attitude_problem(prm)
         out = []
-        for name, fn in (("DOP853", lambda: dop853(prm, prob)), ("Rodas5P", lambda: st.solve_problem(prm, prob))):
+        for name, fn in (("DOP853", lambda: dop853(prm, prob)), ("Rodas5P", lambda: sim.solve_rodas5p_problem(prm, prob))):
             t_att, res = cpu_best(fn, 1)
             out.append(f"{name} {per_day(res[4].rows, 0.0, prob['duration'] + 1):7.0f}/day {t_att:.3f} s")
         print(f"  {mode:8s} ξ = {xi:5.3f}: " + ",  ".join(out))

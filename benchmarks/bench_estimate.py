@@ -1,6 +1,6 @@
 """Re-measure the numbers behind ``simulate.estimate`` (the up-front estimate of a run's memory
 and time that ``simulate.check_fits`` and the CLI's progress bar use) and compare them with the
-constants in workbench/simulate.py.
+constants in workbench/study/simulate.py.
 
 Run: python benchmarks/bench_estimate.py   (about 30 s on 2 cores, warm numba cache)
 
@@ -12,7 +12,7 @@ accepted attitude steps per simulated day (``run.dense.rows``), orbit steps per 
 import time
 import tracemalloc
 
-from workbench import simulate as sim
+from workbench.study import simulate as sim
 
 DAYS = 4.0
 N_REP = 3

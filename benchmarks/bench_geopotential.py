@@ -1,4 +1,4 @@
-"""Time workbench.geopotential.accel_nb (16x16, inside an njit loop) against satkit.gravity.
+"""Time workbench.environment.geopotential.accel_nb (16x16, inside an njit loop) against satkit.gravity.
 
 Run: python benchmarks/bench_geopotential.py
 """
@@ -11,7 +11,7 @@ from numba import njit
 
 import satkit
 
-from workbench.geopotential import accel_nb, load_egm96
+from workbench.environment.geopotential import accel_nb, load_egm96
 
 # satkit 0.24 does not look inside the satkit-data wheel by itself.
 satkit.utils.set_datadir(str(importlib.resources.files("satkit_data") / "data"))

@@ -1,4 +1,4 @@
-"""Time a 2-day orbit propagation: workbench.trajectory.propagate against satkit doing the same job.
+"""Time a 2-day orbit propagation: workbench.dynamics.trajectory.propagate against satkit doing the same job.
 
 Run: python benchmarks/bench_orbit.py   (about a minute: the cold-cache subprocess recompiles numba)
 
@@ -36,8 +36,8 @@ import numpy as np
 
 import satkit
 
-from workbench import orbit, trajectory
-from workbench.frames import OMEGA_E_RAD_S
+from workbench.dynamics import orbit, trajectory
+from workbench.dynamics.frames import OMEGA_E_RAD_S
 from _common import best_of, fresh_subprocess  # noqa: E402  (benchmarks/ is on sys.path)
 
 DURATION_S = 2 * 86400.0
@@ -112,7 +112,7 @@ def greenwich_from_gcrf(tm, pos):
 FIRST_CALL_OURS = """
 import json, time
 t0 = time.perf_counter()
-from workbench import trajectory
+from workbench.dynamics import trajectory
 t1 = time.perf_counter()
 trajectory.propagate('I', 2 * 86400.0, 10.0)
 t2 = time.perf_counter()

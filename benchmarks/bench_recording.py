@@ -1,7 +1,7 @@
 """Recording size (bytes per output sample) and write time: the current ``recording.write_recording``
 against the baseline code of commit 6a61b7d, measured in the same run on the same four runs.
 
-The baseline ``workbench/recording.py`` is read with ``git show 6a61b7d:workbench/recording.py``
+The baseline ``workbench/output/recording.py`` is read with ``git show 6a61b7d:workbench/output/recording.py``
 into a temporary file and imported as a module of the ``workbench`` package (its relative
 imports resolve against the current package; it uses only ``Run`` fields that both have).
 
@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def load_baseline(tmp):
-    src = subprocess.run(["git", "show", f"{BASELINE}:workbench/recording.py"], cwd=ROOT, check=True,
+    src = subprocess.run(["git", "show", f"{BASELINE}:workbench/output/recording.py"], cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout
     path = Path(tmp) / "recording_baseline.py"
     path.write_text(src, encoding="utf-8")
@@ -36,8 +36,8 @@ def load_baseline(tmp):
 def main():
     import rerun as rr
 
-    from workbench import recording
-    from workbench.simulate import preset, simulate
+    from workbench.output import recording
+    from workbench.study.simulate import preset, simulate
 
     print("simulating the paper's four runs …", flush=True)
     runs = {k: simulate(preset(*k)) for k in (("I", "solar"), ("II", "solar"), ("II", "orbital"), ("I", "orbital"))}

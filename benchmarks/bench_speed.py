@@ -40,8 +40,9 @@ MEASURE = r'''
 import json, math, sys, time
 import numpy as np
 import numba as nb
-from workbench import simulate as sim, attitude as att, orbit as orb, integrator
-from workbench.simulate import simulate, preset
+from workbench.study import simulate as sim
+from workbench.dynamics import attitude as att, orbit as orb, integrator
+from workbench.study.simulate import simulate, preset
 
 def clear():
     getattr(sim, "_orbit_cache", {}).clear()   # no orbit shared between the timed runs
@@ -96,7 +97,7 @@ loop_att(*args)
 res["rhs_attitude_ns"] = wall_best(lambda: loop_att(*args), 7) / ts.size * 1e9
 o = rs.orbit
 yo = o.dense(ts)
-from workbench import geopotential as gp
+from workbench.environment import geopotential as gp
 # the form of the model propagate passes (this tree: precomputed tables; base: C, S)
 C = gp.gravity_tables(o.gravity) if hasattr(gp, "gravity_tables") else o.gravity.C.copy()
 S = o.gravity.S.copy()
@@ -139,7 +140,7 @@ print(json.dumps(res))
 
 PEAK = r'''
 import json, resource, sys, time
-from workbench.simulate import simulate, preset
+from workbench.study.simulate import simulate, preset
 mode, orbit, days, step = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
 simulate(preset(orbit, mode, duration_s=3000.0))   # kernels loaded
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

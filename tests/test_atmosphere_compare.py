@@ -2,14 +2,14 @@
 import numpy as np
 import pytest
 
-from workbench import atmosphere_compare as ac
-from workbench import atmosphere_gost as gost
-from workbench import atmosphere_msis as am
-from workbench import spaceweather as sw
-from workbench.geodesy import geodetic_lat_lon_height
-from workbench.sun import sun_ra_dec
-from workbench.timescales import gast_rad, julian_date_split
-from workbench.trajectory import propagate
+from workbench.environment import atmosphere_compare as ac
+from workbench.environment import atmosphere_gost as gost
+from workbench.environment import atmosphere_msis as am
+from workbench.environment import spaceweather as sw
+from workbench.environment.geodesy import geodetic_lat_lon_height
+from workbench.environment.sun import sun_ra_dec
+from workbench.environment.timescales import gast_rad, julian_date_split
+from workbench.dynamics.trajectory import propagate
 
 
 @pytest.fixture(scope="module")

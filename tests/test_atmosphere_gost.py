@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench import atmosphere_gost as ag
-from workbench.geodesy import geodetic_height_m
+from workbench.environment import atmosphere_gost as ag
+from workbench.environment.geodesy import geodetic_height_m
 
 REF_DIR = Path(__file__).resolve().parent / "data"
 DOC = REF_DIR / "gost-r-25645-166-2004-tables.md"
@@ -304,7 +304,7 @@ def test_vectorised_density_matches_scalar():
 def test_kernels_callable_from_njit():
     from numba import njit
 
-    from workbench.geodesy import geodetic_height_m
+    from workbench.environment.geodesy import geodetic_height_m
 
     @njit
     def rhs_like(r_G_m, table):

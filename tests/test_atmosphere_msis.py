@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench import atmosphere_msis as am
-from workbench import spaceweather as sw
-from workbench.geodesy import WGS84_A_M, WGS84_E2
+from workbench.environment import atmosphere_msis as am
+from workbench.environment import spaceweather as sw
+from workbench.environment.geodesy import WGS84_A_M, WGS84_E2
 
 REF = Path(__file__).resolve().parent / "data" / "nrlmsis-2.1-reference.txt"
 
@@ -108,7 +108,7 @@ def test_orders_of_magnitude_in_february_2004():
 
 
 def _ecef(lat_deg, lon_deg, h_m):
-    """Geodetic -> Earth-fixed on WGS-84 (closed form, independent of workbench.geodesy)."""
+    """Geodetic -> Earth-fixed on WGS-84 (closed form, independent of workbench.environment.geodesy)."""
     la, lo = np.radians(lat_deg), np.radians(lon_deg)
     n = WGS84_A_M / np.sqrt(1 - WGS84_E2 * np.sin(la) ** 2)
     return np.stack([(n + h_m) * np.cos(la) * np.cos(lo), (n + h_m) * np.cos(la) * np.sin(lo),

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from workbench import attitude as att
-from workbench import theory
-from workbench.simulate import PAPER_RUNS, OffBoardWarning, Params, Satellite, _kernel_params, preset, simulate
-from workbench.theory import K_inertial, omega_H
+from workbench.dynamics import attitude as att
+from workbench.study import theory
+from workbench.study.simulate import PAPER_RUNS, OffBoardWarning, Params, Satellite, _kernel_params, preset, simulate
+from workbench.study.theory import K_inertial, omega_H
 
 DEG = math.pi / 180.0
 DAY = 86400.0

@@ -26,9 +26,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from workbench import attitude as att
-from workbench.simulate import _kernel_params, preset, simulate
-from workbench.sun import sun_unit_G
+from workbench.dynamics import attitude as att
+from workbench.study.simulate import _kernel_params, preset, simulate
+from workbench.environment.sun import sun_unit_G
 
 # paper units
 T_U = 1000.0      # s

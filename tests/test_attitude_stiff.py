@@ -1,4 +1,4 @@
-"""Rodas5P for the attitude (workbench/attitude_stiff.py): order on a linear problem with an exact
+"""Rodas5P for the attitude (workbench/dynamics/attitude_stiff.py): order on a linear problem with an exact
 solution, its Jacobian against finite differences, accuracy against DOP853 at rtol 1e-11, and the
 integrals of motion."""
 import math
@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from workbench import attitude as att
-from workbench import attitude_stiff as st
-from workbench import theory
-from workbench.simulate import _kernel_params, preset, simulate
+from workbench.dynamics import attitude as att
+from workbench.dynamics import attitude_stiff as st
+from workbench.study import simulate as sim
+from workbench.study import theory
+from workbench.study.simulate import _kernel_params, preset, simulate
 
 DAY = 86400.0
 HOURS_AFTER_REV = 3 * 3600.0
@@ -158,8 +159,8 @@ def runs():
         prm = preset(orbit, mode)
         rev = simulate(prm.replace(duration_s=100.0)).rev_s
         prm = prm.replace(duration_s=rev + HOURS_AFTER_REV)
-        out[orbit, mode] = (st.simulate_dop853(prm.replace(rtol=1e-11)), st.simulate_with(prm),
-                            st.simulate_with(prm, strict=True))
+        out[orbit, mode] = (sim.simulate_dop853(prm.replace(rtol=1e-11)), sim.simulate_rodas5p(prm),
+                            sim.simulate_rodas5p(prm, strict=True))
     return out
 
 
@@ -209,7 +210,7 @@ assert RTOL_INTEGRALS * st.RTOL_FACTOR == 1e-11
 
 @pytest.mark.parametrize("mode", ["solar", "orbital"])
 def test_total_angular_momentum_conserved_with_control(mode):
-    run = st.simulate_with(preset("II", mode, duration_s=DAY, gravity_gradient=False, aero=False,
+    run = sim.simulate_rodas5p(preset("II", mode, duration_s=DAY, gravity_gradient=False, aero=False,
                                   rtol=RTOL_INTEGRALS, step_first_rev_s=60.0, step_after_s=60.0))
     K = theory.K_inertial(run)
     _, H = theory.omega_H(run)
@@ -221,7 +222,7 @@ def test_total_angular_momentum_conserved_with_control(mode):
 
 @pytest.mark.parametrize("mode", ["solar", "orbital"])
 def test_free_rigid_body_keeps_energy_and_momentum(mode):
-    run = st.simulate_with(preset("II", mode, duration_s=DAY, gravity_gradient=False, aero=False,
+    run = sim.simulate_rodas5p(preset("II", mode, duration_s=DAY, gravity_gradient=False, aero=False,
                                   control=False, rtol=RTOL_INTEGRALS, step_first_rev_s=60.0,
                                   step_after_s=60.0))
     om, H = theory.omega_H(run)
@@ -235,7 +236,7 @@ def test_free_rigid_body_keeps_energy_and_momentum(mode):
 
 def test_call_convention_matches_the_dop853_integrator():
     # simulate.simulate can call either solve() with the same arguments (module docstring)
-    from workbench import integrator
+    from workbench.dynamics import integrator
     assert st.MODEL_ATTITUDE == integrator.MODEL_ATTITUDE
     for code in (integrator.STATUS_OK, integrator.STATUS_STEP_TOO_SMALL, integrator.STATUS_NONFINITE,
                  integrator.STATUS_MAX_STEPS):

@@ -1,4 +1,4 @@
-"""Campaigns (workbench/campaign.py): the Dask path against the serial loop, resume, failures, keys,
+"""Campaigns (workbench/study/campaign.py): the Dask path against the serial loop, resume, failures, keys,
 the command line's errors, and a local cluster that listens on 127.0.0.1 only."""
 import dataclasses
 import os
@@ -10,9 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench import campaign as c
-from workbench import merit, orbit_family
-from workbench.simulate import Params
+from workbench import campaign_cli
+from workbench.output import recording
+from workbench.study import campaign as c
+from workbench.study import merit, orbit_family
+from workbench.study.simulate import Params
 
 SHORT_S = 7000.0  # one revolution (5509 s) + a steady part of 1491 s
 
@@ -145,7 +147,7 @@ def test_params_key_is_stable_across_processes():
     assert c.params_key(dataclasses.replace(p)) == k
     assert c.params_key(p.replace(xi_1_s=0.0100000001)) != k
     assert c.params_key(p.replace(mode="solar")) != k
-    code = ("from workbench import campaign as c, orbit_family as f\nfrom workbench.simulate import Params\n"
+    code = ("from workbench import campaign as c, orbit_family as f\nfrom workbench.study.simulate import Params\n"
             "print(c.params_key(Params(orbit=f.family_state('2004-05-01'), mode='orbital', xi_1_s=0.01,"
             f" duration_s={SHORT_S!r})))")
     env = dict(os.environ, PYTHONHASHSEED="12345")
@@ -175,7 +177,7 @@ def test_epoch_range_and_product():
     (["--from", "2004-01-01", "--to", "2004-01-02", "--scheduler", "my cluster"], "--scheduler='my cluster' must be"),
 ])
 def test_cli_errors_are_one_line_exit_2(argv, text, capsys, tmp_path):
-    assert c.campaign_main(argv + ["--out", str(tmp_path / "x")]) == 2
+    assert campaign_cli.campaign_main(argv + ["--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and text in err, err
     assert not (tmp_path / "x").exists()  # nothing was done
@@ -183,7 +185,7 @@ def test_cli_errors_are_one_line_exit_2(argv, text, capsys, tmp_path):
 
 def test_cli_serial_campaign_writes_the_table(tmp_path, capsys):
     out = tmp_path / "camp"
-    rc = c.campaign_main(["--from", "2004-03-01", "--to", "2004-03-01", "--mode", "orbital",
+    rc = campaign_cli.campaign_main(["--from", "2004-03-01", "--to", "2004-03-01", "--mode", "orbital",
                           "--duration", str(SHORT_S), "--serial", "--out", str(out)])
     assert rc == 0
     t = pd.read_parquet(out / "campaign.parquet")
@@ -194,14 +196,14 @@ def test_cli_serial_campaign_writes_the_table(tmp_path, capsys):
     assert pngs == ["campaign_map_orbital_2004-03-01.png", "campaign_merit.png"]
     assert all((out / "figures" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)
     # one run opened in full again from the store: its own parameters, the same figures of merit
-    run = c.open_run(out, "2004-03-01", "orbital", recording_path=tmp_path / "one.rrd")
+    run = c.open_run(out, "2004-03-01", "orbital")
+    recording.write_recording(tmp_path / "one.rrd", [run], recording_id="one")
     assert c.params_key(run.params) == t["key"].iloc[0]
     assert merit.run_merit(run)["pt0_b_max_m_s2"] == t["pt0_b_max_m_s2"].iloc[0]
     assert (tmp_path / "one.rrd").stat().st_size > 0
     with pytest.raises(ValueError, match="epoch='2004-03-05'"):
         c.open_run(out, "2004-03-05", "orbital")
     # the recording: the table's figures of merit on the epoch timeline, in µg where they are b
-    from workbench import recording
     t_ns, v = recording.read_scalars(out / "campaign.rrd", "campaign/b_max_at_P_ug/orbital", timeline="epoch")
     assert t_ns.tolist() == [np.datetime64(t["epoch_utc"].iloc[0].rstrip("Z"), "ns").astype(np.int64)]
     assert v[0, 0] == t["pt0_b_max_m_s2"].iloc[0] / 9.80665e-6

@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from workbench import analysis, claims, microaccel
-from workbench.simulate import PAPER_RUNS, preset, simulate
+from workbench.study import analysis, claims
+from workbench.dynamics import microaccel
+from workbench.study.simulate import PAPER_RUNS, preset, simulate
 
 # one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
 pytestmark = pytest.mark.xdist_group("claims")
@@ -43,8 +44,8 @@ def test_affine_b_equals_formula_1_term_by_term(runs):
     rng = np.random.default_rng(3)
     d = rng.uniform(-3, 3, (5, 3))
     i = rng.integers(0, len(r.df), 50)
-    from workbench import attitude as att
-    from workbench.simulate import _kernel_params
+    from workbench.dynamics import attitude as att
+    from workbench.study.simulate import _kernel_params
     p = _kernel_params(r.params, r.orbit, r.omega0_rad_s)
     y = r.dense(r.t_s[i])
     w = att.attitude_terms_many_nb(r.t_s[i], y, p, r.orbit.dense.rows, r.orbit.gost_table[None, :])
@@ -114,8 +115,8 @@ def test_b_terms_say_which_term_oscillates(runs):
 
 def test_stored_frames_agree_with_frames_module(runs):
     # Run.dcm_OB and Run.s_B (kept for the recordings) against the frame definitions of frames.py
-    from workbench import frames
-    from workbench.sun import sun_unit_G
+    from workbench.dynamics import frames
+    from workbench.environment.sun import sun_unit_G
     r = runs[("II", "orbital")]
     i = slice(0, None, 997)
     rG, vG = r.orbit.state(r.t_s[i])

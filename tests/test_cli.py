@@ -5,7 +5,8 @@ import sys
 import pandas as pd
 import pytest
 
-from workbench import cli, recording
+from workbench import cli
+from workbench.output import recording
 
 # one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
 pytestmark = pytest.mark.xdist_group("cli")

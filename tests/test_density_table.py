@@ -3,7 +3,7 @@ jumps kept where the inputs jump, and ~1e-10 relative on the density along a rea
 import numpy as np
 import pytest
 
-from workbench import density_table as dt
+from workbench.environment import density_table as dt
 
 
 def test_a_cubic_is_reproduced_to_rounding():
@@ -34,7 +34,7 @@ def test_bad_pieces_are_refused():
 
 def test_density_along_orbit_I_is_tabulated_to_1e_9():
     """GOST density along the first revolution of orbit I, against the model at cell midpoints."""
-    from workbench import trajectory as tr
+    from workbench.dynamics import trajectory as tr
     sol = tr.propagate("I", 5600.0, 60.0)
     knots = dt.piece_knots(0.0, 5600.0)
     rho_knots = _gost_along(sol, knots)
@@ -45,10 +45,10 @@ def test_density_along_orbit_I_is_tabulated_to_1e_9():
 
 
 def _gost_along(sol, t):
-    from workbench import atmosphere_gost as gost
-    from workbench import orbit as _orb
-    from workbench.sun import sun_ra_dec_nb
-    from workbench.timescales import gast_rad
+    from workbench.environment import atmosphere_gost as gost
+    from workbench.dynamics import orbit as _orb
+    from workbench.environment.sun import sun_ra_dec_nb
+    from workbench.environment.timescales import gast_rad
     p = sol.params
     r = sol.state(t)[0]
     out = np.empty(len(t))

@@ -7,13 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from workbench import atmosphere_gost as gost
-from workbench import attitude as att
-from workbench import frames, integrator, microaccel, simulate as sim
-from workbench import orbit as orb
-from workbench import trajectory as tr
-from workbench.sun import sun_knots_nb
-from workbench.timescales import day_of_year_nb, julian_date_split, parse_utc
+from workbench.environment import atmosphere_gost as gost
+from workbench.dynamics import attitude as att
+from workbench.dynamics import frames, integrator, microaccel
+from workbench.study import simulate as sim
+from workbench.dynamics import orbit as orb
+from workbench.dynamics import trajectory as tr
+from workbench.environment.sun import sun_knots_nb
+from workbench.environment.timescales import day_of_year_nb, julian_date_split, parse_utc
 
 DAY = 86400.0
 
@@ -55,8 +56,8 @@ def test_density_follows_the_day_of_the_later_date():
     t, r = sol.t_s[k], sol.r_G_m[k]
     when = parse_utc(sol.epoch_utc) + dt.timedelta(seconds=float(t))
     assert when.timetuple().tm_yday == 48
-    from workbench.sun import sun_ra_dec
-    from workbench.timescales import gast_rad
+    from workbench.environment.sun import sun_ra_dec
+    from workbench.environment.timescales import gast_rad
     jd0, sec0 = julian_date_split(sol.epoch_utc)
     ra, dec = sun_ra_dec(sol.epoch_utc, t)
     gst = gast_rad(jd0, sec0 + t)
@@ -229,7 +230,7 @@ def test_runs_that_differ_in_the_attitude_share_their_orbit():
 # --- the geopotential from precomputed tables ----------------------------------------------------
 @pytest.mark.parametrize("n_max", [0, 2, 16, 70])
 def test_gravity_tables_give_the_recursion_of_accel_nb(n_max):
-    from workbench import geopotential as gp
+    from workbench.environment import geopotential as gp
     m = gp.load_egm96(n_max)
     T = gp.gravity_tables(m)
     assert T is gp.gravity_tables(m)  # computed once per model

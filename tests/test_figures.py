@@ -1,4 +1,4 @@
-"""The paper's figures (Fig. 1–3, panels а–г) drawn by ``workbench.figures``, on a short run."""
+"""The paper's figures (Fig. 1–3, panels а–г) drawn by ``workbench.output.figures``, on a short run."""
 import subprocess
 import sys
 import time
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from workbench import figures
-from workbench.simulate import preset, simulate
+from workbench.output import figures
+from workbench.study.simulate import preset, simulate
 
 # one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
 pytestmark = pytest.mark.xdist_group("figures")
@@ -156,7 +156,7 @@ def test_interrupted_save_keeps_the_old_png_and_leaves_no_temp(run, tmp_path, mo
 
 
 def test_no_pyplot_and_no_global_figures():
-    code = ("import sys, workbench.figures; "
+    code = ("import sys, workbench.output.figures; "
             "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -165,7 +165,7 @@ def test_no_pyplot_and_no_global_figures():
 def test_first_revolution_shows_the_steady_level(run, panel, spiky):
     """The start-up spike (~300 µm/s², ~3 N·m) runs off scale; every strip's limits fit its data
     after the transient as claims.metrics measures it (~30 s here)."""
-    from workbench import claims
+    from workbench.study import claims
     t_tr = claims.metrics(run)["transient_s"]
     fig = figures.figure(run, panel)
     found = False
@@ -244,14 +244,14 @@ def test_panel_data_is_drawn_without_pandas_or_numba(run, tmp_path):
             "from workbench import figures\n"
             f"data = pickle.loads(open({str(tmp_path / 'data.pkl')!r}, 'rb').read())\n"
             f"figures.figure(data, 'а').savefig({str(tmp_path / 'a.png')!r}, dpi=figures.DPI)\n"
-            "print(sorted(m for m in ('pandas', 'numba', 'workbench.simulate') if m in sys.modules))\n")
+            "print(sorted(m for m in ('pandas', 'numba', 'workbench.study.simulate') if m in sys.modules))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
     np.testing.assert_array_equal(matplotlib.image.imread(tmp_path / "a.png"), _pixels(figures.figure(run, "а")))
 
 
 def test_figure_pool_draws_every_panel_once_in_order(run, tmp_path):
-    from workbench.figure_worker import FigurePool
+    from workbench.output.figure_worker import FigurePool
 
     pool = FigurePool()
     try:
@@ -279,7 +279,7 @@ def _forked(process, timeout_s=30.0):
 def test_figure_pool_failure_is_one_line_and_leaves_no_process(run, tmp_path):
     import psutil
 
-    from workbench.figure_worker import FigurePool, FigureWorkerError
+    from workbench.output.figure_worker import FigurePool, FigureWorkerError
 
     data = figures.PanelData.of(run)
     broken = figures.PanelData(data.orbit, data.mode, data.rev_s, data.transient_s, data.t_s,
@@ -302,7 +302,7 @@ def test_figure_pool_failure_is_one_line_and_leaves_no_process(run, tmp_path):
 def test_stopping_figure_pool_midway_ends_both_processes(run, tmp_path):
     import psutil
 
-    from workbench.figure_worker import FigurePool
+    from workbench.output.figure_worker import FigurePool
 
     pool = FigurePool()
     first = psutil.Process(pool._proc.pid)

@@ -1,10 +1,10 @@
-"""workbench.geodesy against ERFA gc2gd (Fukushima's method) on WGS-84."""
+"""workbench.environment.geodesy against ERFA gc2gd (Fukushima's method) on WGS-84."""
 
 import erfa
 import numpy as np
 import pytest
 
-from workbench import geodesy as gd
+from workbench.environment import geodesy as gd
 
 
 def _random_points(n, h_lo_m, h_hi_m, seed):

@@ -1,4 +1,4 @@
-"""Tests for workbench.geopotential (EGM96 spherical-harmonic gravity)."""
+"""Tests for workbench.environment.geopotential (EGM96 spherical-harmonic gravity)."""
 
 import dataclasses
 import importlib.resources
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from workbench.geopotential import (
+from workbench.environment.geopotential import (
     GravityModel,
     accel_and_potential_nb,
     accel_nb,
@@ -287,7 +287,7 @@ def test_wrapper_shapes(egm16):
 
 def test_parsed_egm96_is_cached_beside_the_numba_cache(tmp_path, monkeypatch):
     """The .npz cache gives exactly the parse of the .gfc text, and a corrupt cache is re-made."""
-    from workbench import geopotential as gp
+    from workbench.environment import geopotential as gp
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     gp._egm96_full.cache_clear()
     try:

@@ -1,4 +1,4 @@
-"""Figures of merit (workbench/merit.py) on constructed signals whose answers are known in closed form."""
+"""Figures of merit (workbench/study/merit.py) on constructed signals whose answers are known in closed form."""
 import math
 import subprocess
 import sys
@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from workbench import merit as m
+from workbench.study import merit as m
 
 
 def mixed_grid(t_end, t_switch, fine=1.0, coarse=10.0):
@@ -204,7 +204,7 @@ def test_solar_array_cosine():
 
 
 def test_merit_imports_no_top_layer_library():
-    code = ("import sys, workbench.merit\n"
+    code = ("import sys, workbench.study.merit\n"
             "print(sorted(x for x in ('rerun', 'pandas', 'matplotlib') if x in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
@@ -212,10 +212,10 @@ def test_merit_imports_no_top_layer_library():
 
 @pytest.fixture(scope="module")
 def run_II_two_revs():
-    from workbench.simulate import Params, simulate
-    from workbench.orbit import ORBIT_II
-    from workbench.trajectory import load_egm96
-    from workbench import frames
+    from workbench.study.simulate import Params, simulate
+    from workbench.dynamics.orbit import ORBIT_II
+    from workbench.dynamics.trajectory import load_egm96
+    from workbench.dynamics import frames
     mu = load_egm96(2).mu_m3_s2
     v = frames.absolute_velocity_G(np.array(ORBIT_II.r_G_m), np.array(ORBIT_II.v_G_m_s))
     a = 1 / (2 / np.linalg.norm(ORBIT_II.r_G_m) - v @ v / mu)

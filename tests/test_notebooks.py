@@ -91,12 +91,12 @@ def check_model_checks(c):
 
 NOTEBOOK_CHECKS = {
     "fig1_fig2_solar_orientation.ipynb": (
-        '{k: __import__("workbench.claims", fromlist=["x"]).metrics(runs[(k, "solar")]) for k in ("I", "II")}',
+        '{k: __import__("workbench.study.claims", fromlist=["x"]).metrics(runs[(k, "solar")]) for k in ("I", "II")}',
         check_fig1_fig2),
     "fig3_orbital_orientation.ipynb": (
-        '{"II": __import__("workbench.claims", fromlist=["x"]).metrics(runs[("II", "orbital")]),'
-        ' "I": __import__("workbench.claims", fromlist=["x"]).metrics(runs[("I", "orbital")]),'
-        ' "I_x2_minus": __import__("workbench.claims", fromlist=["x"]).metrics(run_x2_minus)}',
+        '{"II": __import__("workbench.study.claims", fromlist=["x"]).metrics(runs[("II", "orbital")]),'
+        ' "I": __import__("workbench.study.claims", fromlist=["x"]).metrics(runs[("I", "orbital")]),'
+        ' "I_x2_minus": __import__("workbench.study.claims", fromlist=["x"]).metrics(run_x2_minus)}',
         check_fig3),
     "gain_sweep.ipynb": (
         '{"solar": solar_sweep.to_dict(orient="index"), "orbital": orbital_sweep.to_dict(orient="index"),'

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from workbench import orbit, trajectory as tr
-from workbench.geopotential import load_egm96
+from workbench.dynamics import orbit, trajectory as tr
+from workbench.environment.geopotential import load_egm96
 
 # one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
 pytestmark = pytest.mark.xdist_group("orbit")
@@ -84,8 +84,8 @@ def test_phi_at_epoch_and_increasing(name, phi_deg):
     # dφ/dt > 0 (paper §1): compare at the same orbital position, the next ascending node
     t_node = sol.ascending_nodes_s()[0]
     r, v = sol.state(t_node)
-    from workbench.frames import sun_orbit_angle
-    from workbench.sun import sun_unit_G
+    from workbench.dynamics.frames import sun_orbit_angle
+    from workbench.environment.sun import sun_unit_G
     phi_next = np.degrees(sun_orbit_angle(sun_unit_G(sol.epoch_utc, t_node), r, v))
     assert phi_next > phi[0]
 

@@ -1,4 +1,4 @@
-"""The orbit family (workbench/orbit_family.py) against the independent reconstruction of orbits I
+"""The orbit family (workbench/study/orbit_family.py) against the independent reconstruction of orbits I
 and II, the numbers of that reconstruction (docs/model.md §8, §13) and the SGP4 history of the real
 ISS plane in February 2004 (docs/model.md §13)."""
 import datetime as dt
@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from workbench import frames
-from workbench import orbit_family as f
-from workbench.orbit import ORBIT_I, ORBIT_II
+from workbench.dynamics import frames
+from workbench.study import orbit_family as f
+from workbench.dynamics.orbit import ORBIT_I, ORBIT_II
 
 OBLIQUITY_DEG = 23.44  # of the ecliptic, 2004 (23.438°)
 
@@ -119,7 +119,7 @@ def test_bad_epochs_and_angles_are_named():
 def test_orbit_family_imports_no_top_layer_library():
     import subprocess
     import sys
-    code = ("import sys, workbench.orbit_family\n"
+    code = ("import sys, workbench.study.orbit_family\n"
             "print(sorted(x for x in ('rerun', 'pandas', 'matplotlib') if x in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

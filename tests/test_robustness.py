@@ -19,11 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench import atomic, cli, claims, microaccel
-from workbench import orbit as orb
-from workbench import simulate as sim
-from workbench import trajectory as tr
-from workbench.simulate import Params, Satellite, preset, simulate
+from workbench import atomic, cli
+from workbench.study import claims
+from workbench.dynamics import microaccel
+from workbench.dynamics import orbit as orb
+from workbench.study import simulate as sim
+from workbench.dynamics import trajectory as tr
+from workbench.study.simulate import Params, Satellite, preset, simulate
 
 MU = 3.986004415e14   # EGM96 GM (Lemoine et al. 1998)
 OMEGA_E = 7.292115e-5
@@ -143,7 +145,7 @@ def test_single_point_microaccel_checks_shape():
 
 
 def test_epoch_range_is_documented_and_inclusive():
-    from workbench import timescales as ts
+    from workbench.environment import timescales as ts
     assert ts.parse_utc(ts.EPOCH_MIN_UTC).year == 1900 and ts.parse_utc(ts.EPOCH_MAX_UTC).year == 2100
     assert "1900" in ts.parse_utc.__doc__ + ts.EPOCH_MIN_UTC
     with pytest.raises(ValueError, match="epoch"):
@@ -384,8 +386,8 @@ def _snapshot(out: Path):
 
 # (Ctrl-C while recording: tests/test_cli.py::test_interrupted_reproduce_keeps_earlier_results)
 @pytest.mark.parametrize("where, target, fn, extra", [
-    ("Ctrl-C inside numba, first run", "workbench.simulate.simulate", _numba_interrupt, ["--no-sweep"]),
-    ("Ctrl-C in the claims, figures being drawn", "workbench.claims.metrics", _interrupt, ["--no-sweep"]),
+    ("Ctrl-C inside numba, first run", "workbench.study.simulate.simulate", _numba_interrupt, ["--no-sweep"]),
+    ("Ctrl-C in the claims, figures being drawn", "workbench.study.claims.metrics", _interrupt, ["--no-sweep"]),
     ("Ctrl-C writing the tables", "workbench.cli._write_tables", _interrupt, ["--no-sweep", "--no-figures"]),
 ])
 def test_interrupted_reproduce_leaves_the_old_set(where, target, fn, extra, tmp_path, monkeypatch, capsys):
@@ -466,7 +468,7 @@ def test_spawn_finds_the_viewer_beside_python_binds_localhost_reports_death(
 
 def test_interrupted_first_reproduce_leaves_no_folder(tmp_path, monkeypatch, capsys):
     out = tmp_path / "new_recordings"
-    monkeypatch.setattr("workbench.simulate.simulate", _numba_interrupt)
+    monkeypatch.setattr("workbench.study.simulate.simulate", _numba_interrupt)
     assert cli.main(["reproduce", "--out", str(out)]) == 130
     assert "interrupted" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
@@ -476,7 +478,7 @@ def test_interrupted_first_reproduce_leaves_no_folder(tmp_path, monkeypatch, cap
 def test_failing_figure_process_is_one_line_exit_1_and_the_old_set_stays(tmp_path, monkeypatch, capsys):
     import psutil
 
-    from workbench import figures
+    from workbench.output import figures
     out = tmp_path / "recordings"
     _old_set(out)
     before = _snapshot(out)
@@ -495,7 +497,7 @@ def test_failing_figure_process_is_one_line_exit_1_and_the_old_set_stays(tmp_pat
     assert not list(out.rglob(".*.tmp"))
     def figure_process(p):
         try:
-            return "workbench.figure_worker" in " ".join(p.cmdline()) and p.status() != psutil.STATUS_ZOMBIE
+            return "workbench.output.figure_worker" in " ".join(p.cmdline()) and p.status() != psutil.STATUS_ZOMBIE
         except psutil.NoSuchProcess:
             return False
 

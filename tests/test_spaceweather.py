@@ -7,7 +7,7 @@ import csv
 import numpy as np
 import pytest
 
-from workbench import spaceweather as sw
+from workbench.environment import spaceweather as sw
 
 HEADER = ("DATE,BSRN,ND,KP1,KP2,KP3,KP4,KP5,KP6,KP7,KP8,KP_SUM,AP1,AP2,AP3,AP4,AP5,AP6,AP7,AP8,"
           "AP_AVG,CP,C9,ISN,F10.7_OBS,F10.7_ADJ,F10.7_DATA_TYPE,F10.7_OBS_CENTER81,F10.7_OBS_LAST81,"
@@ -118,7 +118,7 @@ def test_trailing_window_matches_celestrak_last81(rec):
 def test_msis_indices_equal_pymsis_own_lookup():
     """pymsis' reader of the same file (pymsis.utils.get_f107_ap) gives the same numbers."""
     from pymsis import utils
-    from workbench import atmosphere_msis
+    from workbench.environment import atmosphere_msis
     atmosphere_msis._pymsis()  # points pymsis at the shipped file
     rng = np.random.default_rng(12)
     # 2003-11-10 .. 2004-10-07: no interpolated day and no radio burst (which pymsis replaces).

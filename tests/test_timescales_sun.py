@@ -14,8 +14,9 @@ import erfa
 import numpy as np
 import pytest
 
-from workbench import frames, sun, timescales as ts
-from workbench.orbit import ORBIT_I, ORBIT_II
+from workbench.dynamics import frames
+from workbench.environment import sun, timescales as ts
+from workbench.dynamics.orbit import ORBIT_I, ORBIT_II
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 T_START = dt.datetime(1990, 1, 1)
@@ -216,8 +217,8 @@ def test_sun_unit_G_is_tod_vector_rotated_by_sidereal_time():
 
 def _density_from_sun_G(sol, t, r):
     """GOST density with the bulge placed from sun_unit_G (Greenwich longitude and latitude of s)."""
-    from workbench import atmosphere_gost as gost
-    from workbench import orbit as orb
+    from workbench.environment import atmosphere_gost as gost
+    from workbench.dynamics import orbit as orb
     s = sun.sun_unit_G(sol.epoch_utc, t)
     lon, lat = math.atan2(s[1], s[0]), math.asin(s[2])
     p = sol.params
@@ -228,8 +229,8 @@ def _density_from_sun_G(sol, t, r):
 def test_drag_kernel_and_sun_unit_G_use_the_same_sidereal_time():
     """The Sun that places the GOST bulge (orbit RHS, OrbitSolution.density_kg_m3) must be the
     Sun of sun_unit_G (φ, ϑ, attitude): one sidereal time for the whole model."""
-    from workbench import orbit as orb
-    from workbench import trajectory
+    from workbench.dynamics import orbit as orb
+    from workbench.dynamics import trajectory
     sol = trajectory.propagate("I", 1200.0, 300.0)
     rho_sol = sol.density_kg_m3()
     rho_sun = np.array([_density_from_sun_G(sol, t, r) for t, r in zip(sol.t_s, sol.r_G_m)])

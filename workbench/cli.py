@@ -90,7 +90,7 @@ class SimProgress:
 
 def _simulate(params, label):
     """simulate(params) with a progress bar when it is expected to be long."""
-    from .simulate import estimate, simulate
+    from workbench.study.simulate import estimate, simulate
     bar = SimProgress(label, estimate(params).seconds)
     try:
         return simulate(params, progress=bar)
@@ -182,7 +182,7 @@ def _sigint_deferred():
 def _swap_in(staging: Path, out: Path):
     """Move the products of a finished `reproduce` from ``staging`` into ``out`` (renames on one
     file system, with Ctrl-C held off), then remove ``staging`` and what it replaced."""
-    from . import atomic
+    from workbench import atomic
     out.mkdir(parents=True, exist_ok=True)
     old = staging / ".replaced"
     with _sigint_deferred():
@@ -217,7 +217,7 @@ def _plain(markdown: str) -> str:
 
 
 def _write_tables(out_dir: Path, summary, report):
-    from . import atomic
+    from workbench import atomic
     atomic.write_text(out_dir / "summary.csv", summary.to_csv())
     atomic.write_text(out_dir / "claims.csv", report.to_csv(index=False))
     text = ("# Reproduction of Ignatov & Sazonov (2008): summary\n\n## Runs (after the first revolution)\n\n"
@@ -268,9 +268,9 @@ def orbits(args) -> int:
     """Orbits I and II over two days: epoch, φ(0), altitude range, nodal period, density range."""
     import numpy as np
 
-    from . import trajectory as tr
-    from . import warmup
-    from .orbit import ORBITS
+    from workbench.dynamics import trajectory as tr
+    from workbench import warmup
+    from workbench.dynamics.orbit import ORBITS
 
     warmup.finish()
     print("Propagating orbits I and II (2 days, EGM96 16×16 + GOST drag) …", flush=True)
@@ -290,8 +290,9 @@ def reproduce(args, figure_pool=None) -> int:
     PNGs are drawn by ``figure_pool`` (a ``figure_worker.FigurePool``, started by ``main``
     before the models load; made here if not given), stopped here in any case."""
     with _loading():
-        from . import atomic, figures, warmup
-        from .simulate import PAPER_RUNS, preset
+        from workbench import atomic, warmup
+        from workbench.output import figures
+        from workbench.study.simulate import PAPER_RUNS, preset
 
     out = check_output_folder("--out", args.out)
     for folder in (out, out / "figures"):   # left by killed runs
@@ -306,7 +307,7 @@ def reproduce(args, figure_pool=None) -> int:
     # release the GIL; runs of one orbit share it through simulate's orbit cache)
     from concurrent.futures import ThreadPoolExecutor
     if not args.no_figures and figure_pool is None:
-        from .figure_worker import FigurePool
+        from workbench.output.figure_worker import FigurePool
         figure_pool = FigurePool()
     work = ThreadPoolExecutor(max_workers=2)
     try:
@@ -317,7 +318,8 @@ def reproduce(args, figure_pool=None) -> int:
         jobs = {key: work.submit(_simulate, preset(*key), f"orbit {key[0]}, {key[1]} orientation")
                 for key in PAPER_RUNS}
         with _loading():              # while the runs go on: the claims' modules and Rerun
-            from . import claims, recording
+            from workbench.study import claims
+            from workbench.output import recording
         bases = {"solar": (preset("I", "solar"), claims.SOLAR_XI_SWEEP, 0.2),
                  "orbital": (preset("II", "orbital"), claims.ORBITAL_XI_SWEEP, 0.005)}
         # the sweeps' runs queued at once behind them: both cores stay busy meanwhile
@@ -382,7 +384,9 @@ def reproduce(args, figure_pool=None) -> int:
 
 def atmosphere(args) -> int:
     """The paper's four runs under three atmospheres: two recordings and the comparison table."""
-    from . import atomic, recording, sensitivity, warmup
+    from workbench import atomic, warmup
+    from workbench.output import recording
+    from workbench.study import sensitivity
     out = check_output_folder("--out", args.out)
     for name in ("atmosphere_solar.rrd", "atmosphere_orbital.rrd", "atmosphere.csv", "atmosphere.md"):
         check_output_file("--out", str(out / name))
@@ -410,9 +414,11 @@ def atmosphere(args) -> int:
 
 
 def run_one(args) -> int:
-    from . import atomic, claims, recording, warmup
-    from .simulate import Params, check_fits, estimate
-    from .trajectory import AtmosphereIndices
+    from workbench import atomic, warmup
+    from workbench.study import claims
+    from workbench.output import recording
+    from workbench.study.simulate import Params, check_fits, estimate
+    from workbench.dynamics.trajectory import AtmosphereIndices
 
     if args.out:
         check_output_file("--out", args.out)
@@ -507,7 +513,7 @@ def build_parser():
                                     "Writes atmosphere_solar.rrd, atmosphere_orbital.rrd (the variants "
                                     "overlaid), atmosphere.csv and atmosphere.md.")
     ap.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
-    # listed here; `main` hands `campaign ...` to campaign.campaign_main, which has the options
+    # listed here; `main` hands `campaign ...` to campaign_cli.campaign_main, which has the options
     sub.add_parser("campaign", help="many runs over the orbit family, reduced to figures of merit, on Dask "
                                     "(see `python -m workbench campaign --help`)")
     return parser
@@ -531,11 +537,11 @@ def _error_line(prog, command, exc):
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["campaign"]:   # its own parser (and Dask) only when asked for
-        from . import warmup
+        from workbench import warmup
         if not ({"-h", "--help"} & set(argv)):
             warmup.announce()
-        from . import campaign
-        return campaign.campaign_main(argv[1:])
+        from workbench import campaign_cli
+        return campaign_cli.campaign_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)   # bad arguments and --help end here, before the models load
     # one BLAS thread (unless the user set it): the models' arrays are 3-vectors and 3×3
@@ -549,7 +555,7 @@ def main(argv=None) -> int:
         except BadOutput as exc:
             print(_error_line(parser.prog, args.command, exc), file=sys.stderr)
             return 2
-        from .figure_worker import FigurePool
+        from workbench.output.figure_worker import FigurePool
         try:
             figure_pool = FigurePool()   # matplotlib loads on the other core while the models load here
         except KeyboardInterrupt:
@@ -566,11 +572,11 @@ def main(argv=None) -> int:
 
 
 def _main(parser, args, figure_pool) -> int:
-    from . import warmup
+    from workbench import warmup
     warmup.announce()                # says so, before the kernels compile (some at import)
     try:
         with _loading():
-            from .simulate import OffBoardWarning
+            from workbench.study.simulate import OffBoardWarning
     except BaseException as exc:
         if _interrupted(exc):
             warmup.interrupted_line()

@@ -1,7 +1,7 @@
 """First-run compilation of the numba kernels, announced instead of silent.
 
 numba compiles every kernel the first time it is needed — the kernels with explicit signatures
-as soon as their module is imported — and keeps the machine code in its cache (this package's
+as soon as their module is imported — and keeps the machine code in its cache (each subpackage's
 ``__pycache__``, or ``NUMBA_CACHE_DIR``); on 2 cores that takes about a minute. ``warm_up`` looks
 at the cache on disk *before* anything is imported, and if it is cold says so in one line,
 compiles everything a run needs (the imports plus one tiny run per mode) and reports the time.
@@ -16,16 +16,19 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
 # kernels whose compilation dominates (module, function): each compiles its callees too
-ENTRY_KERNELS = (("integrator", "dop853_core_nb"), ("integrator", "rhs_nb"), ("orbit", "orbit_rhs_nb"),
-                 ("attitude", "attitude_rhs_nb"), ("attitude", "assemble_nb"))
+ENTRY_KERNELS = (("dynamics/integrator", "dop853_core_nb"), ("dynamics/integrator", "rhs_nb"),
+                 ("dynamics/orbit", "orbit_rhs_nb"), ("dynamics/attitude", "attitude_rhs_nb"),
+                 ("dynamics/attitude", "assemble_nb"))
 
 
 def _index_files(module: str, name: str) -> list[str]:
-    pattern = f"{module}.{name}-*.nbi"
+    """numba's index files of kernel ``name`` of ``module`` ("layer/file", without .py)."""
+    folder, _, stem = module.rpartition("/")
+    pattern = f"{stem}.{name}-*.nbi"
     user = os.environ.get("NUMBA_CACHE_DIR")
     if user:
         return glob.glob(os.path.join(user, "**", pattern), recursive=True)
-    return glob.glob(str(PACKAGE / "__pycache__" / pattern))
+    return glob.glob(str(PACKAGE / folder / "__pycache__" / pattern))
 
 
 def cold_kernels() -> list[str]:
@@ -58,8 +61,8 @@ def finish(say=print) -> float | None:
     does nothing when nothing was announced."""
     if not _started:
         return None
-    from . import claims
-    from .simulate import preset, simulate
+    from workbench.study import claims
+    from workbench.study.simulate import preset, simulate
     for orbit, mode in (("I", "solar"), ("II", "orbital")):
         run = simulate(preset(orbit, mode, duration_s=600.0, step_first_rev_s=10.0))
         claims.metrics(run, reference=run)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .dense import find_row_nb
+from workbench.numerics.dense import find_row_nb
 
 TABLE_STEP_S = 10.0
 ROW_LEN = 6

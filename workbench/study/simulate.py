@@ -23,15 +23,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from . import atmosphere_gost as gost
-from . import attitude as att
-from . import attitude_stiff
-from . import frames, integrator, microaccel
-from . import orbit as _o
-from . import trajectory as tr
-from .orbit import MU_NOMINAL_M3_S2, ORBITS, InitialState
-from .sun import sun_knots_nb, sun_unit_G
-from .timescales import EPOCH_MAX_UTC, parse_utc
+from workbench.environment import atmosphere_gost as gost
+from workbench.dynamics import attitude as att
+from workbench.dynamics import attitude_stiff
+from workbench.dynamics.attitude import attitude_atol
+from workbench.dynamics import frames, integrator, microaccel
+from workbench.dynamics import orbit as _o
+from workbench.dynamics import trajectory as tr
+from workbench.dynamics.orbit import MU_NOMINAL_M3_S2, ORBITS, InitialState
+from workbench.environment.sun import sun_knots_nb, sun_unit_G
+from workbench.environment.timescales import EPOCH_MAX_UTC, parse_utc
 
 DEG = math.pi / 180.0
 MODES = ("solar", "orbital")
@@ -264,7 +265,7 @@ class Params:
             if v not in allowed:
                 raise ValueError(f"{name}={v!r} is not one of {allowed}")
         if self.space_weather == "observed":   # the record must cover the run: say which date not
-            from . import spaceweather as sw  # before any work is done
+            from workbench.environment import spaceweather as sw  # before any work is done
             ends = sw.utc_from_epoch(self.initial_state.epoch_utc, np.array([0.0, total]))
             try:
                 sw.gost_indices(ends) if self.atmosphere == "gost" else sw.msis_indices(ends)
@@ -468,17 +469,6 @@ def _work_array(p, duration_s):
     return a3
 
 
-def attitude_atol(rtol, I1_kg_m2):
-    """Absolute tolerances of [b1, b2, ω, h] that go with rtol.
-
-    B and ω at 0.01·rtol (rad, rad/s).  H = I1·h only integrates the control torque (it does
-    not feed back), and the controlled modes (time constant 1/ξ) put rounding-level jitter into
-    M_c that a tight H tolerance would make the integrator chase with sub-second steps; H is
-    therefore held to 1e5·rtol N·m·s (1e-4 N·m·s at the default rtol, against |H| ~ 10–300).
-    """
-    return np.r_[np.full(6, 1e-2 * rtol), np.full(3, 1e-2 * rtol), np.full(3, 1e5 * rtol / I1_kg_m2)]
-
-
 # --- what a run costs, estimated before it starts ----------------------------------------------
 # Measured on the development machine (2 shared cores, warm numba cache, the integrators of
 # December 2026; benchmarks/bench_estimate.py re-measures them), orbit I over 2–4 days at rtol 1e-9:
@@ -658,7 +648,7 @@ def _orbit_with_tabulated_density(params: Params, init, duration, c0, progress):
     the orbit within centimetres of its own density (tests/test_atmosphere_runs.py)."""
     start = params.indices
     if params.space_weather == "observed":
-        from . import spaceweather as sw
+        from workbench.environment import spaceweather as sw
         g = sw.gost_indices(sw.utc_from_epoch(init.epoch_utc, np.array([0.0])))
         start = tr.AtmosphereIndices(F107=float(g.F107[0]), F81=float(g.F81[0]), Ap=float(g.Ap[0]))
     t_ends = np.array([0.0, duration])
@@ -810,3 +800,28 @@ def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev
     df = pd.DataFrame(cols.T, index=pd.Index(t, name="t_s"), columns=list(att.OUT_COLUMNS), copy=False)
     df.insert(0, "utc", utc)
     return Run(params, df, orbit, dense, omega0, rev_s, c0, G, b_drag, dcm_GB, dcm_OB, s_B, nfev)
+
+
+# --- the attitude by either integrator, whatever the mode: the two compared run for run ---------
+
+def solve_rodas5p_problem(params, prob, *, jacobian="analytic", rtol=None, atol=None, strict=False):
+    """Rodas5P on ``attitude_problem(params)`` in one piece (GOST's day of the epoch
+    throughout, no restart at 0 h UTC): (status, t_reached, y, n_out, dense, nfev)."""
+    r_def, a_def = attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict)
+    return attitude_stiff.solve(attitude_stiff.MODEL_ATTITUDE, prob["y0"], prob["t_out"], prob["p"],
+                                prob["arrays"], t_end=prob["duration"], rtol=r_def if rtol is None else rtol,
+                                atol=a_def if atol is None else atol, jacobian=jacobian)
+
+
+def simulate_rodas5p(params, *, rtol=None, atol=None, strict=False):
+    """``simulate(params)`` with the attitude integrated by Rodas5P, whatever the mode, at
+    ``attitude_stiff.attitude_tolerances(params.rtol, I1, strict)`` (or the given rtol/atol): the
+    same set-up, restarts and output assembly, so the two integrators compare run for run."""
+    r_def, a_def = attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict)
+    return _simulate(params, None, None, True, (r_def if rtol is None else rtol, a_def if atol is None else atol))
+
+
+def simulate_dop853(params):
+    """``simulate(params)`` with the attitude integrated by DOP853 at params.rtol whatever the
+    mode: the independent reference of the Rodas5P accuracy tests."""
+    return _simulate(params, None, None, False)

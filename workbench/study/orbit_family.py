@@ -45,11 +45,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import frames
-from .geopotential import load_egm96
-from .orbit import ORBIT_I, ORBIT_II, InitialState
-from .sun import sun_unit_G
-from .timescales import gast_rad, julian_date_split, parse_utc
+from workbench.dynamics import frames
+from workbench.environment.geopotential import load_egm96
+from workbench.dynamics.orbit import ORBIT_I, ORBIT_II, InitialState
+from workbench.environment.sun import sun_unit_G
+from workbench.environment.timescales import gast_rad, julian_date_split, parse_utc
 
 DEG = math.pi / 180.0
 DAY_S = 86400.0

@@ -27,7 +27,6 @@ figures of merit of ``merit.run_merit`` as columns.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime as _dt
 import hashlib
@@ -43,9 +42,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import atomic, merit, orbit_family
-from .simulate import MODES, Params, simulate
-from .timescales import parse_utc
+from workbench import atomic
+from workbench.study import merit, orbit_family
+from workbench.study.simulate import MODES, Params, simulate
+from workbench.environment.timescales import parse_utc
 
 KEY_VERSION = 1          # bump when the meaning of a key's JSON changes
 MAX_RUNS = 200_000       # a campaign larger than this is almost certainly a typo in --every
@@ -322,134 +322,13 @@ def _run_dask(pending, todo, scheduler, n_workers, merit_kwargs, finish):
 # command line: python -m workbench campaign …
 # ---------------------------------------------------------------------------
 
-_SCHEDULER = re.compile(r"^((tcp|tls|ucx|ws|wss)://)?(\[[0-9A-Fa-f:]+\]|[A-Za-z0-9_.\-]+):\d{1,5}$")
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _date(text):
-    try:
-        return parse_utc(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a date (YYYY-MM-DD or an ISO date-time)") from None
-
-
-def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    p.add_argument("--from", dest="start", type=_date, required=True, help="first epoch, UTC (e.g. 2004-01-01)")
-    p.add_argument("--to", dest="stop", type=_date, required=True, help="last epoch, UTC, included")
-    p.add_argument("--every", default="1d", help="epoch step: 1d, 12h, 90min, 3600s (default 1d)")
-    p.add_argument("--mode", nargs="+", default=list(MODES), choices=list(MODES), help="attitude mode(s)")
-    p.add_argument("--xi", type=float, nargs="+", default=None,
-                   help="gain(s) ξ, 1/s, each with every mode (default: 0.2 solar, 0.005 orbital)")
-    p.add_argument("--u", type=float, default=0.0, dest="u_deg",
-                   help="argument of latitude at each epoch, deg (default 0: the ascending node)")
-    p.add_argument("--duration", type=float, default=None, help="run length, s (default one revolution + 2 days)")
-    p.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
-                   help="density model (default: gost)")
-    p.add_argument("--space-weather", default="paper", choices=["paper", "observed"],
-                   help="the paper's constant indices or the observed ones of each day (default: paper)")
-    p.add_argument("--capacity", type=float, default=merit.DEFAULT_H_CAPACITY_NMS,
-                   help=f"wheel capacity, N·m·s (default {merit.DEFAULT_H_CAPACITY_NMS:g})")
-    p.add_argument("--out", default="recordings/campaign", help="results folder (default recordings/campaign)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="an existing Dask scheduler (e.g. tcp://10.0.0.5:8786); default a local cluster")
-    p.add_argument("--workers", type=int, default=None, help="local cluster: worker processes (default one per core)")
-    p.add_argument("--serial", action="store_true", help="no Dask: a plain loop in this process")
-    p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
-    p.add_argument("--no-figures", action="store_true",
-                   help="skip the PNGs (OUT/figures: merit vs date, compartment maps)")
-    return p
-
-
-def build_parser(prog="python -m workbench campaign") -> argparse.ArgumentParser:
-    return add_arguments(_Parser(prog=prog, description=(
-        "A campaign over the orbit family: every epoch × mode × ξ, reduced to the figures of merit; "
-        "results in OUT/runs/*.parquet (resumable) and OUT/campaign.parquet.")))
-
-
-def campaign_main(argv=None, prog="python -m workbench campaign") -> int:
-    parser = build_parser(prog)
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return run_from_args(args, prog)
-
-
-def run_from_args(args, prog="python -m workbench campaign") -> int:
-    """The campaign of parsed arguments (also for a subparser built with ``add_arguments``)."""
-    try:
-        if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
-            raise ValueError(f"--scheduler={args.scheduler!r} must be an address like tcp://HOST:PORT or HOST:PORT")
-        if args.workers is not None and args.workers < 1:
-            raise ValueError(f"--workers={args.workers} must be >= 1")
-        if args.xi is not None:
-            for x in args.xi:
-                if not (np.isfinite(x) and 0 < x <= 10):
-                    raise ValueError(f"--xi={x} must satisfy 0 < xi <= 10 1/s")
-        if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
-            raise ValueError(f"--duration={args.duration} must be > 0 s")
-        if not (np.isfinite(args.capacity) and args.capacity > 0):
-            raise ValueError(f"--capacity={args.capacity} must be > 0 N·m·s")
-        epochs = epoch_range(args.start, args.stop, args.every)
-        plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
-                                duration_s=args.duration, atmosphere=args.atmosphere,
-                                space_weather=args.space_weather)
-    except ValueError as exc:
-        from . import warmup
-        warmup.interrupted_line()
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
-    from . import warmup
-    warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
-    print(f"campaign: {len(epochs)} epochs × {len(args.mode)} modes × {len(args.xi or [None])} ξ "
-          f"= {len(plist)} runs → {args.out}", file=sys.stderr, flush=True)
-    t0 = time.perf_counter()
-    try:
-        table = run_campaign(plist, out=args.out, scheduler=args.scheduler, n_workers=args.workers,
-                             serial=args.serial, retry_failed=args.retry_failed,
-                             merit_kwargs={"capacity_Nms": args.capacity})
-    except KeyboardInterrupt:
-        print("interrupted; finished runs are kept and a new start resumes", file=sys.stderr)
-        return 130
-    except OSError as exc:  # e.g. an unreachable scheduler
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 1
-    n_failed = int((table["status"] != "ok").sum())
-    print(f"campaign done in {time.perf_counter() - t0:.1f} s: {len(table)} runs, {n_failed} not ok; "
-          f"table {Path(args.out) / 'campaign.parquet'}", file=sys.stderr)
-    if n_failed < len(table):
-        from . import recording
-        rrd = recording.write_campaign_recording(Path(args.out) / "campaign.rrd", table)
-        print(f"recording: rerun {rrd}  (the figures of merit on the epoch timeline)", file=sys.stderr)
-    if not args.no_figures and n_failed < len(table):
-        paths = write_figures(table, plist, Path(args.out) / "figures")
-        print(f"figures: {', '.join(str(p) for p in paths)}", file=sys.stderr)
-    return 0 if n_failed == 0 else 1
-
-
-def write_figures(table, plist, out_dir):
-    """The merit-vs-date PNG and, per mode, the compartment map of the run with the largest share
-    of the compartment at or below 1 µg (that run simulated again here)."""
-    from . import campaign_figures
-    by_key = {params_key(p): p for p in plist}
-    ok = table[table["status"] == "ok"]
-    runs = {}
-    for mode, g in ok.groupby("mode"):
-        best = g.loc[g["vol_frac_le_1ug"].idxmax()]
-        runs[f"{mode}_{best['epoch_utc'][:10]}"] = simulate(by_key[best["key"]])
-    return campaign_figures.save_campaign_figures(table, out_dir, runs)
-
-
 # ---------------------------------------------------------------------------
 # one run of a campaign opened in full
 # ---------------------------------------------------------------------------
 
 def _from_jsonable(x):
-    from . import orbit, simulate as sim, trajectory as tr
+    from workbench.dynamics import orbit, trajectory as tr
+    from workbench.study import simulate as sim
     classes = {"Params": sim.Params, "Satellite": sim.Satellite, "InitialState": orbit.InitialState,
                "AtmosphereIndices": tr.AtmosphereIndices}
     if isinstance(x, dict) and "__class__" in x:
@@ -467,10 +346,10 @@ def params_from_json(text: str) -> Params:
     return _from_jsonable(doc["params"])
 
 
-def open_run(out, epoch, mode, xi_1_s=None, recording_path=None):
+def open_run(out, epoch, mode, xi_1_s=None):
     """The run of ``epoch`` and ``mode`` (and ξ, if the campaign swept it) of the campaign stored in
     ``out``, simulated again in full from its stored parameters: a ``simulate.Run`` (the same
-    numbers the figures of merit came from), and its Rerun recording if ``recording_path``."""
+    numbers the figures of merit came from)."""
     table = read_results(out)
     when = parse_utc(epoch)
     ok = table[(table["status"] == "ok") & (table["mode"] == mode)]
@@ -483,7 +362,4 @@ def open_run(out, epoch, mode, xi_1_s=None, recording_path=None):
                          + (f", xi_1_s={xi_1_s}" if xi_1_s is not None else "")
                          + f": {len(ok)} finished runs match in {out} (runs there include {have})")
     run = simulate(params_from_json(ok["params_json"].iloc[0]))
-    if recording_path is not None:
-        from . import recording
-        recording.write_recording(recording_path, [run], recording_id=Path(recording_path).stem)
     return run

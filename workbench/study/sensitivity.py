@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from . import claims
-from .simulate import DAY_S, PAPER_RUNS, Run, preset, simulate
+from workbench.study import claims
+from workbench.study.simulate import DAY_S, PAPER_RUNS, Run, preset, simulate
 
 VARIANTS = {   # name: (Params.atmosphere, Params.space_weather)
     "gost_paper": ("gost", "paper"),

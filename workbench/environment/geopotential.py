@@ -46,11 +46,11 @@ import numpy as np
 from numba import njit
 from numba import types as nt
 
-from .kernel_types import F8, I8, RO1, RO2, RW1, RW2
+from workbench.numerics.kernel_types import F8, I8, RO1, RO2, RW1, RW2
 
 _XYZ = nt.UniTuple(F8, 3)
 
-from .atomic import atomic_target
+from workbench.atomic import atomic_target
 
 __all__ = [
     "GravityModel",

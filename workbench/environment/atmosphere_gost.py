@@ -35,8 +35,8 @@ from numba import njit
 
 from numba import types as nt
 
-from workbench.kernel_types import F8, I8, RO1
-from workbench.geodesy import geodetic_height_m
+from workbench.numerics.kernel_types import F8, I8, RO1
+from workbench.environment.geodesy import geodetic_height_m
 
 # --- constants (docs/model.md §9; tables §4) ---
 RHO0_KG_M3 = 1.58868e-8  # night density at 120 km, rho_0

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from . import microaccel
+from workbench.dynamics import microaccel
 
 MICRO_G_M_S2 = 9.80665e-6      # 1 µg: standard gravity g_n = 9.80665 m/s² (3rd CGPM, 1901)
 PAPER_THRESHOLD_M_S2 = 1e-5    # the paper's level of "small" micro-acceleration (§1)

@@ -11,15 +11,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import atmosphere_gost as gost
-from . import density_table, integrator
-from .frames import OMEGA_E_RAD_S, sun_orbit_angle
-from .geodesy import geodetic_height_m
-from .geopotential import GravityModel, gravity_tables, load_egm96
-from .orbit import ORBITS, P_LEN, InitialState
-from . import orbit as _orb
-from .sun import sun_ra_dec_nb, sun_unit_G
-from .timescales import (SECONDS_PER_DAY, datetime64_ns, day_of_year, day_of_year_nb, gast_rad,
+from workbench.environment import atmosphere_gost as gost
+from workbench.environment import density_table
+from workbench.dynamics import integrator
+from workbench.dynamics.frames import OMEGA_E_RAD_S, sun_orbit_angle
+from workbench.environment.geodesy import geodetic_height_m
+from workbench.environment.geopotential import GravityModel, gravity_tables, load_egm96
+from workbench.dynamics.orbit import ORBITS, P_LEN, InitialState
+from workbench.dynamics import orbit as _orb
+from workbench.environment.sun import sun_ra_dec_nb, sun_unit_G
+from workbench.environment.timescales import (SECONDS_PER_DAY, datetime64_ns, day_of_year, day_of_year_nb, gast_rad,
                          julian_date_split, parse_utc)
 
 # Satellite of the paper (§1): 2RL/m, the orbital-mode S_v/m (flow along x3), m²/kg.
@@ -254,8 +255,8 @@ def density_table_along(orbit: OrbitSolution, duration_s, atmosphere="gost", spa
     piece is evaluated BREAK_LEFT_S before the break (position and time), so the piece keeps its
     own day's value there (relative error ≤ |dρ/dt| / ρ · 1 µs ≈ 3e-10).
     """
-    from . import atmosphere_compare
-    from . import spaceweather as sw
+    from workbench.environment import atmosphere_compare
+    from workbench.environment import spaceweather as sw
     sec0 = float(orbit.params[_orb.P_SEC0])
     breaks = np.arange(1, int(np.ceil((sec0 + duration_s) / SECONDS_PER_DAY)) + 1) * SECONDS_PER_DAY - sec0
     knots = [density_table.piece_knots(a, b) for a, b in density_table.pieces(duration_s, breaks)]

@@ -11,8 +11,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pandas as pd
 
-from . import analysis
-from .simulate import Params, Run, simulate
+from workbench.study import analysis
+from workbench.study.simulate import Params, Run, simulate
 
 B_LIMIT_M_S2 = 1e-5          # paper, abstract and §§2–3
 FREQ_TOL = 0.03              # relative, on the dominant frequency of b

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernel_types import F8, RO1
+from workbench.numerics.kernel_types import F8, RO1
 
 # --- WGS-84 (NIMA TR8350.2, Table 3.1) ---
 WGS84_A_M = 6378137.0  # semi-major axis a, m

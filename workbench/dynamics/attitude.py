@@ -22,16 +22,16 @@ import math
 import numba as nb
 import numpy as np
 
-from .atmosphere_gost import density_nb
-from .density_table import table_eval_nb
-from .control import orbital_control_nb, solar_control_nb
+from workbench.environment.atmosphere_gost import density_nb
+from workbench.environment.density_table import table_eval_nb
+from workbench.dynamics.control import orbital_control_nb, solar_control_nb
 from numba import types as nt
 
-from .dense import N_POLY, dense_eval_nb
-from .kernel_types import F8, RO1, RO2, RW1, RW2
-from .geodesy import height_one_step_m
-from .sun import sun_ra_dec_nb
-from .timescales import day_of_year_nb, gast_rad, gmst82_rad
+from workbench.numerics.dense import N_POLY, dense_eval_nb
+from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, RW2
+from workbench.environment.geodesy import height_one_step_m
+from workbench.environment.sun import sun_ra_dec_nb
+from workbench.environment.timescales import day_of_year_nb, gast_rad, gmst82_rad
 
 (P_I1, P_I2, P_I3, P_R, P_L, P_SB, P_ZC, P_ZB, P_MASS, P_MU, P_OMEGA_E, P_XI, P_MODE,
  P_OMEGA0, P_SIGN1, P_SIGN2, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0,
@@ -411,3 +411,14 @@ def attitude_terms_many_nb(t, y, p, orbit_rows, gost_table):
         pl[P_DOY] = day_of_year_nb(p[P_YEAR], p[P_DOY], p[P_SEC0] + t[i])
         attitude_terms_nb(t[i], y[i], pl, orbit_rows, gost_table, out[i])
     return out
+
+
+def attitude_atol(rtol, I1_kg_m2):
+    """Absolute tolerances of [b1, b2, ω, h] that go with rtol.
+
+    B and ω at 0.01·rtol (rad, rad/s).  H = I1·h only integrates the control torque (it does
+    not feed back), and the controlled modes (time constant 1/ξ) put rounding-level jitter into
+    M_c that a tight H tolerance would make the integrator chase with sub-second steps; H is
+    therefore held to 1e5·rtol N·m·s (1e-4 N·m·s at the default rtol, against |H| ~ 10–300).
+    """
+    return np.r_[np.full(6, 1e-2 * rtol), np.full(3, 1e-2 * rtol), np.full(3, 1e5 * rtol / I1_kg_m2)]

@@ -22,15 +22,15 @@ import numba as nb
 from numba import types as nt
 import numpy as np
 
-from . import atmosphere_gost as gost
-from .atmosphere_gost import density_nb, cos_phi_apex_nb
-from .density_table import table_eval_nb
-from .kernel_types import F8, RO1, RO2, RW1
-from .frames import OMEGA_E_RAD_S
-from .geodesy import WGS84_A_M, WGS84_B_M, geodetic_height_m
-from .geopotential import accel_tables_nb, accel_xyz_nb, potential_nb
-from .sun import sun_ra_dec_nb
-from .timescales import gast_rad, parse_utc
+from workbench.environment import atmosphere_gost as gost
+from workbench.environment.atmosphere_gost import density_nb, cos_phi_apex_nb
+from workbench.environment.density_table import table_eval_nb
+from workbench.numerics.kernel_types import F8, RO1, RO2, RW1
+from workbench.dynamics.frames import OMEGA_E_RAD_S
+from workbench.environment.geodesy import WGS84_A_M, WGS84_B_M, geodetic_height_m
+from workbench.environment.geopotential import accel_tables_nb, accel_xyz_nb, potential_nb
+from workbench.environment.sun import sun_ra_dec_nb
+from workbench.environment.timescales import gast_rad, parse_utc
 
 MU_NOMINAL_M3_S2 = 3.986004415e14  # EGM96 earth_gravity_constant (Lemoine et al. 1998; geopotential.py reads it)
 

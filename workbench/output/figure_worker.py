@@ -104,12 +104,12 @@ class FigurePool:
         self._stderr = tempfile.TemporaryFile()
         pipes = [(os.pipe(), os.pipe()) for _ in shares[1:]]    # (to a forked one, from it)
         argv = [str(fd) for (r_in, _), (_, w_out) in pipes for fd in (r_in, w_out)]
-        package_root = str(Path(__file__).resolve().parents[1])   # this tree's workbench, there too
+        package_root = str(Path(__file__).resolve().parents[2])   # this tree's workbench, there too
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(
             [package_root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
         ends = [fd for (r_in, _), (_, w_out) in pipes for fd in (r_in, w_out)]
         try:
-            self._proc = subprocess.Popen([sys.executable, "-m", "workbench.figure_worker", *argv], env=env,
+            self._proc = subprocess.Popen([sys.executable, "-m", "workbench.output.figure_worker", *argv], env=env,
                                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
                                           pass_fds=ends)
         finally:
@@ -129,7 +129,7 @@ class FigurePool:
         """Wait for every queued figure; every path written, in the order of
         ``figures.save_paper_figures``.  Warnings raised while drawing are raised again here
         (``FigureWorkerWarning``); the first failure raises FigureWorkerError."""
-        from .figures import LATIN, PANELS, file_stem
+        from workbench.output.figures import LATIN, PANELS, file_stem
         for channel in self._channels:
             channel.end()
         finals = [channel.final() for channel in self._channels]
@@ -172,7 +172,7 @@ def _serve(stdin, stdout):
     it reads on to the end (the parent learns of it at ``result``) and draws nothing more."""
     import queue
 
-    from . import figures
+    from workbench.output import figures
 
     def say(msg):
         pickle.dump(msg, stdout, protocol=pickle.HIGHEST_PROTOCOL)
@@ -231,7 +231,7 @@ def _main(argv, stdin, stdout):
     from matplotlib.backends import backend_agg     # noqa: F401
     from matplotlib.figure import Figure            # noqa: F401
 
-    from . import figures   # noqa: F401
+    from workbench.output import figures   # noqa: F401
 
     gc.freeze()     # the modules' objects (loaded without collections): never scanned while drawing
     gc.enable()

@@ -6,19 +6,19 @@
 
 Inputs are Earth-fixed (Greenwich) positions r_G (N, 3) in m and their UTC instants (N,); all
 outputs in kg/m^3.  The GOST evaluation here uses, at each instant, the day of year of that instant
-(GOST's d), the Sun of ``workbench.sun`` and GAST as the sidereal time, exactly as the orbit
+(GOST's d), the Sun of ``workbench.environment.sun`` and GAST as the sidereal time, exactly as the orbit
 kernels do (docs/model.md §9), but indices and day of year may change from one point to the next.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from . import atmosphere_gost as gost
-from . import atmosphere_msis as msis
-from . import spaceweather as sw
-from .geodesy import geodetic_lat_lon_height
-from .sun import sun_ra_dec_nb
-from .timescales import JD_UNIX_EPOCH, gast_rad
+from workbench.environment import atmosphere_gost as gost
+from workbench.environment import atmosphere_msis as msis
+from workbench.environment import spaceweather as sw
+from workbench.environment.geodesy import geodetic_lat_lon_height
+from workbench.environment.sun import sun_ra_dec_nb
+from workbench.environment.timescales import JD_UNIX_EPOCH, gast_rad
 
 PAPER_F107 = 150.0  # paper §1: F10.7 = F81 = 150, Ap = 12
 PAPER_F81 = 150.0

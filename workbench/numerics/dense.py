@@ -6,7 +6,7 @@ A row is [t_old, h, y_old (n), F (7 × n)]: SciPy's ``Dop853DenseOutput`` coeffi
 import numba as nb
 from numba import types as nt
 
-from .kernel_types import F8, I8, RO1, RO2, RW1, RW2  # explicit signatures: see kernel_types
+from workbench.numerics.kernel_types import F8, I8, RO1, RO2, RW1, RW2  # explicit signatures: see kernel_types
 
 N_POLY = 7  # degree of DOP853's continuous extension (SciPy dop853_coefficients.INTERPOLATOR_POWER)
 

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import atomic
+from workbench import atomic
 
 if TYPE_CHECKING:   # matplotlib is imported where a figure is drawn: recording.py uses this
     from matplotlib.figure import Figure   # module's helpers without drawing anything
@@ -73,9 +73,9 @@ def transient_s(run, reference=None) -> float:
         return _TRANSIENTS[run.params]
     except (KeyError, TypeError):
         pass
-    from .analysis import transient_end
-    from .claims import _omega_target_B
-    from .simulate import simulate
+    from workbench.study.analysis import transient_end
+    from workbench.study.claims import _omega_target_B
+    from workbench.study.simulate import simulate
 
     p = run.params
     span = min(run.rev_s, float(run.t_s[-1]))

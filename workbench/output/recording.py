@@ -43,8 +43,8 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .atomic import atomic_target
-from .figures import group_by_scale, transient_s   # shared with the PNG figures (no Rerun there)
+from workbench.atomic import atomic_target
+from workbench.output.figures import group_by_scale, transient_s   # shared with the PNG figures (no Rerun there)
 
 APP_ID = "microaccel_workbench"
 UM_S2_PER_M_S2 = 1e6        # b and its hodograph are logged in µm/s²
@@ -178,8 +178,8 @@ def _installed_versions():
 
 def parameters_document(run, transient: float | None = None) -> str:
     """The values in force as a Markdown table, the units of the recording, then the raw record."""
-    from .simulate import XI_DEFAULT_1_S, attitude_atol
-    from .trajectory import ORBIT_RTOL
+    from workbench.study.simulate import XI_DEFAULT_1_S, attitude_atol
+    from workbench.dynamics.trajectory import ORBIT_RTOL
 
     def plain(v):
         if dataclasses.is_dataclass(v):

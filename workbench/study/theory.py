@@ -26,9 +26,9 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from . import frames
-from .simulate import Satellite, nominal_dcm_GB, preset, simulate
-from .sun import sun_unit_G
+from workbench.dynamics import frames
+from workbench.study.simulate import Satellite, nominal_dcm_GB, preset, simulate
+from workbench.environment.sun import sun_unit_G
 
 DEG = math.pi / 180.0
 

@@ -34,9 +34,9 @@ import numba as nb
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dc
 
-from .attitude import attitude_rhs_nb
-from .dense import N_POLY, dense_eval_row_nb as _dense_eval, dense_many_nb
-from .orbit import orbit_rhs_nb
+from workbench.dynamics.attitude import attitude_rhs_nb
+from workbench.numerics.dense import N_POLY, dense_eval_row_nb as _dense_eval, dense_many_nb
+from workbench.dynamics.orbit import orbit_rhs_nb
 
 MODEL_ORBIT = 0
 MODEL_ATTITUDE = 1

@@ -41,9 +41,9 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from . import attitude as att
-from . import integrator
-from .attitude import (MODE_SOLAR, P_AERO, P_CONTROL, P_GRAVITY, P_I1, P_I2, P_I3, P_L,
+from workbench.dynamics import attitude as att
+from workbench.dynamics import integrator
+from workbench.dynamics.attitude import (attitude_atol, MODE_SOLAR, P_AERO, P_CONTROL, P_GRAVITY, P_I1, P_I2, P_I3, P_L,
                        P_LAW8_N1N2, P_MODE, P_MU, P_OMEGA_E, P_R, P_SB, P_SIGN1, P_SIGN2, P_XI,
                        P_ZB, P_ZC, W_RG, W_RHO, attitude_rhs_nb, attitude_terms_nb)
 
@@ -688,7 +688,7 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e
 def attitude_tolerances(rtol, I1_kg_m2, strict=False):
     """(rtol, atol vector) of this method for the simulation's ``rtol`` (Params.rtol).
 
-    Default: RTOL_FACTOR × rtol with simulate.attitude_atol's scaling of it.  Why 10×: the
+    Default: RTOL_FACTOR × rtol with attitude.attitude_atol's scaling of it.  Why 10×: the
     closed loop contracts every attitude error within ~1/ξ, so the global error is the local
     one, and the step sizes are set by ω's atol (1e-2 × this rtol), as for DOP853.  Measured on
     the paper runs (one revolution + 2 days, against DOP853 at rtol 1e-11, after the first
@@ -715,7 +715,6 @@ def attitude_tolerances(rtol, I1_kg_m2, strict=False):
     (3e-12 rad/s at 1e-9): |Δ max|b||/max|b| = 2.0e-7 (I), 1.4e-7 (II) between Params.rtol 1e-9
     and 1e-10, at 3,190 (I) and 3,760 (II) steps/day.
     """
-    from .simulate import attitude_atol
     if strict:
         r = 100.0 * rtol
         a = attitude_atol(r, I1_kg_m2)
@@ -731,36 +730,3 @@ def suited(params) -> bool:
     DOP853's 2,200–28,000).  Orbital mode (ξ = 0.005: h ξ ≈ 0.3, not stiff; B turns at ω0, which
     DOP853's 8th order follows with 57 s steps) and the free body stay with DOP853."""
     return params.mode == "solar" and bool(params.control)
-
-
-def attitude_problem(params):
-    """simulate.simulate's set-up of the attitude problem (``simulate.attitude_problem``):
-    dict(orbit, t_out, y0, p, gost_table, arrays, segments, duration, omega0, rev_s, c0)."""
-    from .simulate import attitude_problem as problem
-    return problem(params)
-
-
-def solve_problem(params, prob, *, jacobian="analytic", rtol=None, atol=None, strict=False):
-    """This method on ``attitude_problem(params)`` in one piece (GOST's day of the epoch
-    throughout, no restart at 0 h UTC): (status, t_reached, y, n_out, dense, nfev)."""
-    r_def, a_def = attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict)
-    return solve(MODEL_ATTITUDE, prob["y0"], prob["t_out"], prob["p"], prob["arrays"],
-                 t_end=prob["duration"], rtol=r_def if rtol is None else rtol,
-                 atol=a_def if atol is None else atol, jacobian=jacobian)
-
-
-def simulate_with(params, *, rtol=None, atol=None, strict=False):
-    """``simulate.simulate(params)`` with the attitude integrated by this method, whatever the
-    mode, at ``attitude_tolerances(params.rtol, I1, strict)`` (or the given rtol/atol): the same
-    set-up, restarts and output assembly, so the two integrators compare run for run."""
-    from . import simulate as sim
-    r_def, a_def = attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict)
-    return sim._simulate(params, None, None, True,
-                         (r_def if rtol is None else rtol, a_def if atol is None else atol))
-
-
-def simulate_dop853(params):
-    """``simulate.simulate(params)`` with the attitude integrated by DOP853 at params.rtol
-    whatever the mode: the independent reference of this method's accuracy tests."""
-    from . import simulate as sim
-    return sim._simulate(params, None, None, False)

@@ -13,8 +13,9 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from . import atomic, merit
-from .orbit import ORBIT_I, ORBIT_II
+from workbench import atomic
+from workbench.study import merit
+from workbench.dynamics.orbit import ORBIT_I, ORBIT_II
 
 DPI = 120
 UG = merit.MICRO_G_M_S2

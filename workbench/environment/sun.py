@@ -19,7 +19,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .timescales import SECONDS_PER_DAY, equation_of_equinoxes_rad, gast_rad, julian_date_split
+from workbench.environment.timescales import SECONDS_PER_DAY, equation_of_equinoxes_rad, gast_rad, julian_date_split
 
 JD_1900 = 2415020.0  # 1900 January 0.5, Meeus' origin for T
 DEG = math.pi / 180.0
