@@ -18,8 +18,8 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from workbench.study import campaign as c  # noqa: E402
-from workbench.study.simulate import simulate  # noqa: E402
+from workbench import campaign as c  # noqa: E402
+from workbench import simulate  # noqa: E402
 
 
 def main():

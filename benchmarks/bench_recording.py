@@ -36,8 +36,8 @@ def load_baseline(tmp):
 def main():
     import rerun as rr
 
-    from workbench.output import recording
-    from workbench.study.simulate import preset, simulate
+    from workbench import recording
+    from workbench import preset, simulate
 
     print("simulating the paper's four runs …", flush=True)
     runs = {k: simulate(preset(*k)) for k in (("I", "solar"), ("II", "solar"), ("II", "orbital"), ("I", "orbital"))}

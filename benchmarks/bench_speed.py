@@ -42,7 +42,7 @@ import numpy as np
 import numba as nb
 from workbench.study import simulate as sim
 from workbench.dynamics import attitude as att, orbit as orb, integrator
-from workbench.study.simulate import simulate, preset
+from workbench import simulate, preset
 
 def clear():
     getattr(sim, "_orbit_cache", {}).clear()   # no orbit shared between the timed runs
@@ -140,7 +140,7 @@ print(json.dumps(res))
 
 PEAK = r'''
 import json, resource, sys, time
-from workbench.study.simulate import simulate, preset
+from workbench import simulate, preset
 mode, orbit, days, step = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
 simulate(preset(orbit, mode, duration_s=3000.0))   # kernels loaded
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

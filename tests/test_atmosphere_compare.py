@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from workbench.environment import atmosphere_compare as ac
+from workbench import atmosphere_compare as ac
 from workbench.environment import atmosphere_gost as gost
 from workbench.environment import atmosphere_msis as am
-from workbench.environment import spaceweather as sw
+from workbench import spaceweather as sw
 from workbench.environment.geodesy import geodetic_lat_lon_height
 from workbench.environment.sun import sun_ra_dec
 from workbench.environment.timescales import gast_rad, julian_date_split

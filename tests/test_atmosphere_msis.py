@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from workbench.environment import atmosphere_msis as am
-from workbench.environment import spaceweather as sw
+from workbench import spaceweather as sw
 from workbench.environment.geodesy import WGS84_A_M, WGS84_E2
 
 REF = Path(__file__).resolve().parent / "data" / "nrlmsis-2.1-reference.txt"

@@ -4,12 +4,12 @@ observed indices lower the density and the wheels' momentum follows; bad choices
 import numpy as np
 import pytest
 
-from workbench.environment import atmosphere_compare as ac
-from workbench.output import recording
-from workbench.study import sensitivity
-from workbench.environment import spaceweather as sw
+from workbench import atmosphere_compare as ac
+from workbench import recording
+from workbench import sensitivity
+from workbench import spaceweather as sw
 from workbench.dynamics import trajectory as tr
-from workbench.study.simulate import Params, preset, simulate
+from workbench import Params, preset, simulate
 
 pytestmark = pytest.mark.xdist_group("atmosphere_runs")
 

@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import curve_fit
 
 from workbench.dynamics import attitude as att
-from workbench.study import theory
+from workbench import theory
 from workbench.study.simulate import PAPER_RUNS, OffBoardWarning, Params, Satellite, _kernel_params, preset, simulate
 from workbench.study.theory import K_inertial, omega_H
 

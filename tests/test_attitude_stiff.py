@@ -10,7 +10,7 @@ from scipy.linalg import expm
 from workbench.dynamics import attitude as att
 from workbench.dynamics import attitude_stiff as st
 from workbench.study import simulate as sim
-from workbench.study import theory
+from workbench import theory
 from workbench.study.simulate import _kernel_params, preset, simulate
 
 DAY = 86400.0

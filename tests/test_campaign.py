@@ -11,10 +11,10 @@ import pandas as pd
 import pytest
 
 from workbench import campaign_cli
-from workbench.output import recording
-from workbench.study import campaign as c
-from workbench.study import merit, orbit_family
-from workbench.study.simulate import Params
+from workbench import recording
+from workbench import campaign as c
+from workbench import merit, orbit_family
+from workbench import Params
 
 SHORT_S = 7000.0  # one revolution (5509 s) + a steady part of 1491 s
 
@@ -147,7 +147,7 @@ def test_params_key_is_stable_across_processes():
     assert c.params_key(dataclasses.replace(p)) == k
     assert c.params_key(p.replace(xi_1_s=0.0100000001)) != k
     assert c.params_key(p.replace(mode="solar")) != k
-    code = ("from workbench import campaign as c, orbit_family as f\nfrom workbench.study.simulate import Params\n"
+    code = ("from workbench import campaign as c, orbit_family as f\nfrom workbench import Params\n"
             "print(c.params_key(Params(orbit=f.family_state('2004-05-01'), mode='orbital', xi_1_s=0.01,"
             f" duration_s={SHORT_S!r})))")
     env = dict(os.environ, PYTHONHASHSEED="12345")

@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.output import campaign_figures as cf
-from workbench.study import merit
+from workbench import campaign_figures as cf
+from workbench import merit
 
 
 def table():
@@ -34,7 +34,7 @@ def test_merit_lines_are_the_table_in_date_order():
 
 
 def test_compartment_map_is_max_b_of_the_run():
-    from workbench.study.simulate import Params, simulate
+    from workbench import Params, simulate
     run = simulate(Params(orbit="II", mode="orbital", duration_s=7000.0))
     X1, X2, B = cf.compartment_plane(run, x3_m=0.3, n1=9, n2=5)
     assert np.all(np.hypot(X2, 0.3) <= run.params.satellite.R_m + 1e-12)

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from workbench.study import analysis, claims
+from workbench import analysis, claims
 from workbench.dynamics import microaccel
-from workbench.study.simulate import PAPER_RUNS, preset, simulate
+from workbench import PAPER_RUNS, preset, simulate
 
 # one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
 pytestmark = pytest.mark.xdist_group("claims")

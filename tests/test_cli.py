@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from workbench import cli
-from workbench.output import recording
+from workbench import recording
 
 # one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
 pytestmark = pytest.mark.xdist_group("cli")

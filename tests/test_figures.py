@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from workbench.output import figures
-from workbench.study.simulate import preset, simulate
+from workbench import figures
+from workbench import preset, simulate
 
 # one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
 pytestmark = pytest.mark.xdist_group("figures")
@@ -165,7 +165,7 @@ def test_no_pyplot_and_no_global_figures():
 def test_first_revolution_shows_the_steady_level(run, panel, spiky):
     """The start-up spike (~300 µm/s², ~3 N·m) runs off scale; every strip's limits fit its data
     after the transient as claims.metrics measures it (~30 s here)."""
-    from workbench.study import claims
+    from workbench import claims
     t_tr = claims.metrics(run)["transient_s"]
     fig = figures.figure(run, panel)
     found = False

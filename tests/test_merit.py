@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from workbench.study import merit as m
+from workbench import merit as m
 
 
 def mixed_grid(t_end, t_switch, fine=1.0, coarse=10.0):
@@ -212,8 +212,8 @@ def test_merit_imports_no_top_layer_library():
 
 @pytest.fixture(scope="module")
 def run_II_two_revs():
-    from workbench.study.simulate import Params, simulate
-    from workbench.dynamics.orbit import ORBIT_II
+    from workbench import Params, simulate
+    from workbench import ORBIT_II
     from workbench.dynamics.trajectory import load_egm96
     from workbench.dynamics import frames
     mu = load_egm96(2).mu_m3_s2

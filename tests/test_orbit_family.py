@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from workbench.dynamics import frames
-from workbench.study import orbit_family as f
-from workbench.dynamics.orbit import ORBIT_I, ORBIT_II
+from workbench import orbit_family as f
+from workbench import ORBIT_I, ORBIT_II
 
 OBLIQUITY_DEG = 23.44  # of the ecliptic, 2004 (23.438°)
 

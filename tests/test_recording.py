@@ -8,9 +8,9 @@ import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
-from workbench.study import claims
-from workbench.output import recording
-from workbench.study.simulate import preset, simulate
+from workbench import claims
+from workbench import recording
+from workbench import preset, simulate
 
 # one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
 pytestmark = pytest.mark.xdist_group("recording")

@@ -20,12 +20,12 @@ import numpy as np
 import pytest
 
 from workbench import atomic, cli
-from workbench.study import claims
+from workbench import claims
 from workbench.dynamics import microaccel
 from workbench.dynamics import orbit as orb
 from workbench.study import simulate as sim
 from workbench.dynamics import trajectory as tr
-from workbench.study.simulate import Params, Satellite, preset, simulate
+from workbench import Params, Satellite, preset, simulate
 
 MU = 3.986004415e14   # EGM96 GM (Lemoine et al. 1998)
 OMEGA_E = 7.292115e-5
@@ -478,7 +478,7 @@ def test_interrupted_first_reproduce_leaves_no_folder(tmp_path, monkeypatch, cap
 def test_failing_figure_process_is_one_line_exit_1_and_the_old_set_stays(tmp_path, monkeypatch, capsys):
     import psutil
 
-    from workbench.output import figures
+    from workbench import figures
     out = tmp_path / "recordings"
     _old_set(out)
     before = _snapshot(out)

@@ -16,7 +16,7 @@ import pytest
 
 from workbench.dynamics import frames
 from workbench.environment import sun, timescales as ts
-from workbench.dynamics.orbit import ORBIT_I, ORBIT_II
+from workbench import ORBIT_I, ORBIT_II
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 T_START = dt.datetime(1990, 1, 1)
