@@ -451,7 +451,7 @@ def run_one(args) -> int:
         path = recording.write_recording(args.out, [r], recording_id=Path(args.out).stem)
         print(f"recording: rerun {path}")
     if args.csv:
-        atomic.write_text(args.csv, r.df.to_csv())
+        write_run_csv(args.csv, r)
         print(f"table: {args.csv}")
     summary = claims.summary({(params.orbit_name, params.mode): r})
     print(_plain(_markdown(summary)))
@@ -459,6 +459,20 @@ def run_one(args) -> int:
         for column, why in cells.items():
             print(f"      {column}: not measured, {why}")
     return 0
+
+
+def write_run_csv(path, run) -> Path:
+    """``run.df.to_csv()``, written a piece at a time (a long run's table is never whole in
+    memory), atomically.  The same text: pandas formats a datetime column per internal chunk
+    of rows (100 000 cells), so the pieces are whole numbers of those chunks."""
+    from workbench import atomic
+    from workbench.dynamics.attitude import OUT_COLUMNS
+    chunk = 100_000 // (1 + len(OUT_COLUMNS))       # pandas' own chunk size (csvs.CSVFormatter)
+    piece = chunk * 8
+    with atomic.atomic_target(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as f:
+        for a in range(0, len(run.t_s), piece):
+            run.columns(OUT_COLUMNS, a, a + piece, utc=True).to_csv(f, header=a == 0, chunksize=chunk)
+    return Path(path)
 
 
 def _signed(text):

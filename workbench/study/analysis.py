@@ -3,7 +3,7 @@ transient length.  Pure functions on float64 arrays.
 """
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
-from scipy.spatial.distance import pdist
+from scipy.spatial.distance import cdist
 
 
 def dominant_frequency(t_s, x, f_max_hz=None):
@@ -24,7 +24,10 @@ def dominant_frequency(t_s, x, f_max_hz=None):
     Xu = Xu - A @ np.linalg.lstsq(A, Xu, rcond=None)[0]
     n = len(tu)
     nfft = 1 << int(np.ceil(np.log2(8 * n)))
-    P = (np.abs(np.fft.rfft(Xu * np.hanning(n)[:, None], n=nfft, axis=0)) ** 2).sum(axis=1)
+    w = np.hanning(n)
+    P = np.zeros(nfft // 2 + 1)
+    for j in range(Xu.shape[1]):   # one component at a time: a long run's padded spectrum is large
+        P += np.abs(np.fft.rfft(Xu[:, j] * w, n=nfft)) ** 2
     f = np.fft.rfftfreq(nfft, dt)
     P[0] = 0.0
     if f_max_hz is not None:
@@ -42,10 +45,26 @@ def swept_region_size(b):
     region swept by the vector b, the paper's "variation region"."""
     b = np.asarray(b, float)
     try:
-        pts = b[ConvexHull(b).vertices]
+        # the hull of the hulls of blocks of points is the hull of them all (an extreme point of
+        # the set is extreme in its block): Qhull's memory stays that of one block (a 30-day run
+        # at 10 s has 260 000 points, ~60 MB in Qhull at once)
+        cand = b
+        if len(b) > HULL_BLOCK:
+            cand = np.concatenate([b[i:i + HULL_BLOCK][ConvexHull(b[i:i + HULL_BLOCK]).vertices]
+                                   for i in range(0, len(b), HULL_BLOCK)])
+        pts = cand[ConvexHull(cand).vertices]
     except (QhullError, ValueError):  # degenerate (flat or tiny) sets: use all points
         pts = b[:: max(1, len(b) // 2000)]
-    return float(pdist(pts).max()) if len(pts) > 1 else 0.0
+    if len(pts) < 2:
+        return 0.0
+    # the largest pairwise distance, a block of rows at a time: a long run's hull has ~15 000
+    # vertices per 30 days, whose full distance matrix (pdist) would be ~0.9 GB
+    block = max(1, DISTANCE_BLOCK // len(pts))
+    return float(max(cdist(pts[i:i + block], pts[i:]).max() for i in range(0, len(pts), block)))
+
+
+DISTANCE_BLOCK = 2_000_000   # distances per block (16 MB)
+HULL_BLOCK = 32768           # points per block of the convex hull
 
 
 def transient_end(t_s, deviation, fraction=0.01):

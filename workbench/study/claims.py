@@ -76,8 +76,12 @@ def metrics(run: Run, reference: Run | None = None) -> Metrics:
     A run too short for a metric (see STEADY_MIN_REV, FREQUENCY_MIN_REV above) gets NaN for it
     and the reason in ``.missing``; runs of any length are accepted.
     """
-    df = run.df
-    st = run.steady()
+    # only the columns the metrics use (a long, streamed run reads just these from its file)
+    used = ["b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2", "H_norm_Nms", "Hdot_norm_Nm", "theta_deg",
+            "beta_deg"]
+    omega = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
+    t_all = run.t_s
+    st = run.columns(used, int(np.searchsorted(t_all, run.rev_s)))   # the steady part: t >= rev
     steady_rev = max(run.t_s[-1] - run.rev_s, 0.0) / run.rev_s
     missing = {}
     nan = float("nan")
@@ -88,12 +92,12 @@ def metrics(run: Run, reference: Run | None = None) -> Metrics:
     have = f"the run has {steady_rev:.2f} after the first revolution"
     if steady_rev >= STEADY_MIN_REV:
         b = st[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()
-        days = (df.index[-1] - df.index[0]) / 86400.0
+        days = (t_all[-1] - t_all[0]) / 86400.0
         out.update({
             "max_b_m_s2": float(st["b_norm_m_s2"].max()),
             "b_region_m_s2": analysis.swept_region_size(b),
             "max_H_Nms": float(st["H_norm_Nms"].max()),
-            "H_rate_Nms_per_day": float(df["H_norm_Nms"].iloc[-1] / days),
+            "H_rate_Nms_per_day": float(st["H_norm_Nms"].iloc[-1] / days),
             "max_Hdot_Nm": float(st["Hdot_norm_Nm"].max()),
             "theta_mean_deg": float(st["theta_deg"].mean()),
             "theta_max_deg": float(st["theta_deg"].max()),
@@ -107,11 +111,11 @@ def metrics(run: Run, reference: Run | None = None) -> Metrics:
     else:
         missing["f_b_over_f_orb"] = f"needs >= {FREQUENCY_MIN_REV:g} revolutions after the first; {have}"
     reference = unperturbed(run) if reference is None else reference
-    cols = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
-    n = min(len(reference.df), len(df))
-    t = df.index.to_numpy()[:n]
-    same = np.isclose(t, reference.df.index.to_numpy()[:n], rtol=0.0, atol=1e-6)  # compare like instants
-    dev = np.linalg.norm(np.radians(df[cols].to_numpy()[:n] - reference.df[cols].to_numpy()[:n]), axis=1)[same]
+    n = min(len(reference.t_s), len(t_all))
+    ref, own = reference.columns(omega, 0, n), run.columns(omega, 0, n)
+    t = t_all[:n]
+    same = np.isclose(t, ref.index.to_numpy(), rtol=0.0, atol=1e-6)  # compare like instants
+    dev = np.linalg.norm(np.radians(own.to_numpy() - ref.to_numpy()), axis=1)[same]
     if len(dev) >= 2 and abs(dev[-1]) <= 0.01 * abs(dev[0]):
         out["transient_s"] = analysis.transient_end(t[same], dev)
         out["transient_rev"] = out["transient_s"] / run.rev_s

@@ -18,6 +18,7 @@ import math
 import numbers
 import warnings
 import threading
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,6 +31,7 @@ from workbench.dynamics.attitude import attitude_atol
 from workbench.dynamics import frames, integrator, microaccel
 from workbench.dynamics import orbit as _o
 from workbench.dynamics import trajectory as tr
+from workbench.study import runstore
 from workbench.dynamics.orbit import MU_NOMINAL_M3_S2, ORBITS, InitialState
 from workbench.environment.sun import sun_knots_nb, sun_unit_G
 from workbench.environment.timescales import EPOCH_MAX_UTC, parse_utc
@@ -341,25 +343,90 @@ PAPER_RUNS = (("I", "solar"), ("II", "solar"), ("II", "orbital"), ("I", "orbital
 
 @dataclass(frozen=True, eq=False)
 class Run:
-    """A finished simulation: ``df`` (indexed by t_s) and the parameters it ran with."""
+    """A finished simulation: ``df`` (indexed by t_s) and the parameters it ran with.
+
+    A long run is *streamed* (``simulate(..., stream=...)``): its rows are in a Parquet file
+    (``store``, runstore.RowStore) and only t_s stays in memory; ``df``, ``G``, ``b_drag``,
+    ``dcm_GB``, ``dcm_OB`` and ``s_B`` are then read from the file when asked for (the object
+    read is shared while the caller holds it), ``columns(names)`` reads only some columns and
+    ``iter_rows()`` a row group at a time.  An ordinary run keeps them all in memory.
+    """
 
     params: Params
-    df: pd.DataFrame
+    df_: pd.DataFrame | None = field(repr=False)            # None: streamed (see ``store``)
     orbit: tr.OrbitSolution = field(repr=False)
     dense: integrator.DenseSolution | None = field(repr=False)  # attitude state at any t (None: not kept)
     omega0_rad_s: float = 0.0
     rev_s: float = 0.0                                        # 2π/ω0
     c0_m2_kg: float = 0.0
-    G: np.ndarray = field(repr=False, default=None)           # (N,3,3): b(d) = G d + b_drag
-    b_drag: np.ndarray = field(repr=False, default=None)      # (N,3)
-    dcm_GB: np.ndarray = field(repr=False, default=None)      # (N,3,3) the paper's B
-    dcm_OB: np.ndarray = field(repr=False, default=None)      # (N,3,3) the paper's A
-    s_B: np.ndarray = field(repr=False, default=None)         # (N,3) Earth→Sun unit vector, body axes
+    G_: np.ndarray = field(repr=False, default=None)          # (N,3,3): b(d) = G d + b_drag
+    b_drag_: np.ndarray = field(repr=False, default=None)     # (N,3)
+    dcm_GB_: np.ndarray = field(repr=False, default=None)     # (N,3,3) the paper's B
+    dcm_OB_: np.ndarray = field(repr=False, default=None)     # (N,3,3) the paper's A
+    s_B_: np.ndarray = field(repr=False, default=None)        # (N,3) Earth→Sun unit vector, body axes
     nfev: int = 0
+    store: runstore.RowStore | None = field(repr=False, default=None)
+    _shared: dict = field(repr=False, default_factory=dict, init=False)
+
+    @property
+    def streamed(self) -> bool:
+        return self.store is not None
 
     @property
     def t_s(self) -> np.ndarray:
-        return self.df.index.to_numpy()
+        return self.store.t_s if self.streamed else self.df_.index.to_numpy()
+
+    @property
+    def utc(self) -> np.ndarray:
+        """datetime64[ns] of each output time (the table's ``utc`` column)."""
+        return _utc(self.orbit, self.t_s)
+
+    def _read(self, key, read):
+        """What ``read()`` returns, shared while someone holds it (a weak reference), so a
+        streamed run holds none of its rows itself yet is not read twice for one caller."""
+        ref = self._shared.get(key)
+        value = ref() if ref is not None else None
+        if value is None:
+            value = read()
+            self._shared[key] = weakref.ref(value)
+        return value
+
+    @property
+    def df(self) -> pd.DataFrame:
+        if not self.streamed:
+            return self.df_
+        return self._read("df", lambda: self.columns(att.OUT_COLUMNS, utc=True))
+
+    def _array(self, name):
+        if not self.streamed:
+            return getattr(self, name + "_")
+        return self._read(name, lambda: self.store.array(name))
+
+    G = property(lambda self: self._array("G"), doc="(N,3,3): b(d) = G d + b_drag")
+    b_drag = property(lambda self: self._array("b_drag"), doc="(N,3), m/s²")
+    dcm_GB = property(lambda self: self._array("dcm_GB"), doc="(N,3,3) the paper's B")
+    dcm_OB = property(lambda self: self._array("dcm_OB"), doc="(N,3,3) the paper's A")
+    s_B = property(lambda self: self._array("s_B"), doc="(N,3) Earth→Sun unit vector, body axes")
+
+    def columns(self, names, start: int = 0, stop: int | None = None, *, utc=False) -> pd.DataFrame:
+        """The table's columns ``names`` over rows start..stop (indexed by t_s; ``utc=True``: the
+        utc column first, as in ``df``); a streamed run reads only these from its file."""
+        names = list(names)
+        if not self.streamed:
+            sub = self.df_.iloc[start:stop]
+            return sub[(["utc"] if utc else []) + names]
+        t = self.t_s[start:stop]
+        return _frame(t, self.store.read(names, start, start + len(t)), names,
+                      _utc(self.orbit, t) if utc else None)
+
+    def iter_rows(self, names=None, rows: int = runstore.ROW_GROUP_ROWS):
+        """The table (or its columns ``names``, with utc) in consecutive pieces of about ``rows``
+        rows (a streamed run's row groups): what a long run's consumers read one at a time."""
+        names = list(att.OUT_COLUMNS if names is None else names)
+        bounds = (self.store.row_groups() if self.streamed else
+                  [(a, min(a + rows, len(self.t_s))) for a in range(0, len(self.t_s), rows)])
+        for a, b in bounds:
+            yield self.columns(names, a, b, utc=True)
 
     def b_at(self, points_B_m, out=None) -> np.ndarray:
         """b (m/s²) at body point(s): (N,3) for one point, (N,P,3) for several."""
@@ -377,7 +444,21 @@ class Run:
 
     def steady(self) -> pd.DataFrame:
         """The rows after the first revolution (the paper's figures "в, г")."""
-        return self.df[self.df.index >= self.rev_s]
+        if not self.streamed:
+            return self.df_[self.df_.index >= self.rev_s]
+        return self.columns(att.OUT_COLUMNS, int(np.searchsorted(self.t_s, self.rev_s)), utc=True)
+
+
+def _utc(orbit, t):
+    return orbit.utc[0] + np.round(t * 1e9).astype("timedelta64[ns]")
+
+
+def _frame(t, block, names, utc=None):
+    """The run's table: the (n, k) block without a copy, indexed by t_s, utc first if given."""
+    df = pd.DataFrame(block, index=pd.Index(t, name="t_s"), columns=list(names), copy=False)
+    if utc is not None:
+        df.insert(0, "utc", utc)
+    return df
 
 
 def _mean_motion(mu, r_G, v_G, omega_E):
@@ -486,6 +567,12 @@ SECONDS_PER_ATTITUDE_STEP = 20e-6
 SECONDS_PER_ORBIT_STEP = 60e-6
 SECONDS_PER_ROW = 5e-6
 BYTES_PER_ROW = 1200        # the measured 1058–1136 B/row peak, rounded up
+# streamed (runstore): the states at the output times (12 floats), the times (t_out, t_s) and
+# their temporaries stay in memory; one row group of assembled output (ROW_GROUP_ROWS rows) at a
+# time; on disk 57 float64 per row.  Measured (benchmarks/bench_memory.py): 150–170 B/row.
+BYTES_PER_STREAMED_ROW = 200
+STREAM_CHUNK_BYTES = 60e6   # one row group assembled, converted and written, and the file's buffers
+DISK_BYTES_PER_ROW = 57 * 8
 BYTES_PER_ATTITUDE_STEP = 98 * 8
 BYTES_PER_ORBIT_STEP = 50 * 8
 MEMORY_FRACTION = 0.8       # of the memory available now that one run may plan to use
@@ -504,14 +591,16 @@ class Estimate:
     bytes_rows: float
     bytes_dense: float
     seconds: float
+    bytes_per_row: float = BYTES_PER_ROW   # in memory at the peak (BYTES_PER_STREAMED_ROW streamed)
 
     @property
     def bytes(self) -> float:
         return self.bytes_rows + self.bytes_dense
 
 
-def estimate(params: Params) -> Estimate:
-    """Output rows, memory (bytes) and run time (s) of ``simulate(params)``, before any work."""
+def estimate(params: Params, streamed: bool | None = None) -> Estimate:
+    """Output rows, memory (bytes) and run time (s) of ``simulate(params)``, before any work;
+    ``streamed``: of the run with its rows streamed to disk or not (None: as ``simulate`` decides)."""
     rev, dur = params.rev_estimate_s, params.run_duration_s
     first = math.ceil(min(rev, dur) / params.step_first_rev_s)
     after = math.ceil(max(dur - rev, 0.0) / params.step_after_s)
@@ -519,10 +608,15 @@ def estimate(params: Params) -> Estimate:
     days = dur / DAY_S
     steps = days * STEPS_PER_DAY[params.mode] * (1e-9 / params.rtol) ** 0.125 + 100.0
     orbit_steps = days * ORBIT_STEPS_PER_DAY + 100.0
-    return Estimate(dur, rows, float(first), float(after), steps, orbit_steps, rows * BYTES_PER_ROW,
-                    steps * BYTES_PER_ATTITUDE_STEP + orbit_steps * BYTES_PER_ORBIT_STEP,
+    if streamed is None:
+        streamed = rows > STREAM_MIN_ROWS
+    per_row = BYTES_PER_STREAMED_ROW if streamed else BYTES_PER_ROW
+    keep_dense = dur <= KEEP_DENSE_MAX_S   # simulate's default
+    return Estimate(dur, rows, float(first), float(after), steps, orbit_steps,
+                    rows * per_row + (STREAM_CHUNK_BYTES if streamed else 0.0),
+                    steps * BYTES_PER_ATTITUDE_STEP * keep_dense + orbit_steps * BYTES_PER_ORBIT_STEP,
                     steps * SECONDS_PER_ATTITUDE_STEP + orbit_steps * SECONDS_PER_ORBIT_STEP
-                    + rows * SECONDS_PER_ROW)
+                    + rows * SECONDS_PER_ROW, per_row)
 
 
 def _nice_up(x):
@@ -546,28 +640,34 @@ def _gb(x):
     return f"{x / 1e9:.3g} GB"
 
 
-def check_fits(params: Params, available_bytes: float | None = None) -> Estimate:
-    """Refuse (``DoesNotFitError``) a run that would not fit in memory; say what would fit.
+def check_fits(params: Params, available_bytes: float | None = None, *, streamed: bool | None = None,
+               store_dir=None) -> Estimate:
+    """Refuse (``DoesNotFitError``) a run that would not fit in memory, or, streamed
+    (``streamed``: as ``estimate``), whose rows would not fit on disk in ``store_dir`` (default:
+    the temporary folder); say what would fit.
 
     The budget is MEMORY_FRACTION of the memory available now (psutil) unless given.
     """
-    e = estimate(params)
+    e = estimate(params, streamed)
+    per_row = e.bytes_per_row
     if available_bytes is None:
         import psutil
         available_bytes = psutil.virtual_memory().available
     budget = MEMORY_FRACTION * available_bytes
     if e.bytes <= budget:
+        if per_row == BYTES_PER_STREAMED_ROW:
+            _check_disk(params, e, store_dir)
         return e
     have = f"more than the {_gb(budget)} this machine can give it now ({MEMORY_FRACTION:.0%} of {_gb(available_bytes)} available)"
-    rows_room = (budget - e.bytes_dense) / BYTES_PER_ROW - 2.0
+    rows_room = (budget - e.bytes_dense) / per_row - 2.0
     if rows_room < 2 or e.bytes_dense > 0.5 * budget:   # the length itself is too much
-        per_s = e.bytes_dense / e.duration_s + BYTES_PER_ROW / params.step_after_s
-        fit = _round_down(0.95 * max(budget - e.rows_first_rev * BYTES_PER_ROW, 0.0) / per_s)
+        per_s = e.bytes_dense / e.duration_s + per_row / params.step_after_s
+        fit = _round_down(0.95 * max(budget - e.rows_first_rev * per_row, 0.0) / per_s)
         raise DoesNotFitError(f"duration_s={e.duration_s:g} s needs about {_gb(e.bytes)} "
                               f"({_gb(e.bytes_dense)} of it the integrators' dense output), {have}; "
                               f"allowed here: duration_s <= {fit:g} s")
     rev, dur = params.rev_estimate_s, e.duration_s
-    if e.rows_first_rev * BYTES_PER_ROW >= e.bytes_rows / 2:
+    if e.rows_first_rev * per_row >= e.bytes_rows / 2:
         name, span, other = "step_first_rev_s", min(rev, dur), e.rows_after
     else:
         name, span, other = "step_after_s", max(dur - rev, 0.0), e.rows_first_rev
@@ -579,6 +679,27 @@ def check_fits(params: Params, available_bytes: float | None = None) -> Estimate
     raise DoesNotFitError(f"{name}={v:g} s gives {rows_part:.3g} output rows, about {_gb(e.bytes)} in all, "
                           f"{have}; allowed here: {name} >= {_nice_up(span / room):g} s "
                           "(a coarser output step)")
+
+
+def _check_disk(params, e, store_dir):
+    import shutil
+    import tempfile
+    folder = store_dir if store_dir is not None else tempfile.gettempdir()
+    free = shutil.disk_usage(folder).free
+    need = e.rows * DISK_BYTES_PER_ROW
+    if need <= 0.9 * free:
+        return
+    rows_room = 0.9 * free / DISK_BYTES_PER_ROW - 2.0
+    rev, dur = params.rev_estimate_s, e.duration_s
+    if e.rows_first_rev >= e.rows / 2:
+        name, span, room = "step_first_rev_s", min(rev, dur), rows_room - e.rows_after
+    else:
+        name, span, room = "step_after_s", max(dur - rev, 0.0), rows_room - e.rows_first_rev
+    allowed = (f"{name} >= {_nice_up(span / room):g} s (a coarser output step)" if room >= 1 and span > 0
+               else f"a folder with {_gb(need / 0.9)} free")
+    raise DoesNotFitError(f"{name}={getattr(params, name):g} s gives {e.rows:.3g} output rows, about "
+                          f"{_gb(need)} on disk when streamed, more than the {_gb(0.9 * free)} free in "
+                          f"{folder} can take; allowed here: {allowed}")
 
 
 # Orbits shared between runs that differ only in the attitude (the ξ sweeps, the claims'
@@ -702,22 +823,42 @@ def attitude_problem(params: Params, orbit_progress=None) -> dict:
                 segments=segments, duration=duration, omega0=omega0, rev_s=rev_s, c0=c0)
 
 
-def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
+def simulate(params: Params, *, progress=None, keep_dense=None, stream=None) -> Run:
     """Run the model: orbit, attitude, and the figure quantities at the output times.
 
-    Before any work, ``check_fits`` refuses a run that would not fit in memory.
+    Before any work, ``check_fits`` refuses a run that would not fit in memory (or, streamed,
+    on disk).
     ``progress(t_done_s, duration_s)``: called at the start, about every 0.3 s of wall time
     during the integrations (orbit, then attitude; the result does not depend on it) and at the end.
     ``keep_dense``: keep the attitude's continuous solution (``Run.dense``, 784 B per step);
     None keeps it for runs up to KEEP_DENSE_MAX_S (3 days) and drops it (None) beyond.
+    ``stream``: write the output rows to a Parquet file as they are assembled, keeping only the
+    output times in memory (``Run.streamed``; the same numbers, read back when asked for):
+    None streams runs of more than STREAM_MIN_ROWS output rows to a temporary file (removed
+    with the Run), True always, False never; a path streams to that file and leaves it there.
     """
-    return _simulate(params, progress, keep_dense, attitude_stiff.suited(params))
+    return _simulate(params, progress, keep_dense, attitude_stiff.suited(params), stream=stream)
 
 
-def _simulate(params: Params, progress, keep_dense, stiff, stiff_tolerances=None) -> Run:
+# Runs with more output rows than this stream them (``simulate(stream=None)``): in memory a row
+# costs BYTES_PER_ROW at the peak and 448 B kept, streamed BYTES_PER_STREAMED_ROW.  The paper's
+# runs have 23 000 rows, a 10-day run 92 000, 30 days of the solar mode 264 000.
+STREAM_MIN_ROWS = 150_000
+
+
+def streams(params: Params, stream=None) -> bool:
+    """Whether ``simulate(params, stream=stream)`` streams its rows to disk."""
+    if stream is None:
+        return estimate(params).rows > STREAM_MIN_ROWS
+    return stream is not False
+
+
+def _simulate(params: Params, progress, keep_dense, stiff, stiff_tolerances=None, stream=None) -> Run:
     """``simulate`` with the attitude integrator chosen by the caller: Rodas5P (``stiff``, at
     ``stiff_tolerances`` = (rtol, atol) or its strict default) or DOP853 at params.rtol."""
-    check_fits(params)
+    streamed = streams(params, stream)
+    path = None if stream is None or isinstance(stream, bool) else stream
+    check_fits(params, streamed=streamed, store_dir=None if path is None else _parent(path))
     if progress is not None:
         progress(0.0, params.run_duration_s)
     duration = _timing(params)[2]
@@ -741,11 +882,17 @@ def _simulate(params: Params, progress, keep_dense, stiff, stiff_tolerances=None
     if status != integrator.STATUS_OK:
         raise RuntimeError(f"attitude integration stopped at t = {t_reached:.1f} s: "
                            f"{attitude_stiff.STATUS_TEXT.get(status, integrator.STATUS_TEXT.get(status))}")
+    writer = runstore.RowWriter(path) if streamed else None
     run = _assemble(params, prob["orbit"], dense, t_out, y, p, prob["gost_table"], prob["omega0"],
-                    prob["rev_s"], prob["c0"], nfev)
+                    prob["rev_s"], prob["c0"], nfev, writer)
     if progress is not None:
         progress(duration, duration)
     return run
+
+
+def _parent(path):
+    import pathlib
+    return pathlib.Path(path).absolute().parent
 
 
 def _solve_stiff(params, y0, t_out, p, arrays, duration, segments, progress, keep_dense,
@@ -783,23 +930,39 @@ def _solve_stiff(params, y0, t_out, p, arrays, duration, segments, progress, kee
     return status, t_reached, y_out, n_done, dense, nfev
 
 
-def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev):
-    """The run's table and arrays from the states at the output times: one fused kernel
-    (attitude.assemble_nb) writes every column; the DataFrame wraps its block without a copy."""
+def _assemble_rows(params, orbit, t, y, p, gost_table):
+    """(cols (len(OUT_COLUMNS), n), {array name: (n, ...)}) at the output times t (n,), states y
+    (n, 12): one fused kernel (attitude.assemble_nb) writes every column."""
     n = t.size
     cols = np.empty((len(att.OUT_COLUMNS), n))
-    G = np.empty((n, 3, 3))
-    b_drag = np.empty((n, 3))
-    dcm_GB = np.empty((n, 3, 3))
-    dcm_OB = np.empty((n, 3, 3))
-    s_B = np.empty((n, 3))
+    arrays = {name: np.empty((n,) + shape) for name, shape in runstore.ARRAY_SHAPES.items()}
     point = np.array(params.points_B_m[0], dtype=np.float64)
-    att.assemble_nb(integrator._writable(t), integrator._writable(y), p, orbit.dense.rows,
-                    gost_table, point, cols, G, b_drag, dcm_GB, dcm_OB, s_B)
-    utc = orbit.utc[0] + np.round(t * 1e9).astype("timedelta64[ns]")
-    df = pd.DataFrame(cols.T, index=pd.Index(t, name="t_s"), columns=list(att.OUT_COLUMNS), copy=False)
-    df.insert(0, "utc", utc)
-    return Run(params, df, orbit, dense, omega0, rev_s, c0, G, b_drag, dcm_GB, dcm_OB, s_B, nfev)
+    att.assemble_nb(t, y, p, orbit.dense.rows, gost_table, point, cols, arrays["G"], arrays["b_drag"],
+                    arrays["dcm_GB"], arrays["dcm_OB"], arrays["s_B"])
+    return cols, arrays
+
+
+def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev, writer=None):
+    """The run's table and arrays from the states at the output times; the DataFrame wraps the
+    kernel's block without a copy.  With a ``writer`` (runstore.RowWriter) the rows go to disk
+    a row group at a time and the Run reads them back (streamed)."""
+    t, y = integrator._writable(t), integrator._writable(y)
+    if writer is None:
+        cols, a = _assemble_rows(params, orbit, t, y, p, gost_table)
+        df = _frame(t, cols.T, att.OUT_COLUMNS, _utc(orbit, t))
+        return Run(params, df, orbit, dense, omega0, rev_s, c0, a["G"], a["b_drag"], a["dcm_GB"],
+                   a["dcm_OB"], a["s_B"], nfev)
+    try:
+        step = runstore.ROW_GROUP_ROWS
+        for a in range(0, t.size, step):  # slices of C-contiguous rows: the kernel's one signature
+            cols, arrays = _assemble_rows(params, orbit, t[a:a + step], y[a:a + step], p, gost_table)
+            writer.write(t[a:a + step], dict(zip(att.OUT_COLUMNS, cols)), arrays)
+            del cols, arrays
+        store = writer.close()
+    except BaseException:
+        writer.discard()
+        raise
+    return Run(params, None, orbit, dense, omega0, rev_s, c0, nfev=nfev, store=store)
 
 
 # --- the attitude by either integrator, whatever the mode: the two compared run for run ---------
