@@ -26,8 +26,10 @@ def test_merit_lines_are_the_table_in_date_order():
     lines = {ln.get_label(): ln for ln in ax.get_lines() if not ln.get_label().startswith("_")}
     assert set(lines) == {"solar", "orbital"}
     y = lines["solar"].get_ydata()
-    # dates sorted: 1, 2, 3 March are rows k = 1, 2, 0 → (k+1)·2 µg; the failed run is not drawn
-    np.testing.assert_allclose(y, [4.0, 6.0, 2.0])
+    # the first panel is the ISS-compliant share (both criteria), the one a reader looks at first;
+    # dates sorted: 1, 2, 3 March are rows k = 1, 2, 0 → (k+1)·2·0.1; the failed run is not drawn
+    assert cf.PANELS[0][0] == "vol_frac_iss"
+    np.testing.assert_allclose(y, [0.4, 0.6, 0.2])
     assert len(lines["solar"].get_xdata()) == 3
     with pytest.raises(ValueError, match="no column"):
         cf.merit_vs_date(t.drop(columns="H_rate_Nms_day"))

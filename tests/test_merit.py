@@ -246,3 +246,72 @@ def test_run_merit_on_a_real_run_against_independent_geometry(run_II_two_revs):
     assert out["pt0_n_revolutions"] == 1.0
     assert out["pt0_perp_max_m_s2"] <= out["pt0_dev_max_m_s2"] + 1e-15
     assert all(isinstance(v, float) for v in out.values())
+
+
+# --- issue 18.1: the ISS quasi-steady requirement, both criteria (SSP 41000) -----------------
+
+def test_iss_compartment_verdict_on_a_constructed_field():
+    # b(d) = k d + A ẑ + B (cos nt, sin nt, 0): at each cell the orbital average is m(d) = k d + A ẑ,
+    # the part perpendicular to it peaks at exactly B (the rotating term turns through the
+    # direction perpendicular to m in the x1x2 plane), and max|b| = sqrt(|m|² + B² + 2 B |m_xy|).
+    # With B = 0.1 µg every cell meets the perpendicular criterion; with 0.3 µg none does.
+    rev = 500.0
+    n = 2 * math.pi / rev
+    t = np.linspace(0.0, 3 * rev, 3 * 2000 + 1)
+    k, A = 4e-6, 0.3e-6
+    pts = m.compartment_grid(1.0, 6.0, 0.5, 0.2)
+    for B, perp_ok in ((0.1 * m.MICRO_G_M_S2, True), (0.3 * m.MICRO_G_M_S2, False)):
+        G = np.tile(k * np.eye(3), (len(t), 1, 1))
+        bd = np.column_stack([B * np.cos(n * t), B * np.sin(n * t), np.full_like(t, A)])
+        perp = m.compartment_perp_max(pts, t, G, bd, 0.0, rev)
+        np.testing.assert_allclose(perp, B, rtol=1e-5)
+        out, mx = m.compartment_stats(pts, G, bd, perp_max=perp)
+        mm = k * pts + [0, 0, A]
+        bmax = np.sqrt((mm**2).sum(1) + B**2 + 2 * B * np.hypot(mm[:, 0], mm[:, 1]))
+        np.testing.assert_allclose(mx, bmax, rtol=1e-5)
+        inside = np.mean(bmax <= m.MICRO_G_M_S2 * (1 - 1e-4))
+        assert out["vol_frac_le_1ug"] == pytest.approx(inside, abs=2e-3)
+        assert out["vol_frac_perp_le_limit"] == (1.0 if perp_ok else 0.0)
+        assert out["vol_frac_iss"] == pytest.approx(inside if perp_ok else 0.0, abs=2e-3)
+        assert 0.05 < inside < 0.95   # the magnitude criterion splits the volume
+
+
+def test_iss_point_verdict_and_axis_stats():
+    assert m.iss_verdict(0.9 * m.MICRO_G_M_S2, 0.19 * m.MICRO_G_M_S2) == 1.0
+    assert m.iss_verdict(0.9 * m.MICRO_G_M_S2, 0.21 * m.MICRO_G_M_S2) == 0.0   # perpendicular fails
+    assert m.iss_verdict(1.01 * m.MICRO_G_M_S2, 0.1 * m.MICRO_G_M_S2) == 0.0   # magnitude fails
+    assert m.iss_verdict(m.MICRO_G_M_S2, m.ISS_PERP_LIMIT_M_S2) == 1.0        # met at equality
+    assert math.isnan(m.iss_verdict(0.5e-6, float("nan")))
+    # per-axis min / max / time mean of b = (c + a sin nt, 0, -c) over whole periods
+    t = mixed_grid(3000.0, 700.0, fine=0.1, coarse=0.5)
+    n = 2 * math.pi / 100.0
+    b = np.column_stack([2e-6 + 1e-6 * np.sin(n * t), np.zeros_like(t), np.full_like(t, -2e-6)])
+    s = m.axis_stats(t, b)
+    assert s["b1_min_m_s2"] == pytest.approx(1e-6, rel=1e-6)
+    assert s["b1_max_m_s2"] == pytest.approx(3e-6, rel=1e-6)
+    assert s["b1_mean_m_s2"] == pytest.approx(2e-6, rel=1e-6)
+    assert s["b3_mean_m_s2"] == pytest.approx(-2e-6, rel=1e-12)
+
+
+def test_iss_verdict_on_the_paper_runs(run_II_two_revs):
+    # orbit II, solar: |b| at P stays below 1 µg (0.84 µg) but b turns with the body against the
+    # orbit: the part perpendicular to the orbital average reaches ~7.5 µm/s² (0.77 µg, > 0.2 µg).
+    # So P fails the combined requirement and almost no cell passes it although ~89 % of the
+    # volume meets the magnitude alone.
+    out = m.run_merit(run_II_two_revs)
+    assert out["pt0_b_max_m_s2"] <= m.MICRO_G_M_S2
+    assert out["pt0_perp_max_m_s2"] > 3 * m.ISS_PERP_LIMIT_M_S2
+    assert out["pt0_iss_compliant"] == 0.0
+    assert out["vol_frac_le_1ug"] > 0.8
+    assert out["vol_frac_iss"] <= min(out["vol_frac_le_1ug"], out["vol_frac_perp_le_limit"])
+    assert out["vol_frac_iss"] < 0.01
+    # the grid's perpendicular part at P's own position equals the point statistic
+    steady = run_II_two_revs
+    t = np.asarray(steady.t_s)
+    lo = int(np.searchsorted(t, steady.rev_s)) - 1
+    p = m.compartment_perp_max(np.atleast_2d(steady.params.points_B_m[0]), t[lo:], steady.G[lo:],
+                               steady.b_drag[lo:], steady.rev_s, steady.rev_s)
+    assert p[0] == pytest.approx(out["pt0_perp_max_m_s2"], rel=1e-9)
+    # per-axis statistics bracket the orbit-average vector
+    for i in (1, 2, 3):
+        assert out[f"pt0_b{i}_min_m_s2"] <= out[f"pt0_b{i}_mean_m_s2"] <= out[f"pt0_b{i}_max_m_s2"]

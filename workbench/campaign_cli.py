@@ -114,6 +114,8 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
     n_failed = int((table["status"] != "ok").sum())
     print(f"campaign done in {time.perf_counter() - t0:.1f} s: {len(table)} runs, {n_failed} not ok; "
           f"table {Path(args.out) / 'campaign.parquet'}", file=sys.stderr)
+    for line in compliance_lines(table):
+        print(line, file=sys.stderr)
     if n_failed < len(table):
         from workbench.output import recording
         rrd = recording.write_campaign_recording(Path(args.out) / "campaign.rrd", table)
@@ -124,15 +126,34 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
     return 0 if n_failed == 0 else 1
 
 
+def _pct_range(x):
+    return f"{100 * x.min():.1f}–{100 * x.max():.1f} %" if len(x) > 1 else f"{100 * x.iloc[0]:.1f} %"
+
+
+def compliance_lines(table):
+    """Per mode one line: the ISS quasi-steady compliance under both criteria first (the share
+    of the compartment, and of the runs in which P complies), the magnitude-only share beside it."""
+    ok = table[table["status"] == "ok"]
+    lines = []
+    for mode, g in ok.groupby("mode"):
+        if "vol_frac_iss" not in g:
+            continue
+        lines.append(f"  {mode}: compartment ISS-compliant (|b| <= 1 µg and perp <= 0.2 µg) "
+                     f"{_pct_range(g['vol_frac_iss'])} (|b| <= 1 µg alone {_pct_range(g['vol_frac_le_1ug'])}); "
+                     f"P compliant in {int((g['pt0_iss_compliant'] == 1).sum())} of {len(g)} runs")
+    return lines
+
+
 def write_figures(table, plist, out_dir):
     """The merit-vs-date PNG and, per mode, the compartment map of the run with the largest share
-    of the compartment at or below 1 µg (that run simulated again here)."""
+    of the compartment that meets the ISS requirement (both criteria; ties broken by the share at
+    or below 1 µg), that run simulated again here."""
     from workbench.output import campaign_figures
     by_key = {params_key(p): p for p in plist}
     ok = table[table["status"] == "ok"]
     runs = {}
     for mode, g in ok.groupby("mode"):
-        best = g.loc[g["vol_frac_le_1ug"].idxmax()]
+        best = g.sort_values(["vol_frac_iss", "vol_frac_le_1ug"], ascending=False, kind="stable").iloc[0]
         runs[f"{mode}_{best['epoch_utc'][:10]}"] = simulate(by_key[best["key"]])
     return campaign_figures.save_campaign_figures(table, out_dir, runs)
 

@@ -74,6 +74,32 @@ def _norm_stats(G, b_drag, d, first, out_max, out_lo, out_hi):
         out_max[k] = mx
 
 
+@nb.njit(cache=True)
+def _perp_max(G, b_drag, d, Gbar, bbar, out_max):
+    # per point: max over rows of |b × ê|, ê = (Ḡ d + b̄)/|Ḡ d + b̄| (b's own average direction)
+    for k in range(d.shape[0]):
+        x, y, z = d[k, 0], d[k, 1], d[k, 2]
+        m0 = Gbar[0, 0] * x + Gbar[0, 1] * y + Gbar[0, 2] * z + bbar[0]
+        m1 = Gbar[1, 0] * x + Gbar[1, 1] * y + Gbar[1, 2] * z + bbar[1]
+        m2 = Gbar[2, 0] * x + Gbar[2, 1] * y + Gbar[2, 2] * z + bbar[2]
+        mn = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+        if mn == 0.0:
+            out_max[k] = np.nan
+            continue
+        e0, e1, e2 = m0 / mn, m1 / mn, m2 / mn
+        mx = 0.0
+        for n in range(G.shape[0]):
+            g = G[n]
+            b0 = g[0, 0] * x + g[0, 1] * y + g[0, 2] * z + b_drag[n, 0]
+            b1 = g[1, 0] * x + g[1, 1] * y + g[1, 2] * z + b_drag[n, 1]
+            b2 = g[2, 0] * x + g[2, 1] * y + g[2, 2] * z + b_drag[n, 2]
+            c0 = b1 * e2 - b2 * e1
+            c1 = b2 * e0 - b0 * e2
+            c2 = b0 * e1 - b1 * e0
+            mx = max(mx, np.sqrt(c0 * c0 + c1 * c1 + c2 * c2))
+        out_max[k] = mx
+
+
 def body_points(d_B, name="points_B_m", single_ok=True):
     """d_B as float64 (3,) (if ``single_ok``) or (P, 3), m, finite; else a TypeError or
     ValueError naming ``name``.  The kernels below read d[k, 0..2] unchecked, so a point with
@@ -147,3 +173,20 @@ def microaccel_direct(d_B, domega_B, omega_B, x_B, mu_m3_s2, c_rho_v_1_s, v_B):
     return (np.cross(d, domega_B) + np.cross(np.cross(omega_B, d), omega_B)
             + mu_m3_s2 / r**3 * (3.0 * np.sum(d * x_B, -1, keepdims=True) * x_B / r**2 - d)
             + np.asarray(c_rho_v_1_s)[..., None] * v_B)
+
+
+def field_perp_max(d_B, G, b_drag, G_mean, b_drag_mean):
+    """Per point (P,3): the largest part of b(d) = G d + b_drag (rows of G, b_drag) perpendicular
+    to the average direction ê(d) = (Ḡ d + b̄)/|Ḡ d + b̄| (G_mean (3,3), b_drag_mean (3,): the
+    averages of G and b_drag over the same rows, so that Ḡ d + b̄ is the average of b(d), b being
+    affine in d): max |b × ê| (P,), m/s²; NaN where the average is zero."""
+    d = np.ascontiguousarray(np.atleast_2d(body_points(d_B)))
+    G, b_drag = np.asarray(G, np.float64), np.asarray(b_drag, np.float64)
+    _check_terms(G, b_drag)
+    Gm, bm = np.asarray(G_mean, np.float64), np.asarray(b_drag_mean, np.float64)
+    if Gm.shape != (3, 3) or bm.shape != (3,):
+        raise ValueError(f"G_mean {Gm.shape} and b_drag_mean {bm.shape} must be (3, 3) and (3,)")
+    out = np.empty(len(d))
+    _perp_max(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), d, np.ascontiguousarray(Gm),
+              np.ascontiguousarray(bm), out)
+    return out

@@ -20,11 +20,13 @@ from workbench.dynamics.orbit import ORBIT_I, ORBIT_II
 DPI = 120
 UG = merit.MICRO_G_M_S2
 # (column, axis label, divisor, reference line in the plotted unit or None)
+# The ISS quasi-steady requirement (both criteria) leads; the magnitude-only share beside it.
 PANELS = (
+    ("vol_frac_iss", "compartment ISS-compliant\n(|b| ≤ 1 µg and perp ≤ 0.2 µg; share)", 1.0, 0.5),
+    ("vol_frac_le_1ug", "compartment |b| ≤ 1 µg only (share)", 1.0, 0.5),
     ("pt0_b_max_m_s2", "max|b| at P (µg)", UG, 1.0),
+    ("pt0_perp_max_m_s2", "max perp part at P (µg)", UG, 0.2),
     ("pt0_b_p95_m_s2", "95th percentile |b| at P (µg)", UG, 1.0),
-    ("pt0_perp_max_m_s2", "max ⊥ part at P (µg)", UG, 0.2),
-    ("vol_frac_le_1ug", "compartment ≤ 1 µg (share)", 1.0, 0.5),
     ("H_rate_Nms_day", "H accumulation (N·m·s/day)", 1.0, None),
     ("array_power_frac", "array power fraction", 1.0, None),
 )
@@ -84,15 +86,21 @@ def compartment_plane(run, x3_m=0.0, n1=74, n2=22):
 
 
 def compartment_map(run, x3_m=0.0, threshold_m_s2=UG, title=None) -> Figure:
-    """The map of max|b| (µg) on the plane x3 = x3_m, the threshold's contour, P and the quietest
-    point of the plane."""
+    """The map of max|b| (µg) on the plane x3 = x3_m, the threshold's contour, the region where
+    the part perpendicular to the orbital average exceeds the ISS's 0.2 µg (hatched: there the
+    combined requirement fails whatever |b|), P and the quietest point of the plane."""
     X1, X2, B = compartment_plane(run, x3_m)
+    pts = np.column_stack([X1.ravel(), X2.ravel(), np.full(X1.size, x3_m)])
+    perp = merit.run_perp_field(run, pts).reshape(X1.shape)
     fig = Figure(figsize=(9, 3.4), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     im = ax.pcolormesh(X1, X2, B / UG, shading="auto", cmap="viridis")
     if B.min() < threshold_m_s2 < B.max():
         ax.contour(X1, X2, B, levels=[threshold_m_s2], colors="w", linewidths=1.2)
+    fails = np.where(np.isfinite(perp), perp > merit.ISS_PERP_LIMIT_M_S2, True).astype(float)
+    if fails.max() > 0:
+        ax.contourf(X1, X2, fails, levels=[0.5, 1.5], colors="none", hatches=["////"])
     k = np.unravel_index(np.argmin(B), B.shape)
     ax.plot(X1[k], X2[k], "r+", ms=10)
     p = run.params.points_B_m[0]
@@ -100,7 +108,8 @@ def compartment_map(run, x3_m=0.0, threshold_m_s2=UG, title=None) -> Figure:
     ax.text(p[0], p[1], " P", color="w")
     ax.set(xlabel="x1 (m)", ylabel="x2 (m)", aspect="equal",
            title=title or f"{run.params.mode}, {run.params.initial_state.epoch_utc[:10]}: "
-                          f"max|b| (µg) on x3 = {x3_m:g} m; white: {threshold_m_s2 / UG:g} µg")
+                          f"max|b| (µg) on x3 = {x3_m:g} m; white: {threshold_m_s2 / UG:g} µg; "
+                          f"hatched: perp > 0.2 µg")
     fig.colorbar(im, ax=ax, shrink=0.8)
     fig.tight_layout()
     return fig

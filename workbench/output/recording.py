@@ -856,11 +856,15 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
 
 # --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
 CAMPAIGN_SERIES = (  # (table column, entity name, unit label, divisor)
+    # the ISS quasi-steady requirement, both criteria (|b| ≤ 1 µg and perp ≤ 0.2 µg), leads;
+    # the magnitude-only share beside it ("perp", not the glyph: the viewer's font lacks it)
+    ("vol_frac_iss", "compartment_iss_compliant", "compartment ISS-compliant, both criteria (share)", 1.0),
+    ("vol_frac_le_1ug", "compartment_le_1ug", "compartment |b| ≤ 1 µg only (share)", 1.0),
+    ("pt0_iss_compliant", "iss_compliant_at_P", "P ISS-compliant, both criteria (1 yes, 0 no)", 1.0),
     ("pt0_b_max_m_s2", "b_max_at_P_ug", "max|b| at P (µg)", 9.80665e-6),
+    ("pt0_perp_max_m_s2", "perp_max_at_P_ug", "max perp part at P, limit 0.2 µg (µg)", 9.80665e-6),
     ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", 9.80665e-6),
     ("pt0_frac_le_1ug", "time_le_1ug_at_P", "time with |b| ≤ 1 µg at P (share)", 1.0),
-    ("pt0_perp_max_m_s2", "perp_max_at_P_ug", "max ⊥ part at P (µg)", 9.80665e-6),
-    ("vol_frac_le_1ug", "compartment_le_1ug", "compartment ≤ 1 µg (share)", 1.0),
     ("H_rate_Nms_day", "H_rate_Nms_day", "H accumulation (N·m·s/day)", 1.0),
     ("H_days_to_capacity", "H_days_to_capacity", "days to wheel capacity", 1.0),
     ("array_power_frac", "array_power_frac", "array power fraction", 1.0),

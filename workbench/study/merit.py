@@ -198,6 +198,28 @@ def perpendicular_stats(t_s, b, t_start, rev_s, limit_m_s2=ISS_PERP_LIMIT_M_S2):
             "n_revolutions": len(means)}
 
 
+def iss_verdict(b_max_m_s2, perp_max_m_s2, perp_limit_m_s2=ISS_PERP_LIMIT_M_S2):
+    """The ISS quasi-steady requirement at one location (SSP 41000): 1.0 when max|b| <= 1 µg
+    **and** the largest part perpendicular to the orbital average <= 0.2 µg, else 0.0; NaN when
+    the perpendicular part is unknown (no whole revolution)."""
+    if not np.isfinite(perp_max_m_s2):
+        return float("nan")
+    return float(b_max_m_s2 <= MICRO_G_M_S2 and perp_max_m_s2 <= perp_limit_m_s2)
+
+
+def axis_stats(t_s, b):
+    """PIMS-style per-axis statistics of b (N, 3) over the series: ``b{1,2,3}_min_m_s2``,
+    ``_max_m_s2`` and the time mean ``_mean_m_s2`` (body axes)."""
+    t, b = _check_series(t_s, b)
+    mean = time_mean(t, b)
+    out = {}
+    for i in range(3):
+        out[f"b{i + 1}_min_m_s2"] = float(b[:, i].min())
+        out[f"b{i + 1}_max_m_s2"] = float(b[:, i].max())
+        out[f"b{i + 1}_mean_m_s2"] = float(mean[i])
+    return out
+
+
 # ---------------------------------------------------------------------------
 # the working compartment
 # ---------------------------------------------------------------------------
@@ -223,13 +245,52 @@ def compartment_grid(R_m, L_m, z_c_m, spacing_m=0.25):
     return pts[pts[:, 1] ** 2 + pts[:, 2] ** 2 <= R_m**2]
 
 
-def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2):
+def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s):
+    """Per grid point (P, 3): the largest part of b(d) = G d + b_drag perpendicular to its own
+    revolution's average, over the whole revolutions after t_start (as ``perpendicular_stats``
+    does at one point): (P,) m/s², NaN when there is no whole revolution.
+
+    b is affine in d, so its average over a revolution is Ḡ_k d + b̄_k with Ḡ_k, b̄_k the time
+    averages of G and b_drag (exact for the piecewise-linear interpolant).  |b × ê| is convex
+    along each linear piece, so its maximum is at a sample or a window edge: exact too."""
+    t, b_drag = _check_series(t_s, b_drag)
+    G = np.asarray(G, dtype=np.float64)
+    pts = np.atleast_2d(np.asarray(points_B_m, dtype=np.float64))
+    edges = revolution_edges(t_start, t[-1], rev_s)
+    if len(edges) < 2:
+        return np.full(len(pts), np.nan)
+    X = np.concatenate([G.reshape(len(t), 9), b_drag], axis=1)
+    out = np.zeros(len(pts))
+    for e0, e1 in zip(edges[:-1], edges[1:]):
+        tw, xw = window(t, X, e0, e1)
+        mean = time_mean(tw, xw)
+        perp = microaccel.field_perp_max(pts, xw[:, :9].reshape(-1, 3, 3), xw[:, 9:],
+                                         mean[:9].reshape(3, 3), mean[9:])
+        out = np.fmax(out, perp)
+    return out
+
+
+def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2, perp_max=None,
+                      perp_limit_m_s2=ISS_PERP_LIMIT_M_S2):
     """Over grid points (P, 3) of equal cell volume, from b(d) = G d + b_drag (rows >= first):
     per threshold the fraction of the volume where max|b| <= threshold all the time, and the
-    quietest point (least max|b|) with its max|b|."""
+    quietest point (least max|b|) with its max|b|.
+
+    With ``perp_max`` (P,) (``compartment_perp_max``) also the ISS quasi-steady verdict, both
+    criteria of SSP 41000 at once: ``vol_frac_iss``, the share of the volume where max|b| <= 1 µg
+    **and** the part perpendicular to the orbital average stays <= 0.2 µg all the time, and
+    ``vol_frac_perp_le_limit`` (the second criterion alone)."""
     pts = np.asarray(points_B_m, dtype=np.float64)
     mx, _ = microaccel.field_stats(pts, G, b_drag, first)
-    out = {f"vol_frac_le_{name}": float(np.mean(mx <= thr)) for name, thr in thresholds.items()}
+    out = {}
+    if perp_max is not None:
+        pm = np.asarray(perp_max, dtype=np.float64)
+        if pm.shape != mx.shape:
+            raise ValueError(f"perp_max has shape {pm.shape}; it must be ({len(mx)},), one per point")
+        ok_perp = pm <= perp_limit_m_s2          # NaN (no whole revolution) never complies
+        out["vol_frac_iss"] = float(np.mean((mx <= MICRO_G_M_S2) & ok_perp))
+        out["vol_frac_perp_le_limit"] = float(np.mean(ok_perp))
+    out.update({f"vol_frac_le_{name}": float(np.mean(mx <= thr)) for name, thr in thresholds.items()})
     k = int(np.argmin(mx))
     out.update({"quietest_x1_m": float(pts[k, 0]), "quietest_x2_m": float(pts[k, 1]),
                 "quietest_x3_m": float(pts[k, 2]), "quietest_b_max_m_s2": float(mx[k])})
@@ -307,6 +368,15 @@ def solar_array_stats(t_s, s_B, shadow):
 # the top layer: everything from one simulate.Run
 # ---------------------------------------------------------------------------
 
+def run_perp_field(run, points_B_m):
+    """``compartment_perp_max`` of a ``simulate.Run`` at body points (P, 3) over the whole
+    revolutions of its steady part [rev_s, end] (the window of ``run_merit``): (P,) m/s²."""
+    t = np.asarray(run.t_s, dtype=np.float64)
+    lo = max(int(np.searchsorted(t, run.rev_s)) - 1, 0)
+    t0 = max(float(run.rev_s), float(t[0]))
+    return compartment_perp_max(points_B_m, t[lo:], run.G[lo:], run.b_drag[lo:], t0, run.rev_s)
+
+
 def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_PERP_LIMIT_M_S2,
               capacity_Nms=DEFAULT_H_CAPACITY_NMS, grid_spacing_m=0.25, grid=True):
     """All figures of merit of a ``simulate.Run``, as a flat dict of floats (SI, units in names).
@@ -336,10 +406,15 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
         bbar = perp.pop("bbar_m_s2")
         out.update({pre + key: v for key, v in perp.items()})
         out.update({f"{pre}bbar{i + 1}_m_s2": float(bbar[i]) for i in range(3)})
+        out[pre + "iss_compliant"] = iss_verdict(out[pre + "b_max_m_s2"], perp["perp_max_m_s2"],
+                                                 perp_limit_m_s2)
+        out.update({pre + k: v for k, v in axis_stats(tw, b).items()})
     if grid:
         sat = run.params.satellite
         cells = compartment_grid(sat.R_m, sat.L_m, sat.z_c_m, grid_spacing_m)
-        out.update(compartment_stats(cells, run.G, run.b_drag, first, thresholds)[0])
+        pmax = run_perp_field(run, cells)
+        out.update(compartment_stats(cells, run.G, run.b_drag, first, thresholds, pmax,
+                                     perp_limit_m_s2)[0])
     df = run.df
     H = np.column_stack([df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
     out.update(wheel_stats(t[first:], H[first:], capacity_Nms))
