@@ -24,7 +24,7 @@ _max_rel_drift = theory.max_relative_drift
 
 # Measured (orbit II, 1 day): with control on, |ΔK|/|K| = 4e-14 (solar) and 1.5e-10 (orbital)
 # at the default rtol 1e-9; 1.4e-12 (orbital) at rtol 1e-11.  The gyro momentum H is held to
-# 1e5·rtol N m s only (simulate.attitude_atol), hence the tighter rtol here.
+# 1e5·rtol N m s only (dynamics.attitude.attitude_atol), hence the tighter rtol here.
 RTOL_INTEGRALS = 1e-11
 
 

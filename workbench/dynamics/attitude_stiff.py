@@ -30,7 +30,7 @@ and at every interpolated instant, the rows b1, b2 of B are put back on BBᵀ = 
 (``_orthonormalise``).
 
 ``simulate.simulate`` integrates the solar mode with the control on by this method (``suited``)
-at ``attitude_tolerances(strict=True)``; ``simulate_with`` runs it on any mode at chosen
+at ``attitude_tolerances(strict=True)``; ``study.simulate.simulate_rodas5p`` runs it on any mode at chosen
 tolerances and ``simulate_dop853`` the same set-up by DOP853, the two compared in the tests.
 """
 from __future__ import annotations
