@@ -164,6 +164,19 @@ def test_epoch_range_and_product():
     assert len(pl) == 12 and len({c.params_key(p) for p in pl}) == 12
 
 
+def test_height_axis_and_family_in_the_product():
+    from workbench.dynamics.orbit import two_body_elements
+    pl = c.campaign_params(["2004-07-01"], modes=("orbital",), heights_km=(350.0, 365.0, 380.0))
+    assert [c._describe(p)["height_km"] for p in pl] == [350.0, 365.0, 380.0]
+    # the osculating a at the node moves with the mean height, 15 km a step (to the node's J2 term)
+    a = [two_body_elements(p.initial_state.r_G_m, p.initial_state.v_G_m_s)[0] for p in pl]
+    np.testing.assert_allclose(np.diff(a), 15e3, rtol=3e-3)
+    station, fixed = (c.campaign_params(["2004-12-31T00:28:01Z"], modes=("solar",), family=fam)[0]
+                      for fam in ("station", "fixed"))
+    assert c._describe(station)["height_km"] == pytest.approx(352.68, abs=0.01)   # the 31 Dec set
+    assert c._describe(fixed)["height_km"] == pytest.approx(366.97, abs=0.01)     # orbit I's
+
+
 @pytest.mark.parametrize("argv, text", [
     (["--from", "2004-02-01", "--to", "2004-01-01"], "--to=2004-01-01 00:00:00 is before --from"),
     (["--from", "2004-01-01", "--to", "2004-02-01", "--every", "0d"], "--every='0d' must be > 0"),
@@ -175,6 +188,9 @@ def test_epoch_range_and_product():
     (["--from", "2004-01-01", "--to", "2004-01-02", "--workers", "0"], "--workers=0 must be >= 1"),
     (["--to", "2004-01-01"], "the following arguments are required: --from"),
     (["--from", "2004-01-01", "--to", "2004-01-02", "--scheduler", "my cluster"], "--scheduler='my cluster' must be"),
+    (["--from", "2004-01-01", "--to", "2004-01-02", "--height-km", "350", "90"], "--height-km=90 must be within 200..1000 km"),
+    (["--from", "2004-01-01", "--to", "2004-01-02", "--family", "real"], "invalid choice: 'real'"),
+    (["--from", "2004-01-01", "--to", "2004-01-02", "--u", "400"], "--u=400 must be within -360..360 deg"),
 ])
 def test_cli_errors_are_one_line_exit_2(argv, text, capsys, tmp_path):
     assert campaign_cli.campaign_main(argv + ["--out", str(tmp_path / "x")]) == 2

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench.environment.timescales import parse_utc
-from workbench.study import merit
+from workbench.study import merit, orbit_family
 from workbench.study.campaign import MODES, campaign_params, epoch_range, params_key, run_campaign
 from workbench.study.simulate import simulate
 
@@ -38,7 +38,12 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--xi", type=float, nargs="+", default=None,
                    help="gain(s) ξ, 1/s, each with every mode (default: 0.2 solar, 0.005 orbital)")
     p.add_argument("--u", type=float, default=0.0, dest="u_deg",
-                   help="argument of latitude at each epoch, deg (default 0: the ascending node)")
+                   help="along-track phase at each epoch, deg after the ascending node (default 0: at the node)")
+    p.add_argument("--family", default="station", choices=list(orbit_family.FAMILIES),
+                   help="orbit family: station (the real ISS's mean height and node through 2004, default) "
+                        "or fixed (orbit I's 367 km all year)")
+    p.add_argument("--height-km", type=float, nargs="+", default=None, dest="height_km",
+                   help="mean height(s), km, each with every epoch (a campaign axis; default the family's own)")
     p.add_argument("--duration", type=float, default=None, help="run length, s (default one revolution + 2 days)")
     p.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
                    help="density model (default: gost)")
@@ -87,8 +92,15 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
             raise ValueError(f"--duration={args.duration} must be > 0 s")
         if not (np.isfinite(args.capacity) and args.capacity > 0):
             raise ValueError(f"--capacity={args.capacity} must be > 0 N·m·s")
+        lo_km, hi_km = orbit_family.HEIGHT_RANGE_KM
+        for h in args.height_km or ():
+            if not (np.isfinite(h) and lo_km <= h <= hi_km):
+                raise ValueError(f"--height-km={h:g} must be within {lo_km:g}..{hi_km:g} km")
+        if not (np.isfinite(args.u_deg) and -360 <= args.u_deg <= 360):
+            raise ValueError(f"--u={args.u_deg:g} must be within -360..360 deg")
         epochs = epoch_range(args.start, args.stop, args.every)
         plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
+                                heights_km=args.height_km or (None,), family=args.family,
                                 duration_s=args.duration, atmosphere=args.atmosphere,
                                 space_weather=args.space_weather)
     except ValueError as exc:
@@ -98,8 +110,9 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
         return 2
     from workbench import warmup
     warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
-    print(f"campaign: {len(epochs)} epochs × {len(args.mode)} modes × {len(args.xi or [None])} ξ "
-          f"= {len(plist)} runs → {args.out}", file=sys.stderr, flush=True)
+    print(f"campaign: {len(epochs)} epochs × {len(args.height_km or [None])} heights × {len(args.mode)} modes "
+          f"× {len(args.xi or [None])} ξ = {len(plist)} runs ({args.family} family) → {args.out}",
+          file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     try:
         table = run_campaign(plist, out=args.out, scheduler=args.scheduler, n_workers=args.workers,

@@ -50,7 +50,7 @@ from workbench.environment.timescales import parse_utc
 KEY_VERSION = 1          # bump when the meaning of a key's JSON changes
 MAX_RUNS = 200_000       # a campaign larger than this is almost certainly a typo in --every
 ID_COLUMNS = ["key", "status", "error", "epoch_utc", "mode", "xi_1_s", "orbit", "phi0_deg",
-              "duration_s", "wall_s", "params_json"]
+              "height_km", "duration_s", "wall_s", "params_json"]
 
 
 # ---------------------------------------------------------------------------
@@ -114,15 +114,18 @@ def epoch_range(start, stop, every) -> list[str]:
 
 
 def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None, u_deg=0.0,
-                    **changes) -> list[Params]:
-    """The product epochs × modes × ξ: one Params per combination, the orbit of each epoch from
-    the orbit family (``orbit_family.family_state``, at argument of latitude u_deg); ``changes``
-    go into every Params (e.g. duration_s, points_B_m).  ξ = None is the mode's default."""
+                    heights_km=(None,), family="station", **changes) -> list[Params]:
+    """The product epochs × mean heights × modes × ξ: one Params per combination, the orbit of
+    each epoch from the orbit family (``orbit_family.family_state``: ``family`` "station" — the
+    real ISS's mean height and node through 2004 — or "fixed", orbit I's mean orbit; a mean height
+    of ``heights_km`` in place of the family's own, None: the family's; u_deg along the track
+    after the node); ``changes`` go into every Params (e.g. duration_s, points_B_m).  ξ = None is
+    the mode's default."""
     base = base or Params()
     for m in modes:
         if m not in MODES:
             raise ValueError(f"mode={m!r} is not one of {MODES}")
-    states = [orbit_family.family_state(e, u_deg) for e in epochs]
+    states = [orbit_family.family_state(e, u_deg, family=family, height_km=h) for e in epochs for h in heights_km]
     out = []
     for s in states:
         for m in modes:
@@ -135,10 +138,15 @@ def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None
 # one run (executed on a worker)
 # ---------------------------------------------------------------------------
 
+_HEIGHT_IN_NAME = re.compile(r"\bh=(-?\d+(?:\.\d*)?) km\b")
+
+
 def _describe(params: Params) -> dict:
     s = params.initial_state
+    h = _HEIGHT_IN_NAME.search(s.name)   # orbit_family.family_state names its mean height
     return {"epoch_utc": s.epoch_utc, "mode": params.mode, "xi_1_s": float(params.xi),
             "orbit": s.name, "phi0_deg": float(s.phi_deg),
+            "height_km": float(h.group(1)) if h else float("nan"),
             "duration_s": float("nan") if params.duration_s is None else float(params.duration_s)}
 
 
