@@ -85,8 +85,9 @@ def transient_s(run, reference=None) -> float:
         wanted = p.replace(omega0_deg_s=tuple(np.degrees(_omega_target_B(run))), duration_s=span)
         ref = reference if reference is not None and reference.params == wanted else simulate(wanted)
         cols = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
-        n = min(len(ref.df), len(run.df))
-        dev = np.linalg.norm(np.radians(run.df[cols].to_numpy()[:n] - ref.df[cols].to_numpy()[:n]), axis=1)
+        n = min(len(ref.t_s), len(run.t_s))   # the first revolution: only these rows are read
+        dev = np.linalg.norm(np.radians(run.columns(cols, 0, n).to_numpy() - ref.columns(cols, 0, n).to_numpy()),
+                             axis=1)
         value = transient_end(run.t_s[:n], dev)
     try:
         _TRANSIENTS[run.params] = value

@@ -127,24 +127,44 @@ DF_COLUMNS = {"gamma": "gamma_deg", "beta": "beta_deg", "theta": "theta_deg",
               **{f"Hdot{i}": f"Hdot{i}_Nm" for i in (1, 2, 3)}, "Hdot_norm": "Hdot_norm_Nm"}
 
 
+def _wraps_180(deg) -> bool:
+    """Whether an angle series wraps at ±180° and moving it to [0, 360) removes the jump."""
+    deg = np.asarray(deg, dtype=float)
+    if len(deg) == 0 or np.nanmax(deg) - np.nanmin(deg) <= 180.0:
+        return False
+    alt = np.mod(deg, 360.0)
+    return bool(np.nanmax(alt) - np.nanmin(alt) < np.nanmax(deg) - np.nanmin(deg))
+
+
 def _unwrap_180(deg):
     """An angle series moved to [0, 360) when it wraps at ±180° and that removes the jump."""
     deg = np.asarray(deg, dtype=float)
-    if len(deg) == 0 or np.nanmax(deg) - np.nanmin(deg) <= 180.0:
-        return deg
-    alt = np.mod(deg, 360.0)
-    return alt if np.nanmax(alt) - np.nanmin(alt) < np.nanmax(deg) - np.nanmin(deg) else deg
+    return np.mod(deg, 360.0) if _wraps_180(deg) else deg
+
+
+def _series_columns(mode):
+    return [DF_COLUMNS.get(s.key) or ("delta_prime_deg" if mode == "solar" else "delta_deg")
+            for s in series_of(mode)]
+
+
+def _series_pieces(run):
+    """(rows a:b, (n, k) float64 in the logged units) a piece at a time (a long run's table is
+    never whole in memory); δ (δ′) moved to [0, 360) if the whole series wraps at ±180°."""
+    cols = _series_columns(run.params.mode)
+    wrap = _wraps_180(run.columns([cols[1]])[cols[1]].to_numpy())
+    a = 0
+    for piece in run.iter_rows(cols):
+        v = piece[cols].to_numpy(dtype=np.float64, copy=True)
+        if wrap:
+            v[:, 1] = np.mod(v[:, 1], 360.0)
+        v[:, 7:11] *= UM_S2_PER_M_S2
+        yield a, a + len(v), v
+        a += len(v)
 
 
 def entity_values(run) -> dict[str, np.ndarray]:
     """entity (under the prefix) -> (N, k) float64 in the logged units (b in µm/s²)."""
-    df = run.df
-    cols = [DF_COLUMNS.get(s.key) or ("delta_prime_deg" if run.params.mode == "solar" else "delta_deg")
-            for s in series_of(run.params.mode)]
-    v = df[cols].to_numpy(dtype=np.float64, copy=True)
-    v[:, 1] = _unwrap_180(v[:, 1])
-    v[:, 7:11] *= UM_S2_PER_M_S2
-    return {"series": v}
+    return {"series": np.concatenate([v for _, _, v in _series_pieces(run)])}
 
 
 def _every(t_s, step_s):
@@ -246,12 +266,14 @@ def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: 
     path = f"{prefix}/series"
     rec.log(path, rr.SeriesLines(names=[f"{s.label}, {s.unit}" for s in series], colors=SERIES_COLORS),
             static=True)
-    rec.send_columns(path, indexes=[_t_col(run.t_s), rr.TimeColumn("utc", timestamp=run.df["utc"].to_numpy())],
-                     columns=rr.Scalars.columns(scalars=entity_values(run)["series"]))
-    slow = _every(run.t_s, SLOW_STEP_S)
+    t_s, utc = run.t_s, run.utc
+    for a, b, v in _series_pieces(run):   # one Rerun chunk per piece
+        rec.send_columns(path, indexes=[_t_col(t_s[a:b]), rr.TimeColumn("utc", timestamp=utc[a:b])],
+                         columns=rr.Scalars.columns(scalars=v))
+    slow = _every(t_s, SLOW_STEP_S)
     rec.log(f"{prefix}/phi", rr.SeriesLines(names=["φ, deg"], colors=[BRIGHT]), static=True)
-    rec.send_columns(f"{prefix}/phi", indexes=[_t_col(run.t_s[slow])],
-                     columns=rr.Scalars.columns(scalars=run.df["phi_deg"].to_numpy()[slow]))
+    rec.send_columns(f"{prefix}/phi", indexes=[_t_col(t_s[slow])],
+                     columns=rr.Scalars.columns(scalars=run.columns(["phi_deg"])["phi_deg"].to_numpy()[slow]))
     _log_phases(rec, run, prefix, transient)
     rec.log(f"{prefix}/parameters", rr.TextDocument(parameters_document(run, transient),
                                                     media_type=rr.MediaType.MARKDOWN), static=True)
@@ -263,7 +285,7 @@ def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: 
 def _log_phases(rec, run, prefix, transient):
     """Two state lanes: transient/steady, and first revolution/the following days."""
     end = float(run.t_s[-1])
-    epoch = run.df["utc"].to_numpy()[0]
+    epoch = run.utc[0]
     lanes = {"motion": [(0.0, "transient"), (transient, "steady")],
              "window": [(0.0, "first revolution (а, б)"), (run.rev_s, "following days (в, г)")]}
     colors = {"transient": [230, 120, 0], "steady": [60, 160, 60],
@@ -332,7 +354,7 @@ def _log_scene(rec, run, prefix):
     k = _every(run.t_s, SCENE_STEP_S)
     t_col = _t_col(run.t_s[k])
     rec.send_columns(body, indexes=[t_col], columns=rr.Transform3D.columns(quaternion=_quat_xyzw(run.dcm_OB[k])))
-    b_um = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()[k] * UM_S2_PER_M_S2
+    b_um = _b_columns(run)[k] * UM_S2_PER_M_S2
     P = np.asarray(run.params.points_B_m[0], float)
     # 1 µm/s² of b is drawn as 0.5 m of arrow at P
     rec.log(f"{body}/b_at_P", rr.Arrows3D.from_fields(origins=[P], colors=[[255, 140, 0]]), static=True)
@@ -350,6 +372,10 @@ def _log_scene(rec, run, prefix):
                      columns=rr.Points3D.columns(positions=s_O * 21.0).partition([1] * len(ks)))
 
 
+def _b_columns(run):
+    return run.columns(["b1_m_s2", "b2_m_s2", "b3_m_s2"]).to_numpy()
+
+
 def _nice_step(span):
     """A 1-2-5 step giving about four ticks over ``span``."""
     raw = max(span, 1e-12) / 4
@@ -359,9 +385,10 @@ def _nice_step(span):
 
 def hodograph_box(run):
     """(lower, upper) corners (µm/s²) of the cube drawn around the steady hodograph of b."""
-    b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
+    b_all = _b_columns(run)
+    b = b_all[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
     if len(b) == 0:
-        b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy() * UM_S2_PER_M_S2
+        b = b_all * UM_S2_PER_M_S2
     lo, hi = b.min(axis=0), b.max(axis=0)
     # a cube (true proportions; ticks on all three edges spread alike) around the steady tip
     half = 0.55 * max(float((hi - lo).max()), 1e-6)
@@ -373,7 +400,7 @@ def _log_hodograph(rec, run, prefix):
     """The tip of b in body axes (µm/s²): the steady part as one static line, a box with
     numbered ticks around it, and the current tip (every SCENE_STEP_S)."""
     hod = f"{prefix}/hodograph"
-    b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy() * UM_S2_PER_M_S2
+    b = _b_columns(run) * UM_S2_PER_M_S2
     steady = b[run.t_s >= run.rev_s]
     if len(steady) > 1:
         step = max(1, -(-len(steady) // TRAIL_POINTS))
@@ -468,51 +495,78 @@ def _groups(series, data, ratio=SPLIT_RATIO):
     return [[series[k] for k in g] for g in group_by_scale([data[s.key] for s in series], ratio)]
 
 
+def _extremes(v):
+    """The least and greatest finite value of v and its distinct non-finite values: all the
+    blueprint takes from a series (ranges, spans, largest magnitude: each a function of these),
+    so a long run's series need not be held whole; extremes of extremes are the extremes."""
+    v = np.asarray(v, float).ravel()
+    fin = np.isfinite(v)
+    ends = [v[fin].min(), v[fin].max()] if fin.any() else []
+    return np.array(ends + list(np.unique(v[~fin])))
+
+
+WINDOWS = ("whole", "first", "after", "start")   # "start": before the transient's end
+
+
 class _Layout:
-    """The runs, their logged values and transients, and the ranges shared per mode."""
+    """The runs, the extremes of their logged values per window, their transients, and the
+    ranges shared per mode."""
 
     def __init__(self, runs, transients):
         self.runs = list(runs)
         self.prefixes = [run_prefix(r) for r in self.runs]
         self.titles = [run_title(r) for r in self.runs]
         self.transients = list(transients)
-        self.values = [entity_values(r) for r in self.runs]
+        self.extremes = [self._run_extremes(r, tr) for r, tr in zip(self.runs, self.transients)]
         self.rev = min(r.rev_s for r in self.runs)
         self.end = max(float(r.t_s[-1]) for r in self.runs)
         self._cache: dict = {}
 
+    @staticmethod
+    def _masks(t, tr, rev):
+        return {"whole": t >= tr, "first": (t >= tr) & (t < rev), "after": t >= rev, "start": t < tr}
+
+    def _run_extremes(self, run, tr):
+        """{window: {key: extremes}} of run's logged series, a piece of the run at a time."""
+        series = series_of(run.params.mode)
+        parts = {w: {s.key: [] for s in series} for w in WINDOWS}
+        t = run.t_s
+        for a, b, v in _series_pieces(run):
+            for w, m in self._masks(t[a:b], tr, run.rev_s).items():
+                for s in series:
+                    parts[w][s.key].append(_extremes(v[m, s.index]))
+        return {w: {k: _extremes(np.concatenate(x)) if x else np.array([]) for k, x in d.items()}
+                for w, d in parts.items()}
+
     def window_mask(self, i, window):
-        t, tr, rev = self.runs[i].t_s, self.transients[i], self.runs[i].rev_s
-        if window == "whole":
-            return t >= tr
-        if window == "first":
-            return (t >= tr) & (t < rev)
-        if window == "after":
-            return t >= rev
-        raise ValueError(window)
+        run = self.runs[i]
+        if window not in ("whole", "first", "after"):
+            raise ValueError(window)
+        return self._masks(run.t_s, self.transients[i], run.rev_s)[window]
 
     def same_mode(self, i):
         return [j for j, r in enumerate(self.runs) if r.params.mode == self.runs[i].params.mode]
 
     def data(self, i, window, runs=None):
-        """key -> values after the transient within ``window``, for run i or pooled over ``runs``."""
+        """key -> the extremes of the values after the transient within ``window``, for run i or
+        pooled over ``runs``."""
         runs = tuple(runs if runs is not None else [i])
         if (runs, window) not in self._cache:
+            if window not in ("whole", "first", "after"):
+                raise ValueError(window)
             out: dict[str, list] = {}
             for j in runs:
-                v = self.values[j]["series"][self.window_mask(j, window)]
                 for s in series_of(self.runs[j].params.mode):
-                    out.setdefault(s.key, []).append(v[:, s.index])
+                    out.setdefault(s.key, []).append(self.extremes[j][window][s.key])
             self._cache[(runs, window)] = {k: np.concatenate(x) for k, x in out.items()}
         return self._cache[(runs, window)]
 
     def spike(self, i, window, strip):
         """Largest |value| before the transient ended, if outside the strip's range (None if not)."""
         run, tr = self.runs[i], self.transients[i]
-        m = run.t_s < tr
-        if window == "after" or not m.any():
+        if window == "after" or not np.any(run.t_s < tr):
             return None
-        return float(max(np.abs(self.values[i]["series"][m, s.index]).max() for s in strip))
+        return float(max(np.abs(self.extremes[i]["start"][s.key]).max() for s in strip))
 
 
 PANEL_QUANTITIES = {"ав": ("gamma", "delta", "beta", "theta", "omega", "b"), "бг": ("H", "Hdot")}
@@ -656,7 +710,7 @@ def _comparison(lay, members):
             contents=[f"+ {lay.prefixes[j]}/series" for j in members], overrides=ov, axis_x=FULL_RANGE,
             axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
             plot_legend=legend))
-    phi = [lay.runs[j].df["phi_deg"].to_numpy()[lay.window_mask(j, "whole")] for j in members]
+    phi = [lay.runs[j].columns(["phi_deg"])["phi_deg"].to_numpy()[lay.window_mask(j, "whole")] for j in members]
     views.append(rrb.TimeSeriesView(
         name=f"φ, Sun–orbit-plane angle (deg), {mode}, whole run — {key}", origin="/",
         contents=[f"+ {lay.prefixes[j]}/phi" for j in members], axis_x=FULL_RANGE,
