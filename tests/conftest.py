@@ -3,6 +3,12 @@ import os
 
 import pytest
 
+# One BLAS thread in each test process and in what it starts (CLIs, notebook kernels, Dask
+# workers): pytest-xdist already runs a process per core, and OpenBLAS's own threads contending
+# for the same cores made the small matrix products of the linear-theory tests 10–30× slower
+# (loaded 2-core machine: 158 s → 7 s for the four transient tests).  Set before numpy loads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 
 def pytest_addoption(parser):
     parser.addoption("--runslow", action="store_true", help="also run tests marked slow")

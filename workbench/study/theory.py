@@ -157,7 +157,9 @@ def solar_linear_12_matrix(xi_1_s, n2, n3, k_n1n2=1.0):
 def _free_response(A, z0, t_s):
     """z(t) = exp(A t) z0 of the linear system ż = A z, exactly (matrix exponential), (N, n)."""
     t_s = np.asarray(t_s, float)
-    return expm(t_s[:, None, None] * A[None, :, :]) @ z0
+    # one exponential per time: expm of the whole stack scales every matrix by the largest
+    # (more squarings for all), 10× slower than this loop for 600 times of a transient
+    return np.array([expm(t * A) @ z0 for t in t_s]).reshape(len(t_s), len(z0))
 
 
 def solar_linear_12(t_s, xi_1_s, n2, n3, theta0_rad, theta_dot0_rad_s, k_n1n2=1.0):
