@@ -74,30 +74,143 @@ def _norm_stats(G, b_drag, d, first, out_max, out_lo, out_hi):
         out_max[k] = mx
 
 
+# The grid kernels below take the points as three contiguous coordinate arrays and loop over
+# the points inside (plain SIMD arithmetic) and the rows outside, so that G is read a few times,
+# not once per point (~7 MB per point for a 10-day run: memory-bound).  They skip, exactly, the
+# rows that cannot hold a point's maximum: over a block of BLOCK_ROWS rows between rows n0 and
+# n1, b_n(d) = b_lin(d) + (G_n − G_lin) d + (b_drag,n − b_drag,lin) with the "lin" terms the
+# same convex combination of the ends (λ = (n − n0)/(n1 − n0)), and |b_lin(d)| <= the larger of
+# |b_n0(d)|, |b_n1(d)| (a norm is convex), so
+#     |b_n(d)| <= max(|b_n0(d)|, |b_n1(d)|) + ε_G |d| + ε_b,
+# ε the block's largest departures of G (Frobenius) and b_drag from their chords; the same for
+# the part of b across a fixed direction (|v × ê| is convex too and <= |v|).  A block whose
+# bound stays below the largest value already found at a point (first pass: every block end)
+# cannot change that point's maximum; the others are evaluated row by row.  G turns with the
+# orbit (2 % per 10-s row in the solar mode), but smoothly: the chords' departures are ~1e-3,
+# so only the blocks near a point's maximum remain.  Each row evaluated is the same arithmetic
+# as before, the maximum the same number; the squared magnitude is maximised and one root taken
+# at the end (the root is monotonic and correctly rounded).
+BLOCK_ROWS = 16
+BOUND_MARGIN = 1e-9   # relative: the bound's own rounding, many orders above it
+
+
 @nb.njit(cache=True)
-def _perp_max(G, b_drag, d, Gbar, bbar, out_max):
-    # per point: max over rows of |b × ê|, ê = (Ḡ d + b̄)/|Ḡ d + b̄| (b's own average direction)
-    for k in range(d.shape[0]):
-        x, y, z = d[k, 0], d[k, 1], d[k, 2]
-        m0 = Gbar[0, 0] * x + Gbar[0, 1] * y + Gbar[0, 2] * z + bbar[0]
-        m1 = Gbar[1, 0] * x + Gbar[1, 1] * y + Gbar[1, 2] * z + bbar[1]
-        m2 = Gbar[2, 0] * x + Gbar[2, 1] * y + Gbar[2, 2] * z + bbar[2]
+def _chord_departures(G, b_drag, n0, n1):
+    # max over rows n0 < n < n1 of ‖G_n − G_lin‖_F and |b_drag,n − b_drag,lin| (chord n0–n1)
+    dg = 0.0
+    dc = 0.0
+    for n in range(n0 + 1, n1):
+        lam = (n - n0) / (n1 - n0)
+        s = 0.0
+        for i in range(3):
+            for j in range(3):
+                e = G[n, i, j] - ((1.0 - lam) * G[n0, i, j] + lam * G[n1, i, j])
+                s += e * e
+        dg = max(dg, np.sqrt(s))
+        s = 0.0
+        for i in range(3):
+            e = b_drag[n, i] - ((1.0 - lam) * b_drag[n0, i] + lam * b_drag[n1, i])
+            s += e * e
+        dc = max(dc, np.sqrt(s))
+    return dg, dc
+
+
+@nb.njit(cache=True)
+def _row_values(G, b_drag, n, x, y, z, e0, e1, e2, across, out):
+    # out[k] = |b_n(d_k)|², or |b_n(d_k) × ê_k|² when ``across``
+    g00, g01, g02 = G[n, 0, 0], G[n, 0, 1], G[n, 0, 2]
+    g10, g11, g12 = G[n, 1, 0], G[n, 1, 1], G[n, 1, 2]
+    g20, g21, g22 = G[n, 2, 0], G[n, 2, 1], G[n, 2, 2]
+    d0, d1, d2 = b_drag[n, 0], b_drag[n, 1], b_drag[n, 2]
+    if across:
+        for k in range(x.size):
+            b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
+            b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
+            b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
+            c0 = b1 * e2[k] - b2 * e1[k]
+            c1 = b2 * e0[k] - b0 * e2[k]
+            c2 = b0 * e1[k] - b1 * e0[k]
+            out[k] = c0 * c0 + c1 * c1 + c2 * c2
+    else:
+        for k in range(x.size):
+            b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
+            b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
+            b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
+            out[k] = b0 * b0 + b1 * b1 + b2 * b2
+
+
+@nb.njit(cache=True)
+def _value(G, b_drag, n, x, y, z, e0, e1, e2, across):
+    b0 = G[n, 0, 0] * x + G[n, 0, 1] * y + G[n, 0, 2] * z + b_drag[n, 0]
+    b1 = G[n, 1, 0] * x + G[n, 1, 1] * y + G[n, 1, 2] * z + b_drag[n, 1]
+    b2 = G[n, 2, 0] * x + G[n, 2, 1] * y + G[n, 2, 2] * z + b_drag[n, 2]
+    if across:
+        c0 = b1 * e2 - b2 * e1
+        c1 = b2 * e0 - b0 * e2
+        c2 = b0 * e1 - b1 * e0
+        return c0 * c0 + c1 * c1 + c2 * c2
+    return b0 * b0 + b1 * b1 + b2 * b2
+
+
+@nb.njit(cache=True)
+def _max_rows(G, b_drag, x, y, z, e0, e1, e2, across, first, block, out):
+    # out[k] = max over rows n >= first of _value(...) at point k, rows skipped as said above;
+    # a point with out[k] NaN on entry (no direction) stays NaN
+    P = x.size
+    N = G.shape[0]
+    r = np.sqrt(x * x + y * y + z * z)
+    ends = np.append(np.arange(first, N - 1, block), N - 1)   # every block-th row, and the last
+    v0 = np.empty(P)
+    v1 = np.empty(P)
+    for n in ends:                               # pass 1: the block ends
+        _row_values(G, b_drag, n, x, y, z, e0, e1, e2, across, v0)
+        for k in range(P):
+            out[k] = v0[k] if v0[k] > out[k] else out[k]
+    _row_values(G, b_drag, ends[0], x, y, z, e0, e1, e2, across, v0)
+    for i in range(ends.size - 1):               # pass 2: the rows that could exceed it
+        n0, n1 = ends[i], ends[i + 1]
+        _row_values(G, b_drag, n1, x, y, z, e0, e1, e2, across, v1)
+        if n1 - n0 >= 2:
+            dg, dc = _chord_departures(G, b_drag, n0, n1)
+            for k in range(P):
+                ub = (np.sqrt(max(v0[k], v1[k])) + dg * r[k] + dc) * (1.0 + BOUND_MARGIN)
+                if ub * ub >= out[k]:
+                    m = out[k]
+                    for n in range(n0 + 1, n1):
+                        s = _value(G, b_drag, n, x[k], y[k], z[k], e0[k], e1[k], e2[k], across)
+                        m = s if s > m else m
+                    out[k] = m
+        v0, v1 = v1, v0
+
+
+@nb.njit(cache=True)
+def _norm2_max_rows(G, b_drag, x, y, z, first, block, out):
+    # out[k] = max over rows n >= first of |G_n d_k + b_drag_n|², d_k = (x[k], y[k], z[k])
+    for k in range(x.size):
+        out[k] = 0.0
+    _max_rows(G, b_drag, x, y, z, x, x, x, False, first, block, out)
+
+
+@nb.njit(cache=True)
+def _perp2_max_rows(G, b_drag, x, y, z, Gbar, bbar, block, out):
+    # out[k] = max over rows of |b × ê|², ê = (Ḡ d + b̄)/|Ḡ d + b̄| (b's own average direction);
+    # NaN where that average is zero
+    e0 = np.empty(x.size)
+    e1 = np.empty(x.size)
+    e2 = np.empty(x.size)
+    for k in range(x.size):
+        m0 = Gbar[0, 0] * x[k] + Gbar[0, 1] * y[k] + Gbar[0, 2] * z[k] + bbar[0]
+        m1 = Gbar[1, 0] * x[k] + Gbar[1, 1] * y[k] + Gbar[1, 2] * z[k] + bbar[1]
+        m2 = Gbar[2, 0] * x[k] + Gbar[2, 1] * y[k] + Gbar[2, 2] * z[k] + bbar[2]
         mn = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
-        if mn == 0.0:
-            out_max[k] = np.nan
-            continue
-        e0, e1, e2 = m0 / mn, m1 / mn, m2 / mn
-        mx = 0.0
-        for n in range(G.shape[0]):
-            g = G[n]
-            b0 = g[0, 0] * x + g[0, 1] * y + g[0, 2] * z + b_drag[n, 0]
-            b1 = g[1, 0] * x + g[1, 1] * y + g[1, 2] * z + b_drag[n, 1]
-            b2 = g[2, 0] * x + g[2, 1] * y + g[2, 2] * z + b_drag[n, 2]
-            c0 = b1 * e2 - b2 * e1
-            c1 = b2 * e0 - b0 * e2
-            c2 = b0 * e1 - b1 * e0
-            mx = max(mx, np.sqrt(c0 * c0 + c1 * c1 + c2 * c2))
-        out_max[k] = mx
+        out[k] = 0.0 if mn != 0.0 else np.nan
+        mn = mn if mn != 0.0 else 1.0
+        e0[k], e1[k], e2[k] = m0 / mn, m1 / mn, m2 / mn
+    _max_rows(G, b_drag, x, y, z, e0, e1, e2, True, 0, block, out)
+
+
+def _coordinates(d):
+    return tuple(np.ascontiguousarray(d[:, j]) for j in range(3))
 
 
 def body_points(d_B, name="points_B_m", single_ok=True):
@@ -166,6 +279,21 @@ def field_stats(d_B, G, b_drag, first=0):
     return mx, hi - lo
 
 
+def field_max(d_B, G, b_drag, first=0):
+    """Per point (P,3): max|b| (P,) over rows >= first, m/s² (``field_stats`` without the
+    extents, rows outside and points inside: for a grid of points)."""
+    d = np.atleast_2d(body_points(d_B))
+    G, b_drag = np.asarray(G), np.asarray(b_drag)
+    _check_terms(G, b_drag)
+    first = int(first)
+    if not 0 <= first < G.shape[0]:
+        raise ValueError(f"first={first} leaves no rows: allowed 0 <= first < {G.shape[0]}")
+    out = np.empty(len(d))
+    _norm2_max_rows(np.ascontiguousarray(G, np.float64), np.ascontiguousarray(b_drag, np.float64),
+                    *_coordinates(d), first, BLOCK_ROWS, out)
+    return np.sqrt(out)
+
+
 def microaccel_direct(d_B, domega_B, omega_B, x_B, mu_m3_s2, c_rho_v_1_s, v_B):
     """Formula (1) term by term at one point (for checks): (N,3) m/s²."""
     d = np.broadcast_to(np.asarray(d_B, float), np.shape(omega_B))
@@ -187,6 +315,6 @@ def field_perp_max(d_B, G, b_drag, G_mean, b_drag_mean):
     if Gm.shape != (3, 3) or bm.shape != (3,):
         raise ValueError(f"G_mean {Gm.shape} and b_drag_mean {bm.shape} must be (3, 3) and (3,)")
     out = np.empty(len(d))
-    _perp_max(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), d, np.ascontiguousarray(Gm),
-              np.ascontiguousarray(bm), out)
-    return out
+    _perp2_max_rows(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), *_coordinates(d),
+                    np.ascontiguousarray(Gm), np.ascontiguousarray(bm), BLOCK_ROWS, out)
+    return np.sqrt(out)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
 from workbench.dynamics import microaccel
@@ -68,6 +69,23 @@ def _below_lengths(t, y, thr):
     return dt * np.clip(np.where(hi <= thr, 1.0, np.where(lo > thr, 0.0, part)), 0.0, 1.0)
 
 
+@nb.njit(cache=True)
+def _below_total(t, y, thr):
+    # Σ _below_lengths(t, y, thr) in one pass (time_quantile's bisection calls it ~90 times)
+    total = 0.0
+    for k in range(t.size - 1):
+        a, c = y[k], y[k + 1]
+        lo, hi = min(a, c), max(a, c)
+        if hi <= thr:
+            f = 1.0
+        elif lo > thr:
+            f = 0.0
+        else:
+            f = min(max((thr - lo) / (hi - lo), 0.0), 1.0)
+        total += (t[k + 1] - t[k]) * f
+    return total
+
+
 def time_fraction_below(t_s, y, threshold):
     """Fraction of the span [t_0, t_N-1] during which y (linear between samples) is <= threshold."""
     t, y = _check_series(t_s, y)
@@ -97,11 +115,12 @@ def time_quantile(t_s, y, q):
         raise ValueError(f"q={q} must be within 0..1")
     lo, hi = float(y.min()), float(y.max())
     span = t[-1] - t[0]
+    t, y = np.ascontiguousarray(t), np.ascontiguousarray(y)
     for _ in range(200):
         if hi - lo <= 1e-13 * max(abs(hi), abs(lo), 1e-300):
             break
         mid = 0.5 * (lo + hi)
-        if _below_lengths(t, y, mid).sum() / span >= q:
+        if _below_total(t, y, mid) / span >= q:
             hi = mid
         else:
             lo = mid
@@ -123,11 +142,15 @@ def window(t_s, x, t0, t1):
     t1 = t[-1] if t[-1] < t1 <= t[-1] + tol else t1
     if not (t[0] <= t0 < t1 <= t[-1]):
         raise ValueError(f"window [{t0}, {t1}] is not inside the series' span [{t[0]}, {t[-1]}]")
-    inside = (t > t0) & (t < t1)
+    i0, i1 = np.searchsorted(t, (t0, t1), side="right")   # t[i0-1] <= t0 < t[i0], likewise t1
     X = x.reshape(len(t), -1)
-    ends = np.array([[np.interp(te, t, X[:, j]) for j in range(X.shape[1])] for te in (t0, t1)])
-    tw = np.concatenate([[t0], t[inside], [t1]])
-    xw = np.concatenate([ends[:1], X[inside], ends[1:]])
+    # np.interp on the two samples about each edge: its own number, without converting the whole
+    # column for every edge (that was most of a long run's figures of merit)
+    ends = np.array([[np.interp(te, t[max(i - 1, 0):i + 1], X[max(i - 1, 0):i + 1, j])
+                      for j in range(X.shape[1])] for te, i in ((t0, i0), (t1, i1))])
+    hi = np.searchsorted(t, t1, side="left")      # the samples inside: t0 < t[i0:hi] < t1
+    tw = np.concatenate([[t0], t[i0:hi], [t1]])
+    xw = np.concatenate([ends[:1], X[i0:hi], ends[1:]])
     return tw, xw.reshape((len(tw),) + x.shape[1:])
 
 
@@ -281,7 +304,7 @@ def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2
     **and** the part perpendicular to the orbital average stays <= 0.2 µg all the time, and
     ``vol_frac_perp_le_limit`` (the second criterion alone)."""
     pts = np.asarray(points_B_m, dtype=np.float64)
-    mx, _ = microaccel.field_stats(pts, G, b_drag, first)
+    mx = microaccel.field_max(pts, G, b_drag, first)
     out = {}
     if perp_max is not None:
         pm = np.asarray(perp_max, dtype=np.float64)
