@@ -44,6 +44,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from workbench.atomic import atomic_target
+from workbench.output import style
 from workbench.output.figures import group_by_scale, transient_s   # shared with the PNG figures (no Rerun there)
 
 APP_ID = "microaccel_workbench"
@@ -62,9 +63,8 @@ PANEL_X1_M = 2.5            # panel side along x1 (the paper gives only the tota
 RED, BLUE, GREEN, PURPLE = [255, 90, 90], [90, 165, 255], [100, 220, 100], [200, 130, 255]
 BRIGHT = [255, 225, 60]     # magnitudes |b|, |H|, |Ḣ|: bright on the viewer's dark background
 XYZ = [RED, BLUE, GREEN]
-RUN_COLORS = [[255, 150, 30], [40, 210, 255], [120, 230, 90], [240, 110, 220], [240, 240, 240], [170, 140, 255]]
-COLOR_WORDS = ["orange", "cyan", "green", "pink", "white", "violet"]
 KEY_IN_TITLE_MAX = 2   # more runs of one mode: their colours go to a key view, not the titles
+GRID_COLUMNS = 4       # the whole-run grid: four views a row in the 1800-px window
 FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.infinite(),
                                                   end=rr.TimeRangeBoundary.infinite()))
 
@@ -90,12 +90,45 @@ def run_prefix(run) -> str:
     return prefix + "".join("/" + t for t in tags)
 
 
-def run_title(run) -> str:
+def variant_words(run) -> list[str]:
+    """What sets a run apart from the paper's run of its orbit and mode, in words (the tags of
+    ``run_prefix``, which stay ASCII for the entity paths)."""
     p = run.params
-    title = f"orbit {p.orbit_name}, {p.mode}"
-    if run_prefix(run) != f"/orbit_{p.orbit_name}/{p.mode}":
-        title += " (" + run_prefix(run).split("/", 3)[-1].replace("/", ", ") + ")"
-    return title
+    out = []
+    if p.mode == "orbital" and tuple(p.orbital_signs) != (1, 1):
+        s1, s2 = p.orbital_signs
+        out.append(f"Ox1 = {'' if s1 > 0 else '−'}OX3, Ox2 = {'' if s2 > 0 else '−'}OX2" if s1 < 0
+                   else f"Ox2 = {'' if s2 > 0 else '−'}OX2")
+    if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
+        out.append(f"ξ = {p.xi:g} 1/s")
+    if p.printed_law_8 and p.mode == "solar":
+        out.append("law (8) as printed")
+    off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
+           if not flag]
+    if off:
+        out.append("no " + ", no ".join(off))
+    if p.tabulated_density:
+        out.append(("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST") + ", observed"
+                   if p.space_weather == "observed" else ("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"))
+    return out
+
+
+def run_title(run) -> str:
+    """'orbit I, solar', then what sets the run apart in words ('orbit I, orbital, Ox2 = −OX2')."""
+    p = run.params
+    return ", ".join([f"orbit {p.orbit_name}", p.mode] + variant_words(run))
+
+
+def run_colors(runs) -> list[tuple[int, int, int]]:
+    """One colour per orbit (``style``): orbit I orange, orbit II cyan; further runs of an orbit
+    in shades of its colour, in the order given."""
+    orbits = [r.params.orbit_name for r in runs]
+    return [style.orbit_color(o, k) for o, k in zip(orbits, style.shades_in_order(orbits))]
+
+
+def run_color_words(runs) -> list[str]:
+    orbits = [r.params.orbit_name for r in runs]
+    return [style.orbit_color_word(o, k) for o, k in zip(orbits, style.shades_in_order(orbits))]
 
 
 # --- what is logged ----------------------------------------------------------------------------
@@ -128,12 +161,17 @@ DF_COLUMNS = {"gamma": "gamma_deg", "beta": "beta_deg", "theta": "theta_deg",
 
 
 def _unwrap_180(deg):
-    """An angle series moved to [0, 360) when it wraps at ±180° and that removes the jump."""
+    """An angle series drawn without its ±180° jumps: unwrapped (each step taken the short way
+    round), then moved by whole turns so that its median lies in (−175°, 185°] (δ of the orbital
+    mode about 180° stays there).  A series without jumps is returned unchanged (bit for bit)."""
     deg = np.asarray(deg, dtype=float)
-    if len(deg) == 0 or np.nanmax(deg) - np.nanmin(deg) <= 180.0:
+    ok = np.isfinite(deg)
+    if ok.sum() < 2 or np.abs(np.diff(deg[ok])).max() <= 180.0:
         return deg
-    alt = np.mod(deg, 360.0)
-    return alt if np.nanmax(alt) - np.nanmin(alt) < np.nanmax(deg) - np.nanmin(deg) else deg
+    out = deg.copy()
+    out[ok] = np.unwrap(deg[ok], period=360.0)
+    turns = np.ceil((np.median(out[ok]) - 185.0) / 360.0)
+    return out - 360.0 * turns if turns else out
 
 
 def entity_values(run) -> dict[str, np.ndarray]:
@@ -142,7 +180,8 @@ def entity_values(run) -> dict[str, np.ndarray]:
     cols = [DF_COLUMNS.get(s.key) or ("delta_prime_deg" if run.params.mode == "solar" else "delta_deg")
             for s in series_of(run.params.mode)]
     v = df[cols].to_numpy(dtype=np.float64, copy=True)
-    v[:, 1] = _unwrap_180(v[:, 1])
+    for k in range(4):                  # γ, δ′/δ, β, ϑ: no square waves from the ±180° wrap
+        v[:, k] = _unwrap_180(v[:, k])
     v[:, 7:11] *= UM_S2_PER_M_S2
     return {"series": v}
 
@@ -238,8 +277,10 @@ def parameters_document(run, transient: float | None = None) -> str:
 
 
 # --- logging -----------------------------------------------------------------------------------
-def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: float | None = None) -> str:
-    """Log one finished run under ``prefix`` (default ``run_prefix(run)``); returns the prefix."""
+def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: float | None = None,
+            hodograph_half: float | None = None) -> str:
+    """Log one finished run under ``prefix`` (default ``run_prefix(run)``); returns the prefix.
+    ``hodograph_half``: the half side of the hodograph's cube (µm/s²; default its own)."""
     prefix = prefix or run_prefix(run)
     transient = transient_s(run) if transient is None else transient
     series = series_of(run.params.mode)
@@ -252,11 +293,15 @@ def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: 
     rec.log(f"{prefix}/phi", rr.SeriesLines(names=["φ, deg"], colors=[BRIGHT]), static=True)
     rec.send_columns(f"{prefix}/phi", indexes=[_t_col(run.t_s[slow])],
                      columns=rr.Scalars.columns(scalars=run.df["phi_deg"].to_numpy()[slow]))
+    k, drag = drag_values(run)
+    rec.log(f"{prefix}/drag", rr.SeriesLines(names=[f"{q[1]}, {q[2]}" for q in RATIO_QUANTITIES],
+                                             colors=[BRIGHT, RED, BLUE, GREEN]), static=True)
+    rec.send_columns(f"{prefix}/drag", indexes=[_t_col(run.t_s[k])], columns=rr.Scalars.columns(scalars=drag))
     _log_phases(rec, run, prefix, transient)
     rec.log(f"{prefix}/parameters", rr.TextDocument(parameters_document(run, transient),
                                                     media_type=rr.MediaType.MARKDOWN), static=True)
     _log_scene(rec, run, prefix)
-    _log_hodograph(rec, run, prefix)
+    _log_hodograph(rec, run, prefix, hodograph_half)
     return prefix
 
 
@@ -357,19 +402,7 @@ def _nice_step(span):
     return next(m * mag for m in (1, 2, 5, 10) if m * mag >= raw)
 
 
-def hodograph_box(run):
-    """(lower, upper) corners (µm/s²) of the cube drawn around the steady hodograph of b."""
-    b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
-    if len(b) == 0:
-        b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy() * UM_S2_PER_M_S2
-    lo, hi = b.min(axis=0), b.max(axis=0)
-    # a cube (true proportions; ticks on all three edges spread alike) around the steady tip
-    half = 0.55 * max(float((hi - lo).max()), 1e-6)
-    c = (lo + hi) / 2
-    return c - half, c + half
-
-
-def _log_hodograph(rec, run, prefix):
+def _log_hodograph(rec, run, prefix, half=None):
     """The tip of b in body axes (µm/s²): the steady part as one static line, a box with
     numbered ticks around it, and the current tip (every SCENE_STEP_S)."""
     hod = f"{prefix}/hodograph"
@@ -379,7 +412,7 @@ def _log_hodograph(rec, run, prefix):
         step = max(1, -(-len(steady) // TRAIL_POINTS))
         rec.log(f"{hod}/steady", rr.LineStrips3D([steady[::step]], radii=[rr.Radius.ui_points(1.0)],
                                                  colors=[[170, 170, 170]]), static=True)
-    lo, hi = hodograph_box(run)
+    lo, hi = hodograph_box(run, half)
     rec.log(f"{hod}/box", rr.Boxes3D(mins=[lo], sizes=[hi - lo], colors=[[110, 110, 110]],
                                      radii=[rr.Radius.ui_points(0.8)]), static=True)
     # ticks numbered in µm/s² along three box edges that do not meet (labels would pile up at a corner)
@@ -413,10 +446,16 @@ def _x_axis(span_s=None):
                                                 end=rr.TimeRangeBoundary.absolute(seconds=span_s[1])))
 
 
-def y_range(arrays, margin=MARGIN, max_ticks=4):
-    """(lo, hi) covering every finite value of ``arrays``, widened so that it holds two to four
-    multiples of a power of ten (the viewer numbers its ticks at powers of ten only, so a
-    range of ±8 would show the single tick "0"), plus ``margin`` of the extent each side."""
+EDGE = 0.07   # y ranges end this fraction of their extent beyond the outermost data: a tick label
+              # on the end would be cut in half by the view's edge (half a label: ~7 px of ~100)
+
+
+def y_range(arrays, margin=MARGIN):
+    """(lo, hi) covering every finite value of ``arrays`` plus ``margin`` of their extent each
+    side, widened where needed so that it holds at least two multiples of the largest power of
+    ten not above its extent (the viewer numbers its ticks at powers of ten only: a range of
+    ±8 shows the single tick "0"), and ``EDGE`` beyond.  It never widens to a larger power of
+    ten, so the range stays within 2.5× the data's extent (the blueprint tests ask ≤ 4.5×)."""
     vals = np.concatenate([np.ravel(a) for a in arrays]) if arrays else np.array([])
     vals = vals[np.isfinite(vals)]
     if len(vals) == 0:
@@ -427,8 +466,8 @@ def y_range(arrays, margin=MARGIN, max_ticks=4):
         span = max(abs(hi) * 1e-3, 1e-9)
         lo, hi = lo - span / 2, hi + span / 2
     pad = margin * (hi - lo)
-    lo, hi = _ticked(lo - pad, hi + pad, max_ticks)
-    edge = 0.02 * (hi - lo)          # keeps a tick that falls on an end off the frame
+    lo, hi = _ticked(lo - pad, hi + pad)
+    edge = EDGE * (hi - lo)
     return lo - edge, hi + edge
 
 
@@ -436,23 +475,22 @@ def _multiples(lo, hi, d):
     return math.floor(hi / d + 1e-9) - math.ceil(lo / d - 1e-9) + 1
 
 
-def _ticked(lo, hi, max_ticks=4):
-    """[lo, hi] widened to the nearest multiples of d until it holds 2 to ``max_ticks`` multiples
-    of d = 10^k (more are too close together to be numbered: 3 in a strip ~70 px high)."""
-    D = 10.0 ** math.ceil(math.log10(hi - lo))            # the smallest power of ten >= the span
-    d = D / 10
-    n = _multiples(lo, hi, d)
-    if 2 <= n <= max_ticks:
-        return lo, hi
-    step = D if n > max_ticks else d
-    while _multiples(lo, hi, step) < 2:                    # widen on the nearer side
-        below, above = lo - math.floor(lo / step) * step, math.ceil(hi / step) * step - hi
-        below = below if below > 1e-12 * step else step
-        above = above if above > 1e-12 * step else step
+def tick_step(lo, hi):
+    """The step of the numbered ticks in [lo, hi]: the largest power of ten not above its extent."""
+    return 10.0 ** math.floor(math.log10(hi - lo) + 1e-12)
+
+
+def _ticked(lo, hi):
+    """[lo, hi] widened, on the side nearer a multiple, until it holds two multiples of
+    d = ``tick_step(lo, hi)`` (it holds one at least: the extent is ≥ d)."""
+    d = tick_step(lo, hi)
+    while _multiples(lo, hi, d) < 2:
+        below = lo - math.floor(lo / d - 1e-9) * d          # distance down to the next multiple
+        above = math.ceil(hi / d + 1e-9) * d - hi
         if below <= above:
-            lo = math.floor(lo / step - 1e-9) * step if below < step else lo - step
+            lo -= below
         else:
-            hi = math.ceil(hi / step + 1e-9) * step if above < step else hi + step
+            hi += above
     return lo, hi
 
 
@@ -468,18 +506,44 @@ def _groups(series, data, ratio=SPLIT_RATIO):
     return [[series[k] for k in g] for g in group_by_scale([data[s.key] for s in series], ratio)]
 
 
-class _Layout:
-    """The runs, their logged values and transients, and the ranges shared per mode."""
+def _fit(parts, cell_px):
+    """A title from ``parts``: the first (the quantity) always, each further part only while the
+    whole fits the cell (``style.title_chars``)."""
+    budget = style.title_chars(cell_px)
+    title = parts[0]
+    for p in parts[1:]:
+        if p and len(title + p) <= budget:
+            title += p
+    return title
 
-    def __init__(self, runs, transients):
+
+class _Layout:
+    """The runs, their logged values and transients, colours, and the ranges shared per mode."""
+
+    def __init__(self, runs, transients, width_px=style.WINDOW_PX):
         self.runs = list(runs)
+        self.width = width_px
         self.prefixes = [run_prefix(r) for r in self.runs]
         self.titles = [run_title(r) for r in self.runs]
+        self.colors = [list(c) for c in run_colors(self.runs)]
+        self.words = run_color_words(self.runs)
         self.transients = list(transients)
         self.values = [entity_values(r) for r in self.runs]
         self.rev = min(r.rev_s for r in self.runs)
         self.end = max(float(r.t_s[-1]) for r in self.runs)
+        self.mixed_modes = len({r.params.mode for r in self.runs}) > 1
         self._cache: dict = {}
+        # one hodograph box size per mode (the same scale for the orbits)
+        self.hod_half = {}
+        for r in self.runs:
+            lo, hi = hodograph_box(r)
+            self.hod_half[r.params.mode] = max(self.hod_half.get(r.params.mode, 0.0), float((hi - lo).max()) / 2)
+
+    def tab_name(self, i):
+        """A short name of run i for a tab: 'I: GOST, observed', 'II solar: ξ = 0.05 1/s'."""
+        p = self.runs[i].params
+        head = p.orbit_name + (f" {p.mode}" if self.mixed_modes else "")
+        return f"{head}: {', '.join(variant_words(self.runs[i])) or 'the paper'}"
 
     def window_mask(self, i, window):
         t, tr, rev = self.runs[i].t_s, self.transients[i], self.runs[i].rev_s
@@ -517,11 +581,12 @@ class _Layout:
 
 PANEL_QUANTITIES = {"ав": ("gamma", "delta", "beta", "theta", "omega", "b"), "бг": ("H", "Hdot")}
 WINDOW_TEXT = {"whole": "whole run", "first": "first revolution", "after": "the following two days"}
+ANGLES = ("gamma", "delta", "beta", "theta")
 
 
 def _quantity(series, q):
     """The series of quantity ``q`` (an angle key, or a vector with its magnitude)."""
-    keys = {q} if q in ("gamma", "delta", "beta", "theta") else {f"{q}{i}" for i in (1, 2, 3)} | {f"{q}_norm"}
+    keys = {q} if q in ANGLES else {f"{q}{i}" for i in (1, 2, 3)} | {f"{q}_norm"}
     return [s for s in series if s.key in keys]
 
 
@@ -533,7 +598,7 @@ def _only(series, keys, color=None, name=None):
     return rr.SeriesLines(visible_series=vis, names=names, **kw)
 
 
-def _shared_range(lay, i, strip, window, max_ticks=4):
+def _shared_range(lay, i, strip, window):
     """Run i's y range for ``strip``: the range of the runs of its mode pooled, or, where their
     levels lie apart by more than LEVEL_RATIO times their variation (γ of orbit I at −154°, of
     orbit II at −94°), the same extent (one scale) about run i's own data."""
@@ -544,173 +609,296 @@ def _shared_range(lay, i, strip, window, max_ticks=4):
         return None
     pooled = np.concatenate(list(own.values()))
     if _span(pooled) <= LEVEL_RATIO * max(_span(v) for v in own.values()):
-        return y_range([pooled], max_ticks=max_ticks)
-    ranges = {j: y_range([v], max_ticks=max_ticks) for j, v in own.items()}
+        return y_range([pooled])
+    ranges = {j: y_range([v]) for j, v in own.items()}
     extent = max(hi - lo for lo, hi in ranges.values())
     lo, hi = ranges[i]
     c = (lo + hi) / 2
     return c - extent / 2, c + extent / 2
 
 
-def _strip_view(lay, i, strip, window, letter=""):
-    """One time-series view of run i: the series of ``strip`` with the mode's shared range."""
+def _strip_view(lay, i, strip, window, cell_px):
+    """One time-series view of run i: the series of ``strip`` with the mode's shared range.  The
+    title leads with the quantity; the run is named at the column's head, the window in the tab."""
     run = lay.runs[i]
     all_series = series_of(run.params.mode)
-    rng = _shared_range(lay, i, strip, window, max_ticks=3 if len(strip) == 1 else 4)   # short strips
-    names = ", ".join(s.label for s in strip)
+    rng = _shared_range(lay, i, strip, window)
     unit = strip[0].unit
-    where = WINDOW_TEXT[window] + (f" ({letter})" if letter else "")
-    note = ""
+    keys = {s.key for s in strip}
+    vector = len(strip) > 1 and strip[0].key[-1] in "123"
+    names = (strip[0].label[:-1] + ", |" + strip[0].label[:-1] + "|" if vector and any(k.endswith("_norm") for k in keys)
+             else strip[0].label[:-1] if vector and len(strip) == 3 else ", ".join(s.label for s in strip))
+    parts = [f"{names} ({unit})"]
     peak = lay.spike(i, window, strip)
     if rng is not None and peak is not None and peak > max(abs(rng[0]), abs(rng[1])):
-        note = f"; start-up peak {peak:.3g} {unit} off scale"
+        parts.append(f"; start-up {peak:.3g} off scale")
     own = lay.data(i, window)            # this run's own data (the range is shared, the max is not)
-    if any(s.key == "b_norm" for s in strip) and len(own["b_norm"]):
+    if "b_norm" in keys and len(own["b_norm"]):
         bmax = float(np.abs(own["b_norm"]).max())
-        note += f"; max|b| {bmax:.3g} µm/s² = {bmax / G0_M_S2:.3g} µg"
-    name = f"{lay.titles[i]}: {names} ({unit}) — {where}{note}"
+        parts.append(f"; max|b| {bmax:.3g} µm/s² ({bmax / G0_M_S2:.3g} µg)")
     entity = f"{lay.prefixes[i]}/series"
-    overrides = {entity: _only(all_series, {s.key for s in strip})}
-    multi = len(strip) > 1
-    legend = rrb.PlotLegend(corner="RightTop", visible=multi)
+    overrides = {entity: _only(all_series, keys)}
+    legend = rrb.PlotLegend(corner="RightTop", visible=len(strip) > 1)
     span = (0.0, run.rev_s) if window == "first" else (run.rev_s, float(run.t_s[-1]))
     # room on the right for the legend, so that it hides no data (every strip, to keep them aligned)
     span = (span[0], span[1] + LEGEND_ROOM * (span[1] - span[0]))
     return rrb.TimeSeriesView(
-        name=name, origin=entity, contents=["+ $origin"], overrides=overrides,
+        name=_fit(parts, cell_px), origin=entity, contents=["+ $origin"], overrides=overrides,
         axis_x=_x_axis(None if window == "whole" else span),
         axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False), plot_legend=legend)
 
 
-def _phases_view(lay, i, span=None):
-    return rrb.StateTimelineView(name=f"{lay.titles[i]}: phases (transient {lay.transients[i]:.0f} s, "
-                                      f"revolution {lay.runs[i].rev_s:.0f} s)",
-                                 origin=f"{lay.prefixes[i]}/phases", time_view=_x_axis(span))
+def _phases_view(lay, i, span=None, cell_px=style.WINDOW_PX):
+    """The head of a run's column: the run's name and its phases."""
+    parts = [lay.titles[i], f" — transient {lay.transients[i]:.0f} s", f", revolution {lay.runs[i].rev_s:.0f} s"]
+    return rrb.StateTimelineView(name=_fit(parts, cell_px), origin=f"{lay.prefixes[i]}/phases",
+                                 time_view=_x_axis(span))
 
 
-def _column(lay, i, panel, window, letter=""):
+def _column(lay, i, panel, window, cell_px):
     series = series_of(lay.runs[i].params.mode)
     pooled = lay.data(i, window, lay.same_mode(i))
-    views, shares = [], []
-    if window == "first":
-        views.append(_phases_view(lay, i, (0.0, lay.runs[i].rev_s)))
-        shares.append(0.9)
-    angles = [_strip_view(lay, i, _quantity(series, q), window, letter)
-              for q in PANEL_QUANTITIES[panel] if q in ("gamma", "delta", "beta", "theta")]
-    if angles:                         # one strip per angle, two by two
-        views.append(rrb.Grid(*angles, grid_columns=2))
-        shares.append(2.0)
+    span = (0.0, lay.runs[i].rev_s) if window == "first" else (lay.runs[i].rev_s, float(lay.runs[i].t_s[-1]))
+    views, shares = [_phases_view(lay, i, (span[0], span[1] + LEGEND_ROOM * (span[1] - span[0])), cell_px)], [0.9]
+    cols = 2 if cell_px >= 800 else 1
+    angles = [_strip_view(lay, i, _quantity(series, q), window, cell_px / cols)
+              for q in PANEL_QUANTITIES[panel] if q in ANGLES]
+    if angles:                         # one strip per angle, two by two where the column is wide
+        views.append(rrb.Grid(*angles, grid_columns=cols))
+        shares.append(2.0 if cols == 2 else 3.2)
     for q in PANEL_QUANTITIES[panel]:
-        if q in ("gamma", "delta", "beta", "theta"):
+        if q in ANGLES:
             continue
         for strip in _groups(_quantity(series, q), pooled):
-            views.append(_strip_view(lay, i, strip, window, letter))
+            views.append(_strip_view(lay, i, strip, window, cell_px))
             shares.append(1.0 if len(strip) == 1 else 1.3)
     return rrb.Vertical(*views, row_shares=shares, name=lay.titles[i])
 
 
-def _transient_column(lay, i):
+def transient_window_s(run, transient):
+    """The transient view's window: four times the transient, at least a minute, at most a revolution."""
+    return 0.0, min(run.rev_s, float(run.t_s[-1]), max(60.0, 4.0 * transient))
+
+
+def _transient_column(lay, i, cell_px):
     run, tr = lay.runs[i], lay.transients[i]
-    span = (0.0, min(run.rev_s, float(run.t_s[-1]), max(300.0, 3.0 * tr)))
+    span = transient_window_s(run, tr)
     p = f"{lay.prefixes[i]}/series"
     series = series_of(run.params.mode)
-    what = f"— transient, first {span[1] / 60:.0f} min (automatic range)"
-    views = [_phases_view(lay, i, span)]
-    # b; ω (not the angles: −150° beside 0.01°/s); Ḣ, the torque that spikes
-    for keys, label, unit in ((("b1", "b2", "b3", "b_norm"), "b1, b2, b3, |b|", "µm/s²"),
-                              (("omega1", "omega2", "omega3"), "ω1, ω2, ω3", "deg/s"),
-                              (("Hdot1", "Hdot2", "Hdot3", "Hdot_norm"), "Ḣ1, Ḣ2, Ḣ3, |Ḣ|", "N·m")):
-        views.append(rrb.TimeSeriesView(name=f"{lay.titles[i]}: {label} ({unit}) {what}", origin=p,
+    length = f"{span[1]:.0f} s" if span[1] < 180 else f"{span[1] / 60:.0f} min"
+    views = [rrb.StateTimelineView(name=_fit([lay.titles[i], f" — transient {tr:.0f} s", f"; first {length}"],
+                                             cell_px), origin=f"{lay.prefixes[i]}/phases", time_view=_x_axis(span))]
+    cols = 2 if cell_px >= 800 else 1
+    # the angles each on its own automatic axis (−150° beside 0.01°), then b, ω, Ḣ (the torque that spikes)
+    angles = [rrb.TimeSeriesView(name=f"{s.label} ({s.unit})", origin=p, contents=["+ $origin"],
+                                 overrides={p: _only(series, {s.key})}, axis_x=_x_axis(span),
+                                 plot_legend=rrb.PlotLegend(visible=False))
+              for s in series if s.key in ANGLES]
+    views.append(rrb.Grid(*angles, grid_columns=cols))
+    for keys, label, unit in ((("b1", "b2", "b3", "b_norm"), "b, |b|", "µm/s²"),
+                              (("omega1", "omega2", "omega3"), "ω", "deg/s"),
+                              (("Hdot1", "Hdot2", "Hdot3", "Hdot_norm"), "Ḣ, |Ḣ|", "N·m")):
+        views.append(rrb.TimeSeriesView(name=f"{label} ({unit})", origin=p,
                                         contents=["+ $origin"], overrides={p: _only(series, set(keys))},
                                         axis_x=_x_axis(span),
                                         plot_legend=rrb.PlotLegend(corner="RightTop", visible=True)))
-    return rrb.Vertical(*views, row_shares=[0.45, 1, 1, 1], name=lay.titles[i])
+    return rrb.Vertical(*views, row_shares=[0.45, 2.0 if cols == 2 else 3.2, 1, 1, 1], name=lay.titles[i])
 
 
-def _comparison(lay, members):
-    """Every quantity of the runs ``members`` (one mode) overlaid on one axis, coloured by run."""
+def _key_text(lay, members):
+    return "  \n".join(f"**{lay.words[j]}**: {lay.titles[j]} (transient {lay.transients[j]:.0f} s)" for j in members)
+
+
+def _colour_names(lay, members, budget):
+    """'orbit I orange, orbit II cyan' if that fits ``budget`` characters, else None."""
+    if len(members) > KEY_IN_TITLE_MAX:
+        return None
+    text = ", ".join(f"{_short_title(lay.titles[j], lay.runs[j].params.mode)} {lay.words[j]}" for j in members)
+    return text if len(text) <= budget else None
+
+
+def _comparison(lay, members, title=""):
+    """Every quantity of the runs ``members`` (one mode) overlaid on one axis, one colour per orbit;
+    the quantity leads each title, the runs' colours follow it where they fit, else a key view."""
     mode = lay.runs[members[0]].params.mode
     series = series_of(mode)
     pooled = lay.data(members[0], "whole", members)
-    short = [_short_title(lay.titles[j], mode) for j in members]
-    if len(members) == 1:
-        key = short[0]
-    elif len(members) <= KEY_IN_TITLE_MAX:
-        key = ", ".join(f"{lab} {COLOR_WORDS[n % len(COLOR_WORDS)]}" for n, lab in enumerate(short))
-    else:   # a title cannot hold them all: the colours are listed in a key view beside the phases
-        key = f"{len(members)} runs, colours in the key"
-    views = [rrb.StateTimelineView(
-        name="phases (t): " + "; ".join(f"{lay.titles[j]} transient {lay.transients[j]:.0f} s" for j in members),
-        origin="/", contents=[f"+ {lay.prefixes[j]}/phases/**" for j in members], time_view=FULL_RANGE)]
-    if len(members) > KEY_IN_TITLE_MAX:
-        views.append(rrb.TextDocumentView(name=f"key: the runs' colours ({mode})", origin=key_entity(mode)))
-    # the quantity leads each title, the runs' colours follow it (a legend here would list every
-    # hidden series of the runs' entities and cover the data)
+    cell = lay.width / GRID_COLUMNS
+    longest = max(len(f"{s.label} ({s.unit}) — ") for s in series)
+    names = _colour_names(lay, members, style.title_chars(cell) - longest)
+    suffix = f" — {names}" if names else " — colours: see the key"
+    phase_title = _fit([title or f"{mode} orientation", ": phases"] + (
+        [f", transient {', '.join(f'{lay.transients[j]:.0f}' for j in members)} s"] if names else []), cell)
+    views = [rrb.StateTimelineView(name=phase_title, origin="/",
+                                   contents=[f"+ {lay.prefixes[j]}/phases/**" for j in members], time_view=FULL_RANGE)]
+    if not names:
+        views.append(rrb.TextDocumentView(name="key: the runs' colours", origin=key_entity(mode)))
+    # a legend here would list every hidden series of the runs' entities and cover the data
     legend = rrb.PlotLegend(visible=False)
     for s in series:
         rng = y_range([pooled[s.key]])
-        ov = {f"{lay.prefixes[j]}/series": _only(series, {s.key}, RUN_COLORS[n % len(RUN_COLORS)], lay.titles[j])
-              for n, j in enumerate(members)}
+        ov = {f"{lay.prefixes[j]}/series": _only(series, {s.key}, lay.colors[j], lay.titles[j]) for j in members}
         views.append(rrb.TimeSeriesView(
-            name=f"{s.label} ({s.unit}), {mode}, whole run — {key}", origin="/",
+            name=f"{s.label} ({s.unit}){suffix}", origin="/",
             contents=[f"+ {lay.prefixes[j]}/series" for j in members], overrides=ov, axis_x=FULL_RANGE,
             axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
             plot_legend=legend))
     phi = [lay.runs[j].df["phi_deg"].to_numpy()[lay.window_mask(j, "whole")] for j in members]
     views.append(rrb.TimeSeriesView(
-        name=f"φ, Sun–orbit-plane angle (deg), {mode}, whole run — {key}", origin="/",
+        name=f"φ, Sun to orbit plane (deg){suffix}" if len(f"φ, Sun to orbit plane (deg){suffix}")
+        <= style.title_chars(cell) else f"φ (deg){suffix}", origin="/",
         contents=[f"+ {lay.prefixes[j]}/phi" for j in members], axis_x=FULL_RANGE,
         axis_y=rrb.ScalarAxis(range=y_range(phi)), plot_legend=legend,
-        overrides={f"{lay.prefixes[j]}/phi": rr.SeriesLines(colors=[RUN_COLORS[n % len(RUN_COLORS)]],
-                                                            names=[lay.titles[j]]) for n, j in enumerate(members)}))
-    names = " vs ".join(lay.titles[j] for j in members)
-    return rrb.Grid(*views, grid_columns=4, name=f"whole run: {names}")
+        overrides={f"{lay.prefixes[j]}/phi": rr.SeriesLines(colors=[lay.colors[j]], names=[lay.titles[j]])
+                   for j in members}))
+    return rrb.Grid(*views, grid_columns=GRID_COLUMNS, name=f"whole run, {mode}")
 
 
-def _hodograph_view(lay, i):
+def variant_groups(runs) -> list[tuple[int, list[int]]]:
+    """(base, others): runs of one orbit and mode in one recording where the base is the paper's
+    run (no variant) and the others differ from it in the atmosphere only."""
+    out = []
+    for i, r in enumerate(runs):
+        if run_prefix(r) != f"/orbit_{r.params.orbit_name}/{r.params.mode}":
+            continue
+        others = [j for j, q in enumerate(runs) if j != i and q.params.orbit_name == r.params.orbit_name
+                  and q.params.mode == r.params.mode and q.params.tabulated_density
+                  and q.params.replace(atmosphere=r.params.atmosphere, space_weather=r.params.space_weather)
+                  == r.params]
+        if others:
+            out.append((i, others))
+    return out
+
+
+RATIO_QUANTITIES = (("rho", "ρ along the orbit", "ng/m³"), ("drag", "drag part of b, |c ρ |v| v|", "µm/s²"),
+                    ("b_norm", "|b| at P", "µm/s²"), ("H_norm", "|H|", "N·m·s"))
+NG_M3_PER_KG_M3 = 1e12      # ρ is logged in ng/m³ (1e-12 kg/m³): 1–10 at the ISS's height
+
+
+def drag_values(run):
+    """(indices of the slow grid, (n, 4): ρ (ng/m³), |b_drag| (µm/s²), |b| at P (µm/s²), |H| (N·m·s))."""
+    k = _every(run.t_s, SLOW_STEP_S)
+    rho = run.df["rho_kg_m3"].to_numpy()[k] * NG_M3_PER_KG_M3
+    drag = np.linalg.norm(run.b_drag[k], axis=1) * UM_S2_PER_M_S2
+    return k, np.column_stack([rho, drag, run.df["b_norm_m_s2"].to_numpy()[k] * UM_S2_PER_M_S2,
+                               run.df["H_norm_Nms"].to_numpy()[k]])
+
+
+def ratio_values(run, base):
+    """(times s, (n, 4) ratios variant ÷ paper of ``drag_values``) after the first revolution
+    (|H| starts at 0: its ratio means something once the wheels have taken up momentum)."""
+    k, v = drag_values(run)
+    kb, vb = drag_values(base)
+    t = run.t_s[k]
+    keep = t >= run.rev_s
+    ref = np.column_stack([np.interp(t[keep], base.t_s[kb], vb[:, c]) for c in range(4)])
+    return t[keep], v[keep] / ref
+
+
+def _variant_tabs(lay, groups):
+    """The atmosphere variants overlaid, one axis per quantity, and their ratios to the paper's run."""
+    members = sorted({i for b, o in groups for i in [b, *o]})
+    cell = lay.width / 2
+    over, ratio = [], []
+    for c, (key, label, unit) in enumerate(RATIO_QUANTITIES):
+        vals = [drag_values(lay.runs[j])[1][:, c][lay.runs[j].t_s[_every(lay.runs[j].t_s, SLOW_STEP_S)]
+                                                    >= lay.transients[j]] for j in members]
+        ov = {f"{lay.prefixes[j]}/drag": rr.SeriesLines(
+            visible_series=[n == c for n in range(4)], names=[lay.titles[j] if n == c else "" for n in range(4)],
+            colors=[lay.colors[j]] * 4) for j in members}
+        over.append(rrb.TimeSeriesView(
+            name=_fit([f"{label} ({unit})", " — every run; colours: see the key"], cell), origin="/",
+            contents=[f"+ {lay.prefixes[j]}/drag" for j in members], overrides=ov, axis_x=FULL_RANGE,
+            axis_y=rrb.ScalarAxis(range=y_range(vals), zoom_lock=False), plot_legend=rrb.PlotLegend(visible=False)))
+        others = [j for _, o in groups for j in o]
+        rv = [ratio_values(lay.runs[j], lay.runs[b])[1][:, c] for b, o in groups for j in o]
+        ovr = {f"{lay.prefixes[j]}/ratio": rr.SeriesLines(
+            visible_series=[n == c for n in range(4)], names=[lay.titles[j] if n == c else "" for n in range(4)],
+            colors=[lay.colors[j]] * 4) for j in others}
+        ratio.append(rrb.TimeSeriesView(
+            name=_fit([f"{label.split(',')[0]}: variant ÷ paper", " — after the first revolution"], cell),
+            origin="/", contents=[f"+ {lay.prefixes[j]}/ratio" for j in others], overrides=ovr, axis_x=FULL_RANGE,
+            axis_y=rrb.ScalarAxis(range=y_range(rv + [np.array([1.0])]), zoom_lock=False),
+            plot_legend=rrb.PlotLegend(visible=False)))
+    modes = list(dict.fromkeys(lay.runs[j].params.mode for j in members))
+    key = [rrb.TextDocumentView(name="key: the runs' colours", origin=key_entity(m)) for m in modes]
+    return [rrb.Horizontal(rrb.Grid(*over, grid_columns=2), *key, column_shares=[4, 1], name="atmosphere: variants"),
+            rrb.Horizontal(rrb.Grid(*ratio, grid_columns=2), *key, column_shares=[4, 1], name="variant ÷ paper")]
+
+
+def hodograph_box(run, half=None):
+    """(lower, upper) corners (µm/s²) of the cube drawn around the steady hodograph of b; ``half``:
+    the cube's half side (default: 0.55 × the hodograph's largest extent; a recording gives the
+    runs of one mode one size, so that the orbits compare on one scale)."""
+    b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
+    if len(b) == 0:
+        b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy() * UM_S2_PER_M_S2
+    lo, hi = b.min(axis=0), b.max(axis=0)
+    if half is None:   # a cube (true proportions; ticks on all three edges spread alike) around the steady tip
+        half = 0.55 * max(float((hi - lo).max()), 1e-6)
+    c = (lo + hi) / 2
+    return c - half, c + half
+
+
+def _hodograph_view(lay, i, cell_px):
     run = lay.runs[i]
-    lo, hi = hodograph_box(run)
+    lo, hi = hodograph_box(run, lay.hod_half[run.params.mode])
     c = (lo + hi) / 2
     size = float((hi - lo).max())
     eye = rrb.EyeControls3D(kind="Orbital", look_target=c.tolist(),
                             position=(c + np.array([1.1, -1.6, 1.0]) * size).tolist(), eye_up=[0, 0, 1])
     return rrb.Spatial3DView(
-        name=f"{lay.titles[i]}: hodograph of b (µm/s², body axes; box {hi[0] - lo[0]:.2g} × {hi[1] - lo[1]:.2g} "
-             f"× {hi[2] - lo[2]:.2g} µm/s², after the first revolution; orange: b now)",
+        name=_fit(["hodograph of b (µm/s²)", f"; cube side {size:.2g}", ", body axes", "; orange: b now"], cell_px),
         origin=f"{lay.prefixes[i]}/hodograph", eye_controls=eye, line_grid=rrb.LineGrid3D(visible=False))
 
 
-def blueprint_for(runs, title="", transients=None) -> rrb.Blueprint:
-    """The paper's panels for the runs side by side (whole run, а/б, в/г, transient), the runs
-    of one mode overlaid, the 3D scenes and hodographs, and the parameters."""
+def _per_run_grid(items, cell_cols):
+    return rrb.Grid(*items, grid_columns=cell_cols) if len(items) > 3 else None
+
+
+def blueprint_for(runs, title="", transients=None, width_px=style.WINDOW_PX) -> rrb.Blueprint:
+    """The runs of one mode overlaid over the whole run (one colour per orbit), the atmosphere
+    variants and their ratios (where the runs hold some), the paper's panels а–г per run, the
+    transient, the 3D scenes and hodographs, and the parameters.  ``width_px``: the window the
+    titles must fit (the notebook viewer is narrower than the native one)."""
     transients = [transient_s(r) for r in runs] if transients is None else transients
-    lay = _Layout(runs, transients)
+    lay = _Layout(runs, transients, width_px)
     n = range(len(lay.runs))
-
-    def tab(panel, window, name, letter=""):
-        return rrb.Horizontal(*[_column(lay, i, panel, window, letter) for i in n], name=name)
-
     tabs, done = [], []
+    groups = variant_groups(lay.runs)
+    if groups:
+        tabs += _variant_tabs(lay, groups)
     for i in n:                              # the whole run: runs of one mode overlaid
         members = lay.same_mode(i)
         if members not in done:
             done.append(members)
-            tabs.append(_comparison(lay, members))
-    if title:
-        tabs[0].name = f"{title}: {tabs[0].name}"
-    tabs += [tab("ав", "first", "а: first revolution", "а"),
-             tab("бг", "first", "б: first revolution", "б"),
-             tab("ав", "after", "в: the following two days", "в"),
-             tab("бг", "after", "г: the following two days", "г"),
-             rrb.Horizontal(*[_transient_column(lay, i) for i in n], name="transient")]
-    tabs.append(rrb.Horizontal(*[
-        rrb.Vertical(rrb.Spatial3DView(name=f"{lay.titles[i]}: attitude in the orbital frame (m; b at P: "
-                                            "0.5 m per µm/s²)", origin=f"{lay.prefixes[i]}/scene",
-                                       line_grid=rrb.LineGrid3D(visible=False)),
-                     _hodograph_view(lay, i), name=lay.titles[i]) for i in n], name="3D and hodograph"))
-    tabs.append(rrb.Horizontal(*[rrb.TextDocumentView(name=f"{lay.titles[i]}: parameters",
-                                                      origin=f"{lay.prefixes[i]}/parameters") for i in n],
-                               name="parameters"))
+            tabs.append(_comparison(lay, members, title))
+    if len(lay.runs) <= 3:                   # the runs side by side, one tab per window
+        cell = lay.width / len(lay.runs)
+
+        def tab(panel, window, name):
+            return rrb.Horizontal(*[_column(lay, i, panel, window, cell) for i in n], name=name)
+        tabs += [tab("ав", "first", "а: first revolution"), tab("бг", "first", "б: first revolution"),
+                 tab("ав", "after", "в: two days after"), tab("бг", "after", "г: two days after")]
+        tabs.append(rrb.Horizontal(*[_transient_column(lay, i, cell) for i in n], name="transient"))
+    else:                                    # too many for side by side: a tab per run, а б в г across
+        cell = lay.width / 4
+        for i in n:
+            tabs.append(rrb.Horizontal(_column(lay, i, "ав", "first", cell), _column(lay, i, "бг", "first", cell),
+                                       _column(lay, i, "ав", "after", cell), _column(lay, i, "бг", "after", cell),
+                                       name=lay.tab_name(i)))
+        cell = lay.width / 3
+        tabs.append(rrb.Grid(*[_transient_column(lay, i, cell) for i in n], grid_columns=3, name="transient"))
+    cols = min(len(lay.runs), 3)
+    cell = lay.width / cols
+    scenes = [rrb.Vertical(rrb.Spatial3DView(name=_fit([lay.titles[i], ": attitude in the orbital frame",
+                                                        " (b at P: 0.5 m per µm/s²)"], cell),
+                                             origin=f"{lay.prefixes[i]}/scene", line_grid=rrb.LineGrid3D(visible=False)),
+                           _hodograph_view(lay, i, cell), name=lay.titles[i]) for i in n]
+    tabs.append(rrb.Grid(*scenes, grid_columns=cols, name="3D, hodograph"))
+    tabs.append(rrb.Grid(*[rrb.TextDocumentView(name=_fit([lay.titles[i], ": parameters"], cell),
+                                                origin=f"{lay.prefixes[i]}/parameters") for i in n],
+                         grid_columns=cols, name="parameters"))
     return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="t", state="collapsed"), collapse_panels=True)
 
 
@@ -723,12 +911,43 @@ def key_entity(mode: str) -> str:
     return f"key/{mode}"
 
 
-def colour_key(titles, mode: str) -> str:
-    """Markdown: the colour of each run in the whole-run views (RUN_COLORS' order), two runs a
-    line (a key view is one grid cell: six runs fit without scrolling)."""
-    items = [f"**{COLOR_WORDS[n % len(COLOR_WORDS)]}** {_short_title(t, mode)}" for n, t in enumerate(titles)]
-    lines = [" · ".join(items[k:k + 2]) for k in range(0, len(items), 2)]
+def colour_key(runs, mode: str, transients=None) -> str:
+    """Markdown: the colour of each run of ``mode`` in the overlaid views (one colour per orbit,
+    shades for further runs of an orbit), one run a line."""
+    runs = list(runs)
+    words = run_color_words(runs)
+    lines = [f"**{w}** {_short_title(run_title(r), mode)}"
+             + ("" if transients is None else f" (transient {transients[k]:.0f} s)")
+             for k, (r, w) in enumerate(zip(runs, words)) if r.params.mode == mode]
     return f"{mode} orientation:  \n" + "  \n".join(lines)
+
+
+def log_keys(rec, runs, transients=None):
+    """The colour key of each mode (``key/<mode>``), read by the key views."""
+    runs = list(runs)
+    for mode in dict.fromkeys(r.params.mode for r in runs):
+        rec.log(key_entity(mode), rr.TextDocument(colour_key(runs, mode, transients),
+                                                  media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def log_runs(rec, runs, transients):
+    """Every run (``log_run``, hodograph cubes one size per mode), the atmosphere variants' ratios
+    to the paper's run, and the colour keys."""
+    runs = list(runs)
+    half = {}
+    for r in runs:
+        lo, hi = hodograph_box(r)
+        half[r.params.mode] = max(half.get(r.params.mode, 0.0), float((hi - lo).max()) / 2)
+    for run, tr in zip(runs, transients):
+        log_run(rec, run, transient=tr, hodograph_half=half[run.params.mode])
+    for b, others in variant_groups(runs):
+        for j in others:
+            t, v = ratio_values(runs[j], runs[b])
+            path = f"{run_prefix(runs[j])}/ratio"
+            rec.log(path, rr.SeriesLines(names=[f"{q[1]} ÷ paper" for q in RATIO_QUANTITIES],
+                                         colors=[list(run_colors(runs)[j])] * 4), static=True)
+            rec.send_columns(path, indexes=[_t_col(t)], columns=rr.Scalars.columns(scalars=v))
+    log_keys(rec, runs, transients)
 
 
 def write_recording(path, runs, recording_id: str, *, title: str = "") -> Path:
@@ -738,13 +957,7 @@ def write_recording(path, runs, recording_id: str, *, title: str = "") -> Path:
     with atomic_target(path) as tmp:
         with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
             rec.save(str(tmp), default_blueprint=blueprint_for(runs, title, transients))
-            for run, tr in zip(runs, transients):
-                log_run(rec, run, transient=tr)
-            for mode in dict.fromkeys(r.params.mode for r in runs):
-                titles = [run_title(r) for r in runs if r.params.mode == mode]
-                if len(titles) > KEY_IN_TITLE_MAX:
-                    rec.log(key_entity(mode), rr.TextDocument(colour_key(titles, mode),
-                                                              media_type=rr.MediaType.MARKDOWN), static=True)
+            log_runs(rec, runs, transients)
     return Path(path)
 
 
@@ -834,6 +1047,10 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
     unless set otherwise).  With no viewer available, or ``WORKBENCH_VIEWER=off``, it says so in
     one line and returns None; the matplotlib figures do not depend on it.  The viewer displays
     itself: end the call with ``;`` (or assign it) so that Jupyter does not show it twice.
+
+    The blueprint goes first (the viewer opens on it, not on its automatic layout while the data
+    streams in), the side and time panels collapsed, the titles fitted to ``width``; then the
+    runs and the colour keys, as ``write_recording`` logs them.
     """
     if os.environ.get("WORKBENCH_VIEWER", "").lower() in ("off", "0", "no"):
         print("Rerun viewer off (WORKBENCH_VIEWER=off): open the saved .rrd with `rerun <file>`.")
@@ -847,11 +1064,30 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
     runs = list(runs)
     transients = [transient_s(r) for r in runs]
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id or (title or "notebook").replace(" ", "_"))
-    for run, tr in zip(runs, transients):
-        log_run(rec, run, transient=tr)
-    viewer = rrn.Viewer(recording=rec, blueprint=blueprint_for(runs, title, transients), width=width, height=height)
-    viewer.display()
+    viewer = rrn.Viewer(recording=rec, blueprint=blueprint_for(runs, title, transients, width_px=width),
+                        width=width, height=height)
+    try:
+        viewer.update_panels(blueprint="collapsed", selection="collapsed", time="collapsed")
+    except Exception:   # an older widget without panel states: the blueprint still collapses them
+        pass
+    _display_once(viewer)
+    log_runs(rec, runs, transients)
     return viewer
+
+
+def _display_once(viewer):
+    """The viewer in one output: rerun's ``Viewer.display`` shows an (empty) error widget of its
+    own first, a stray line above every viewer; here it shares one box with the viewer."""
+    parts = [getattr(viewer, a, None) for a in ("_error_widget", "_loading_widget", "_viewer")]
+    try:
+        from IPython.display import display
+        from ipywidgets import VBox
+    except ImportError:
+        parts = [None]
+    if any(p is None for p in parts):
+        viewer.display()
+        return
+    display(VBox(parts))
 
 
 # --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
