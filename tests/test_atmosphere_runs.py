@@ -81,6 +81,41 @@ def test_the_variant_is_named_in_the_recording(runs):
     assert "NRLMSIS 2.1" in doc and "observed" in doc
 
 
+def test_the_atmosphere_recording_overlays_the_variants_and_their_ratios(runs, tmp_path):
+    """One axis per quantity with every variant (density, drag part of b, |b|, |H|), the ratio
+    variant ÷ paper as logged equal to the runs' own columns divided point by point, and the
+    per-run panels in further tabs."""
+    rs = [runs[v] for v in sensitivity.VARIANTS]
+    path = recording.write_recording(tmp_path / "atm.rrd", rs, "atm_test")
+    views = recording.blueprint_views(path)
+    tabs = list(dict.fromkeys(v["tab"] for v in views))
+    assert tabs[:2] == ["atmosphere: variants", "variant ÷ paper"]
+    over = [v for v in views if v["tab"] == tabs[0] and v["class"] == "TimeSeries"]
+    assert [v["name"].split(" (")[0] for v in over] == ["ρ along the orbit", "drag part of b, |c ρ |v| v|",
+                                                        "|b| at P", "|H|"]
+    for k, v in enumerate(over):
+        assert v["full_range"] and v["y_range"] is not None
+        assert sorted(v["contents"]) == sorted(f"+ {recording.run_prefix(r)}/drag" for r in rs)
+        for r in rs:                         # each view shows its quantity of every run, nothing else
+            assert v["visible"][f"{recording.run_prefix(r)}/drag"] == [n == k for n in range(4)]
+    base = runs["gost_paper"]
+    for v in ("gost_observed", "msis_observed"):
+        run = runs[v]
+        t_ns, ratio = recording.read_scalars(path, f"{recording.run_prefix(run)}/ratio")
+        t = t_ns / 1e9
+        assert t[0] >= run.rev_s and len(t) > 100
+        i = np.searchsorted(run.t_s, t)
+        assert np.allclose(run.t_s[i], t) and np.array_equal(base.t_s, run.t_s)     # one output grid
+        want_rho = run.df["rho_kg_m3"].to_numpy()[i] / base.df["rho_kg_m3"].to_numpy()[i]
+        want_H = run.df["H_norm_Nms"].to_numpy()[i] / base.df["H_norm_Nms"].to_numpy()[i]
+        np.testing.assert_allclose(ratio[:, 0], want_rho, rtol=1e-12)
+        np.testing.assert_allclose(ratio[:, 3], want_H, rtol=1e-12)
+        if v == "gost_observed":           # February 2004's observed indices: a thinner atmosphere
+            assert np.all(ratio[:, 0] < 1)
+    # the per-run panels stay one click away: the paper's windows for each variant's run
+    assert {"а: first revolution", "transient", "parameters"} <= set(tabs)
+
+
 @pytest.mark.parametrize("changes, error, text", [
     ({"atmosphere": "msis"}, ValueError, "atmosphere='msis'"),
     ({"atmosphere": 2.1}, TypeError, "atmosphere=2.1"),

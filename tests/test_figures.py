@@ -317,3 +317,22 @@ def test_stopping_figure_pool_midway_ends_both_processes(run, tmp_path):
     made = sorted(p.name for p in (tmp_path / "figs").iterdir()) if (tmp_path / "figs").exists() else []
     time.sleep(0.5)                                 # nothing is written afterwards
     assert (sorted(p.name for p in (tmp_path / "figs").iterdir()) if (tmp_path / "figs").exists() else []) == made
+
+
+def test_fig3a_notes_sit_above_the_curves_and_the_wrap_is_no_peak():
+    """Orbit II, orbital (Fig. 3а): δ lies near ±180°, where the table's values wrap; drawn
+    unwrapped, its start-up swing is a few degrees; the note names a value the curve takes.  Every off-scale note
+    stands above its axes (y ≥ 1 in axes coordinates), where no curve is drawn."""
+    run = simulate(preset("II", "orbital", duration_s=6000.0))
+    fig = figures.figure(run, "а")
+    notes = [(ax, txt) for ax in fig.axes for txt in ax.texts if "off scale" in txt.get_text()]
+    assert notes
+    for ax, txt in notes:
+        assert txt.get_transform() == ax.transAxes and txt.get_position()[1] >= 1.0, txt.get_text()
+    for ax in fig.axes:
+        if ax.get_ylabel().startswith("δ"):
+            y = np.concatenate([ln.get_ydata() for ln in ax.get_lines()])
+            assert np.ptp(y) < 30                                   # no ±180° jump drawn
+            for txt in ax.texts:
+                peak = float(txt.get_text().split("peak ")[1].split()[0])
+                assert y.min() - 0.01 <= peak <= y.max() + 0.01, txt.get_text()   # a value the curve takes

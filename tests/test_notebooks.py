@@ -143,3 +143,29 @@ def test_the_inline_viewer_is_displayed_once(path):
         call = ast.unparse(body[-1].value.func)
         ends_quiet = cell.source.rstrip().split("#")[0].rstrip().endswith(";")
         assert not (call == "recording.show" and not ends_quiet), f"{path.name}: {cell.source[:60]!r}"
+
+
+def test_the_output_filter_strips_a_saved_notebook_back_to_the_committed_one():
+    """tools/strip_notebook.py (the git clean filter of .gitattributes): a committed notebook passes
+    through unchanged; the same notebook saved after running (outputs, counts, the widget state
+    that holds the inline viewer's bundle) comes out as the committed file, byte for byte."""
+    import importlib.util
+    tool = Path(__file__).resolve().parents[1] / "tools" / "strip_notebook.py"
+    spec = importlib.util.spec_from_file_location("strip_notebook", tool)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    attrs = (Path(__file__).resolve().parents[1] / ".gitattributes").read_text()
+    assert "*.ipynb filter=strip-notebook" in attrs
+    for path in sorted(NOTEBOOKS.glob("*.ipynb")):
+        text = path.read_text(encoding="utf-8")
+        assert mod.strip(text) == text, path.name
+        nb = nbformat.reads(text, as_version=4)
+        nb.metadata["widgets"] = {"application/vnd.jupyter.widget-state+json": {"state": {"x": "A" * 1000}}}
+        for k, cell in enumerate(nb.cells):
+            if cell.cell_type == "code":
+                cell.execution_count = k + 1
+                cell.outputs = [nbformat.v4.new_output("stream", name="stdout", text="ran\n")]
+                cell.metadata["execution"] = {"iopub.status.busy": "2026-12-18T10:00:00Z"}
+        saved = nbformat.writes(nb)
+        assert saved != text
+        assert mod.strip(saved) == text, path.name

@@ -89,12 +89,12 @@ def _shown(view, runs):
 
 
 def _window(view, run, transient):
-    name, t = view["name"], run.t_s
-    if "whole run" in name:
+    tab, t = view["tab"], run.t_s                  # the window is named by the view's tab
+    if tab.startswith("whole run"):
         return t >= transient
-    if "first revolution" in name:
+    if tab[0] in "аб":
         return (t >= transient) & (t < run.rev_s)
-    if "following two days" in name:
+    if tab[0] in "вг":
         return t >= run.rev_s
     return None
 
@@ -104,10 +104,8 @@ def _series_views(views):
 
 
 def _partner_key(view, runs):
-    key = view["name"]
-    for r in runs:
-        key = key.replace(recording.run_title(r), "RUN")
-    return re.sub(r";.*$", "", key)          # the notes (start-up peak, max|b|) are per run
+    # the same quantity in the same tab; the notes (start-up peak, max|b|) are per run
+    return view["tab"], re.sub(r";.*$", "", view["name"])
 
 
 def test_steady_views_have_a_y_range_that_fits_their_data(runs, transients, views):
@@ -116,14 +114,14 @@ def test_steady_views_have_a_y_range_that_fits_their_data(runs, transients, view
         by_key.setdefault(_partner_key(v, runs), []).append(v)
     checked = 0
     for v in _series_views(views):
-        if "transient" in v["name"]:
+        if v["tab"] == "transient":
             assert v["y_range"] is None, v["name"]           # the transient keeps the automatic range
             continue
         assert v["y_range"] is not None, v["name"]
         lo, hi = v["y_range"]
         shown = _shown(v, runs)
         if not shown:                                         # φ, on its own entity
-            assert "φ, Sun–orbit-plane angle" in v["name"], v["name"]
+            assert v["name"].startswith("φ"), v["name"]
             continue
         vals = np.concatenate([_expected(runs[k])[_window(v, runs[k], transients[k]), i] for k, i in shown])
         assert lo <= vals.min() and vals.max() <= hi, v["name"]
@@ -155,9 +153,9 @@ def test_no_view_mixes_scales_more_than_100x(runs, transients, views):
 def test_both_orbits_share_each_quantitys_scale(runs, views):
     by_quantity = {}
     for v in _series_views(views):
-        if "transient" not in v["name"]:
+        if v["tab"] != "transient" and not v["tab"].startswith("whole run"):
             by_quantity.setdefault(_partner_key(v, runs), []).append(v)
-    pairs = [vs for k, vs in by_quantity.items() if k.startswith("RUN")]
+    pairs = list(by_quantity.values())
     assert len(pairs) >= 15
     shared = 0
     for vs in pairs:
@@ -180,18 +178,25 @@ def test_every_view_title_carries_a_unit(views):
 
 
 def test_blueprint_has_the_papers_windows_and_a_comparison(runs, views):
-    names = [v["name"] for v in _series_views(views)]
+    tabs = {v["tab"] for v in views}
+    assert {"а: first revolution", "б: first revolution", "в: two days after", "г: two days after",
+            "transient"} <= tabs
     for r in runs:
-        t = recording.run_title(r)
-        for window in ("first revolution (а)", "first revolution (б)", "the following two days (в)",
-                       "the following two days (г)", "transient"):
-            assert any(n.startswith(t) and window in n for n in names), (t, window)
-        assert f"{t}: hodograph of b" in " ".join(v["name"] for v in views)
-    compare = [v for v in _series_views(views) if "whole run" in v["name"]]
+        series = f"{recording.run_prefix(r)}/series"
+        for tab in ("а: first revolution", "б: first revolution", "в: two days after", "г: two days after",
+                    "transient"):
+            assert any(v["origin"] == series for v in _series_views(views) if v["tab"] == tab), (r, tab)
+            head = [v for v in views if v["tab"] == tab and v["class"] == "StateTimeline"
+                    and v["origin"].startswith(recording.run_prefix(r))]
+            assert head and head[0]["name"].startswith(recording.run_title(r)), tab   # the column's head
+        assert any(v["origin"] == f"{recording.run_prefix(r)}/hodograph" for v in views)
+    compare = [v for v in _series_views(views) if v["tab"].startswith("whole run")]
     assert len(compare) == len(COLUMNS) + 1                      # every quantity and φ
     for v in compare:
         assert v["full_range"] and len(_shown(v, runs)) in (0, 2)   # φ lives on its own entity
-    b_first = [v for v in _series_views(views) if "b1, b2, b3, |b|" in v["name"] and "(а)" in v["name"]]
+    b_norm = COLUMNS.index("b_norm_m_s2")
+    b_first = [v for v in _series_views(views) if v["tab"].startswith("а") and any(
+        m[b_norm] for m in v["visible"].values() if len(m) == len(COLUMNS))]
     assert len(b_first) == 2 and all("off scale" in v["name"] and "µg" in v["name"] for v in b_first)
     assert {v["class"] for v in views} >= {"TimeSeries", "3D", "TextDocument", "StateTimeline"}
 
@@ -234,16 +239,16 @@ def test_y_range_has_numbered_ticks_and_fits(seed):
         scale = 10 ** rng.uniform(-7, 3)
         lo = rng.uniform(-200, 200) * scale
         x = lo + rng.uniform(0.01, 10) * scale * rng.random(50)
-        a, b = recording.y_range([x], max_ticks=int(rng.integers(3, 5)))
+        short = bool(rng.integers(0, 2))
+        a, b = recording.y_range([x], max_ticks=3 if short else None)
         assert a <= x.min() and x.max() <= b
-        assert b - a <= 4.5 * np.ptp(x)
-        # two to four (five with the edge) multiples of a power of ten inside: numbered, not too dense
-        ok = False
-        for k in range(-12, 6):
-            d = 10.0 ** k
-            n = math.floor(b / d) - math.ceil(a / d) + 1
-            ok |= 2 <= n <= 5
-        assert ok, (x.min(), x.max(), a, b)
+        assert b - a <= (4.5 if short else 2.6) * np.ptp(x)         # never widened to a power of ten
+        # the viewer numbers multiples of a power of ten d: two at least, none at an end (its
+        # label would be cut in half by the edge)
+        d = next(10.0 ** k for k in range(6, -14, -1) if math.floor(b / 10.0 ** k) - math.ceil(a / 10.0 ** k) >= 1)
+        n = math.floor(b / d) - math.ceil(a / d) + 1
+        assert 2 <= n <= 12, (x.min(), x.max(), a, b)
+        assert math.ceil(a / d) * d - a >= 0.04 * (b - a) and b - math.floor(b / d) * d >= 0.04 * (b - a)
 
 
 def test_failed_write_keeps_the_previous_file(runs, tmp_path):
@@ -255,8 +260,8 @@ def test_failed_write_keeps_the_previous_file(runs, tmp_path):
 
     orig = recording.log_run
 
-    def failing(rec, run, prefix=None, transient=None):
-        orig(rec, run, prefix, transient)
+    def failing(rec, run, prefix=None, transient=None, **kw):
+        orig(rec, run, prefix, transient, **kw)
         raise Boom
 
     recording.log_run = failing
@@ -282,35 +287,134 @@ def test_the_max_b_in_a_title_is_that_runs_own(runs, views):
     """Each b view names max|b| of its own run over its window (the two orbits share the y range,
     not the number); here the steady part after the first revolution."""
     for run in runs:
-        title = recording.run_title(run)
-        steady = [v["name"] for v in _series_views(views)
-                  if v["name"].startswith(f"{title}:") and "max|b|" in v["name"] and "following" in v["name"]]
-        assert steady, title
+        steady = [v["name"] for v in _series_views(views) if v["origin"] == f"{recording.run_prefix(run)}/series"
+                  and "max|b|" in v["name"] and v["tab"][0] in "вг"]
+        assert steady, recording.run_title(run)
         want = run.steady()["b_norm_m_s2"].max() * 1e6
         for name in steady:
             got = float(re.search(r"max\|b\| ([0-9.e+-]+) µm/s²", name).group(1))
             assert got == pytest.approx(want, rel=5e-3), name
 
 
-def test_more_runs_than_a_title_holds_get_a_colour_key(tmp_path):
-    # three runs of one mode: the whole-run titles point to a key view, whose document names
-    # every run with its colour in the order RUN_COLORS is applied
-    three = [simulate(preset(o, "solar", duration_s=1200.0, step_after_s=10.0, **kw))
-             for o, kw in (("I", {}), ("II", {}), ("I", dict(space_weather="observed")))]
-    path = recording.write_recording(tmp_path / "three.rrd", three, "three_test")
-    views = recording.blueprint_views(path)
-    keys = [v for v in views if v["class"] == "TextDocument" and v["origin"] == recording.key_entity("solar")]
-    assert len(keys) == 1
-    whole = [v for v in _series_views(views) if "whole run" in v["name"]]
-    assert whole and all(v["name"].endswith("3 runs, colours in the key") for v in whole)
-    chunks = list(rr.chunk.RrdReader(str(path)).stream().filter(content=recording.key_entity("solar"),
-                                                                    is_static=True))
+ORANGE, CYAN = (255, 150, 30), (40, 200, 255)     # orbit I, orbit II: the rule of every view (style.py)
+
+
+@pytest.fixture(scope="module")
+def three(tmp_path_factory):
+    """Three runs of one mode, orbit II first: two of orbit I (the second with the observed indices)."""
+    runs = [simulate(preset(o, "solar", duration_s=1200.0, step_after_s=10.0, **kw))
+            for o, kw in (("II", {}), ("I", {}), ("I", dict(space_weather="observed")))]
+    path = recording.write_recording(tmp_path_factory.mktemp("three") / "three.rrd", runs, "three_test")
+    return runs, path, recording.blueprint_views(path)
+
+
+def _static_text(path, entity):
+    chunks = list(rr.chunk.RrdReader(str(path)).stream().filter(content=entity, is_static=True))
     rb = chunks[0].to_record_batch()
-    text = rb.column([c for c in rb.schema.names if c.endswith("text")][0]).to_pylist()[0][0]
-    titles = [recording.run_title(r) for r in three]
+    return rb.column([c for c in rb.schema.names if c.endswith("text")][0]).to_pylist()[0][0]
+
+
+def test_more_runs_than_a_title_holds_get_a_colour_key(three):
+    # three runs of one mode: the whole-run titles point to a key view, whose document names
+    # every run with the colour word of its orbit (a shade for the second run of orbit I)
+    runs, path, views = three
+    keys = [v for v in views if v["class"] == "TextDocument" and v["origin"] == recording.key_entity("solar")
+            and v["tab"].startswith("whole run")]
+    assert len(keys) == 1
+    whole = [v for v in _series_views(views) if v["tab"].startswith("whole run")]
+    assert whole and all(v["name"].endswith("colours: see the key") for v in whole)
+    text = _static_text(path, recording.key_entity("solar"))
+    titles = [recording.run_title(r).replace(", solar", "", 1) for r in runs]
     assert len(set(titles)) == 3
-    at = [text.index(f"**{recording.COLOR_WORDS[n]}** {t.replace(', solar', '', 1)}") for n, t in enumerate(titles)]
-    assert at == sorted(at)
-    # two runs keep the colours in the titles and have no key view
-    assert not any(v["origin"].startswith("key/") for v in recording.blueprint_views(
-        recording.write_recording(tmp_path / "two.rrd", three[:2], "two_test")))
+    for word, t in zip(["cyan", "orange", "dark orange"], titles):
+        assert f"**{word}** {t}" in text, (word, t, text)
+
+
+def test_one_colour_per_orbit_whatever_the_order(runs, views, three):
+    """Orbit I orange and orbit II cyan in every overlaid view, in a recording that lists orbit I
+    first and in one that lists orbit II first; a second run of orbit I in a darker orange."""
+    for rs, vs in ((runs, views), (three[0], three[2])):
+        whole = [v for v in _series_views(vs) if v["tab"].startswith("whole run")]
+        assert len(whole) >= 19
+        for v in whole:
+            for k, r in enumerate(rs):
+                for entity in (f"{recording.run_prefix(r)}/series", f"{recording.run_prefix(r)}/phi"):
+                    if entity not in v["colors"]:
+                        continue
+                    want = {"I": ORANGE, "II": CYAN}[r.params.orbit_name]
+                    got = set(v["colors"][entity])
+                    assert len(got) == 1
+                    if rs is three[0] and k == 2:      # the second run of orbit I: a shade of orange
+                        (rgb,) = got
+                        assert rgb != want and rgb[0] > rgb[1] > rgb[2]
+                    else:
+                        assert got == {want}, (v["name"], entity, got)
+
+
+def test_titles_fit_their_cells(views, three):
+    """Every view title fits its cell in the 1800-px window (the viewer cuts the rest), every
+    tab name fits the tab bar; a time-series title leads with its quantity, not the run."""
+    from workbench.output import style
+    for vs in (views, three[2]):
+        for v in vs:
+            assert v["width_px"], v["name"]
+            assert len(v["name"]) <= style.title_chars(v["width_px"]), (v["name"], v["width_px"])
+            assert len(v["tab"]) <= style.TAB_CHARS, v["tab"]
+        for v in _series_views(vs):
+            assert not v["name"].startswith("orbit"), v["name"]
+
+
+def test_the_variant_is_named_in_words():
+    run = simulate(preset("I", "orbital", orbital_signs=(1, -1), duration_s=600.0))
+    assert recording.run_title(run) == "orbit I, orbital, Ox2 = −OX2"
+    assert recording.run_prefix(run) == "/orbit_I/orbital/x1_plusX3_x2_minusX2"     # paths stay ASCII
+
+
+def test_angles_wrapping_at_180_are_unwrapped_and_centred():
+    """Ox2 = −OX2 on orbit I: angles near ±180° wrap in the table; the recording draws them
+    without jumps, about their own level, and they remain the same angles."""
+    run = simulate(preset("I", "orbital", orbital_signs=(1, -1), duration_s=8000.0))
+    v = recording.entity_values(run)["series"]
+    for k, col in enumerate(["gamma_deg", "delta_deg", "beta_deg", "theta_deg"]):
+        raw = run.df[col].to_numpy()
+        assert np.abs(np.diff(v[:, k])).max() < 30, col                    # no ±180° jumps
+        assert np.allclose(np.mod(v[:, k] - raw + 180, 360) - 180, 0, atol=1e-9)   # the same angles
+        assert -175 < np.median(v[:, k]) <= 185
+
+
+def test_show_logs_the_key_and_sends_the_blueprint_first(three, monkeypatch, tmp_path):
+    """recording.show() with three runs: the key the key view reads is logged, the blueprint is
+    given to the viewer before any data (it opens on it) and the side panels are collapsed."""
+    import sys
+    import types
+    sent = {}
+
+    class FakeViewer:
+        def __init__(self, recording, blueprint, width, height):
+            sent["memory"] = recording.memory_recording()     # everything logged from here on
+            sent["blueprint_first"] = blueprint is not None
+
+        def update_panels(self, **panels):
+            sent["panels"] = panels
+
+        def display(self):
+            sent["displayed"] = True
+
+    fake = types.ModuleType("rerun.notebook")
+    fake.Viewer = FakeViewer
+    monkeypatch.setitem(sys.modules, "rerun.notebook", fake)
+    monkeypatch.setattr(rr, "notebook", fake, raising=False)
+    monkeypatch.setenv("WORKBENCH_VIEWER", "on")
+    recording.show(three[0], title="three", width=1100)
+    assert sent["blueprint_first"] and sent["displayed"]
+    assert sent["panels"] == {"blueprint": "collapsed", "selection": "collapsed", "time": "collapsed"}
+    out = tmp_path / "shown.rrd"
+    out.write_bytes(sent["memory"].drain_as_bytes())
+    text = _static_text(out, recording.key_entity("solar"))
+    assert "**cyan**" in text and "**orange**" in text and "**dark orange**" in text
+
+
+def test_ranges_stay_close_to_the_data_for_H():
+    """|H| peaking at ~350 N·m·s keeps a range of a few hundred, not the next power of ten."""
+    lo, hi = recording.y_range([np.linspace(0, 350, 100)], max_ticks=3)
+    assert hi < 450 and lo > -60

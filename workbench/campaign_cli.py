@@ -114,8 +114,8 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
     n_failed = int((table["status"] != "ok").sum())
     print(f"campaign done in {time.perf_counter() - t0:.1f} s: {len(table)} runs, {n_failed} not ok; "
           f"table {Path(args.out) / 'campaign.parquet'}", file=sys.stderr)
-    for line in compliance_lines(table):
-        print(line, file=sys.stderr)
+    if n_failed < len(table):
+        print(summary_text(table))
     if n_failed < len(table):
         from workbench.output import recording
         rrd = recording.write_campaign_recording(Path(args.out) / "campaign.rrd", table)
@@ -130,18 +130,53 @@ def _pct_range(x):
     return f"{100 * x.min():.1f}–{100 * x.max():.1f} %" if len(x) > 1 else f"{100 * x.iloc[0]:.1f} %"
 
 
-def compliance_lines(table):
-    """Per mode one line: the ISS quasi-steady compliance under both criteria first (the share
-    of the compartment, and of the runs in which P complies), the magnitude-only share beside it."""
+UG_M_S2 = 9.80665e-6   # 1 µg (standard gravity, CGPM 1901)
+
+
+def summary_table(table):
+    """One row per mode (and ξ where a mode holds several) over its runs with status ok: max|b| at P
+    (the worst run) and its time-weighted median and 95th percentile (the runs' median, the worst
+    run) in µg, the share of time at or below 1 µg at P (the runs' mean), the ISS quasi-steady
+    compliance (both criteria: the compartment's share, min–max over the runs; the runs in which P
+    complies) and the days to the wheels' capacity (the fewest)."""
+    import pandas as pd
     ok = table[table["status"] == "ok"]
-    lines = []
-    for mode, g in ok.groupby("mode"):
-        if "vol_frac_iss" not in g:
-            continue
-        lines.append(f"  {mode}: compartment ISS-compliant (|b| <= 1 µg and perp <= 0.2 µg) "
-                     f"{_pct_range(g['vol_frac_iss'])} (|b| <= 1 µg alone {_pct_range(g['vol_frac_le_1ug'])}); "
-                     f"P compliant in {int((g['pt0_iss_compliant'] == 1).sum())} of {len(g)} runs")
-    return lines
+    keys = ["mode"] + (["xi_1_s"] if "xi_1_s" in ok and ok.groupby("mode")["xi_1_s"].nunique().max() > 1 else [])
+    rows = {}
+    for key, g in ok.groupby(keys, sort=False):
+        key = key if isinstance(key, tuple) else (key,)
+        name = key[0] + (f", ξ = {key[1]:g} 1/s" if len(key) > 1 else "")
+        row = {"runs": len(g), "epochs": f"{g['epoch_utc'].min()[:10]} to {g['epoch_utc'].max()[:10]}",
+               "max|b| at P, µg": g["pt0_b_max_m_s2"].max() / UG_M_S2}
+        if "pt0_b_median_m_s2" in g:
+            row["median |b| at P, µg"] = g["pt0_b_median_m_s2"].median() / UG_M_S2
+        if "pt0_b_p95_m_s2" in g:
+            row["95th pct |b| at P, µg"] = g["pt0_b_p95_m_s2"].max() / UG_M_S2
+        if "pt0_frac_le_1ug" in g:
+            row["time |b| ≤ 1 µg at P"] = f"{100 * g['pt0_frac_le_1ug'].mean():.1f} %"
+        if "vol_frac_iss" in g:
+            row["compartment ISS-compliant"] = _pct_range(g["vol_frac_iss"])
+        if "pt0_iss_compliant" in g:
+            row["P ISS-compliant"] = f"{int((g['pt0_iss_compliant'] == 1).sum())} of {len(g)} runs"
+        if "H_days_to_capacity" in g:
+            row["days to wheel capacity"] = g["H_days_to_capacity"].min()
+        rows[name] = row
+    out = pd.DataFrame(rows).T
+    out.index.name = "mode"
+    return out
+
+
+def summary_text(table) -> str:
+    """The summary table as the terminal shows it (like `reproduce`'s), with a line on the ISS criteria."""
+    df = summary_table(table)
+    cols = ["mode"] + list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for name, row in df.iterrows():
+        lines.append("| " + " | ".join([str(name)] + [format(v, ".4g") if isinstance(v, float) else str(v)
+                                                      for v in row]) + " |")
+    return ("\n## Campaign summary (after the first revolution of each run)\n\n" + "\n".join(lines)
+            + "\n\nISS-compliant: |b| ≤ 1 µg and the part perpendicular to each revolution's average "
+              "≤ 0.2 µg (docs/model.md §13).")
 
 
 def write_figures(table, plist, out_dir):

@@ -16,17 +16,18 @@ from matplotlib.figure import Figure
 from workbench import atomic
 from workbench.study import merit
 from workbench.dynamics.orbit import ORBIT_I, ORBIT_II
+from workbench.output import style
 
 DPI = 120
 UG = merit.MICRO_G_M_S2
-# (column, axis label, divisor, reference line in the plotted unit or None)
+# (column, axis label, divisor, (reference line in the plotted unit, its label) or None)
 # The ISS quasi-steady requirement (both criteria) leads; the magnitude-only share beside it.
 PANELS = (
-    ("vol_frac_iss", "compartment ISS-compliant\n(|b| ≤ 1 µg and perp ≤ 0.2 µg; share)", 1.0, 0.5),
-    ("vol_frac_le_1ug", "compartment |b| ≤ 1 µg only (share)", 1.0, 0.5),
-    ("pt0_b_max_m_s2", "max|b| at P (µg)", UG, 1.0),
-    ("pt0_perp_max_m_s2", "max perp part at P (µg)", UG, 0.2),
-    ("pt0_b_p95_m_s2", "95th percentile |b| at P (µg)", UG, 1.0),
+    ("vol_frac_iss", "compartment ISS-compliant\n(|b| ≤ 1 µg and perp ≤ 0.2 µg; share)", 1.0, (0.5, "half")),
+    ("vol_frac_le_1ug", "compartment |b| ≤ 1 µg only (share)", 1.0, (0.5, "half")),
+    ("pt0_b_max_m_s2", "max|b| at P (µg)", UG, (1.0, "ISS limit 1 µg")),
+    ("pt0_perp_max_m_s2", "max perp part at P (µg)", UG, (0.2, "ISS limit 0.2 µg")),
+    ("pt0_b_p95_m_s2", "95th percentile |b| at P (µg)", UG, (1.0, "ISS limit 1 µg")),
     ("H_rate_Nms_day", "H accumulation (N·m·s/day)", 1.0, None),
     ("array_power_frac", "array power fraction", 1.0, None),
 )
@@ -39,7 +40,9 @@ def _dates(table):
 
 def merit_vs_date(table: pd.DataFrame, panels=PANELS) -> Figure:
     """One axis per (column, label, divisor, line) against the epoch's date, one line per mode
-    (the runs with status 'ok', in date order); the paper's epochs dotted, reference lines dashed."""
+    (the runs with status 'ok', in date order; the recording's colours, ``style.MODE_COLORS``)
+    over the campaign's span only; the paper's epochs dotted where they fall in it, reference
+    lines dashed; every line labelled in a legend; a title naming the span."""
     ok = table[table["status"] == "ok"].assign(date=lambda t: _dates(t)).sort_values("date")
     missing = [p[0] for p in panels if p[0] not in ok.columns]
     if missing:
@@ -50,18 +53,27 @@ def merit_vs_date(table: pd.DataFrame, panels=PANELS) -> Figure:
     fig = Figure(figsize=(4.4 * ncol, 3.1 * nrow), dpi=100)
     FigureCanvasAgg(fig)
     axs = np.atleast_1d(fig.subplots(nrow, ncol, sharex=True, squeeze=False)).ravel()
+    first, last = ok["date"].min(), ok["date"].max()
+    pad = max((last - first) * 0.03, pd.Timedelta(hours=12))
     for ax, (col, label, scale, line) in zip(axs, panels):
         for mode, g in ok.groupby("mode"):
-            ax.plot(g["date"], g[col] / scale, ".-" if len(g) < 40 else "-", lw=1, ms=4, label=mode)
+            ax.plot(g["date"], g[col] / scale, ".-" if len(g) < 40 else "-", lw=1, ms=4, label=mode,
+                    color=style.mpl_color(style.mode_color(mode)))
         if line is not None:
-            ax.axhline(line, ls="--", lw=0.8, color="k")
-        for t in PAPER_EPOCHS.values():
-            ax.axvline(pd.Timestamp(t.rstrip("Z")), ls=":", lw=0.8, color="grey")
+            ax.axhline(line[0], ls="--", lw=0.8, color="k", label=line[1])
+        for name, t in PAPER_EPOCHS.items():
+            when = pd.Timestamp(t.rstrip("Z"))
+            if first - pad <= when <= last + pad:
+                ax.axvline(when, ls=":", lw=0.8, color="grey", label=f"{name}'s epoch")
+        ax.set_xlim(first - pad, last + pad)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
     for ax in axs[n:]:
         ax.set_visible(False)
-    axs[0].legend(fontsize=8)
+    days = (last - first).total_seconds() / 86400
+    fig.suptitle(f"Figures of merit at each epoch: {first:%Y-%m-%d} to {last:%Y-%m-%d} "
+                 f"({ok['epoch_utc'].nunique()} epochs over {days:.0f} days)", fontsize=11)
     for ax in axs:
         for lab in ax.get_xticklabels():
             lab.set_rotation(30)

@@ -130,16 +130,22 @@ def decimate_minmax(x, y, max_points=MAX_POINTS):
     return x[idx], y[idx]
 
 
-def _rewrap(deg):
-    """Angle series (deg), moved to [0, 360) when it wraps at ±180° and that unwraps it."""
+def unwrap_deg(deg):
+    """An angle series drawn without its ±180° jumps (the table keeps angles in (−180°, 180°]):
+    unwrapped (each step taken the short way round), then moved by whole turns so that its median
+    lies in (−175°, 185°] (δ of the orbital mode about 180° stays there).  A series without jumps
+    is returned unchanged, bit for bit.  The recordings draw their angles the same way."""
     deg = np.asarray(deg, dtype=float)
-    if len(deg) == 0 or not np.isfinite(deg).any():
+    ok = np.isfinite(deg)
+    if ok.sum() < 2 or np.abs(np.diff(deg[ok])).max() <= 180.0:
         return deg
-    span = np.nanmax(deg) - np.nanmin(deg)
-    if span <= 180.0:
-        return deg
-    alt = np.mod(deg, 360.0)
-    return alt if np.nanmax(alt) - np.nanmin(alt) < span else deg
+    out = deg.copy()
+    out[ok] = np.unwrap(deg[ok], period=360.0)
+    turns = np.ceil((np.median(out[ok]) - 185.0) / 360.0)
+    return out - 360.0 * turns if turns else out
+
+
+_rewrap = unwrap_deg
 
 
 def _angles(mode):
@@ -237,8 +243,9 @@ def _steady_limits(ax, t, ys, t_from, unit):
     early = early[np.isfinite(early)]
     if len(early) and (early.max() > hi + pad or early.min() < lo - pad):
         peak = early[np.argmax(np.abs(early))]
-        ax.text(0.005, 0.96, f"start-up peak {peak:.3g} {unit} off scale", transform=ax.transAxes,
-                ha="left", va="top", fontsize=8, color="0.3")
+        # above the axes' top right corner, where no curve can cross it
+        ax.text(1.0, 1.015, f"start-up peak {peak:.4g} {unit} off scale", transform=ax.transAxes,
+                ha="right", va="bottom", fontsize=8, color="0.3", clip_on=False)
 
 
 SPLIT_RATIO = 20.0   # a strip's span over a series' span above this: the series gets its own strip
@@ -299,7 +306,7 @@ def figure(run, panel) -> Figure:
     if motion:
         for i, (name, sym) in enumerate(_angles(data.mode)):
             y = col(name)
-            strips.append(([(y if name == "theta_deg" else _rewrap(y), sym, f"C{i}", 0.9)], "deg", f"{sym} (deg)", False))
+            strips.append(([(unwrap_deg(y), sym, f"C{i}", 0.9)], "deg", f"{sym} (deg)", False))
             heights.append(1.0)
     for q in (("omega", "b") if motion else ("H", "Hdot")):
         cols, labels, unit, sym, factor = _VECTORS[q]

@@ -45,7 +45,7 @@ import rerun.blueprint as rrb
 
 from workbench.atomic import atomic_target
 from workbench.output import style
-from workbench.output.figures import group_by_scale, transient_s   # shared with the PNG figures (no Rerun there)
+from workbench.output.figures import group_by_scale, transient_s, unwrap_deg   # shared with the PNG figures (no Rerun there)
 
 APP_ID = "microaccel_workbench"
 UM_S2_PER_M_S2 = 1e6        # b and its hodograph are logged in µm/s²
@@ -160,18 +160,7 @@ DF_COLUMNS = {"gamma": "gamma_deg", "beta": "beta_deg", "theta": "theta_deg",
               **{f"Hdot{i}": f"Hdot{i}_Nm" for i in (1, 2, 3)}, "Hdot_norm": "Hdot_norm_Nm"}
 
 
-def _unwrap_180(deg):
-    """An angle series drawn without its ±180° jumps: unwrapped (each step taken the short way
-    round), then moved by whole turns so that its median lies in (−175°, 185°] (δ of the orbital
-    mode about 180° stays there).  A series without jumps is returned unchanged (bit for bit)."""
-    deg = np.asarray(deg, dtype=float)
-    ok = np.isfinite(deg)
-    if ok.sum() < 2 or np.abs(np.diff(deg[ok])).max() <= 180.0:
-        return deg
-    out = deg.copy()
-    out[ok] = np.unwrap(deg[ok], period=360.0)
-    turns = np.ceil((np.median(out[ok]) - 185.0) / 360.0)
-    return out - 360.0 * turns if turns else out
+_unwrap_180 = unwrap_deg     # the PNG figures' rule (figures.unwrap_deg): no ±180° square waves
 
 
 def entity_values(run) -> dict[str, np.ndarray]:
@@ -446,16 +435,22 @@ def _x_axis(span_s=None):
                                                 end=rr.TimeRangeBoundary.absolute(seconds=span_s[1])))
 
 
-EDGE = 0.07   # y ranges end this fraction of their extent beyond the outermost data: a tick label
-              # on the end would be cut in half by the view's edge (half a label: ~7 px of ~100)
+EDGE = 0.02         # y ranges end this fraction of their extent beyond the outermost data, …
+LABEL_ROOM = 0.06   # … and this fraction beyond a numbered tick near an end (its label, ~7 px of a
+                    # ~100-px strip, would be cut in half by the view's edge)
 
 
-def y_range(arrays, margin=MARGIN):
+COARSE_MAX = 2.0   # a short strip takes the next power of ten as its step only if that widens it ≤ 2×
+
+
+def y_range(arrays, margin=MARGIN, max_ticks=None):
     """(lo, hi) covering every finite value of ``arrays`` plus ``margin`` of their extent each
     side, widened where needed so that it holds at least two multiples of the largest power of
     ten not above its extent (the viewer numbers its ticks at powers of ten only: a range of
     ±8 shows the single tick "0"), and ``EDGE`` beyond.  It never widens to a larger power of
-    ten, so the range stays within 2.5× the data's extent (the blueprint tests ask ≤ 4.5×)."""
+    ten, so the range stays within 2.5× the data's extent (the blueprint tests ask ≤ 4.5×) —
+    except for a short strip (``max_ticks``: more numbered ticks would sit too close to be
+    labelled), which takes the next power of ten where that widens it at most ``COARSE_MAX``×."""
     vals = np.concatenate([np.ravel(a) for a in arrays]) if arrays else np.array([])
     vals = vals[np.isfinite(vals)]
     if len(vals) == 0:
@@ -466,9 +461,19 @@ def y_range(arrays, margin=MARGIN):
         span = max(abs(hi) * 1e-3, 1e-9)
         lo, hi = lo - span / 2, hi + span / 2
     pad = margin * (hi - lo)
-    lo, hi = _ticked(lo - pad, hi + pad)
-    edge = EDGE * (hi - lo)
-    return lo - edge, hi + edge
+    lo, hi = lo - pad, hi + pad
+    t_lo, t_hi = _ticked(lo, hi)
+    if max_ticks is not None and _multiples(t_lo, t_hi, tick_step(t_lo, t_hi)) > max_ticks:
+        c_lo, c_hi = _ticked(lo, hi, 10 * tick_step(t_lo, t_hi))
+        if c_hi - c_lo <= COARSE_MAX * (hi - lo):
+            t_lo, t_hi = c_lo, c_hi
+    d = tick_step(t_lo, t_hi)          # the numbered step (two multiples at least, by _ticked)
+    ext = t_hi - t_lo
+    lo, hi = t_lo - EDGE * ext, t_hi + EDGE * ext
+    first, last = math.ceil(lo / d - 1e-9) * d, math.floor(hi / d + 1e-9) * d
+    lo = min(lo, first - LABEL_ROOM * ext)
+    hi = max(hi, last + LABEL_ROOM * ext)
+    return lo, hi
 
 
 def _multiples(lo, hi, d):
@@ -480,10 +485,10 @@ def tick_step(lo, hi):
     return 10.0 ** math.floor(math.log10(hi - lo) + 1e-12)
 
 
-def _ticked(lo, hi):
+def _ticked(lo, hi, d=None):
     """[lo, hi] widened, on the side nearer a multiple, until it holds two multiples of
-    d = ``tick_step(lo, hi)`` (it holds one at least: the extent is ≥ d)."""
-    d = tick_step(lo, hi)
+    d (default ``tick_step(lo, hi)``: it holds one at least, the extent being ≥ d)."""
+    d = tick_step(lo, hi) if d is None else d
     while _multiples(lo, hi, d) < 2:
         below = lo - math.floor(lo / d - 1e-9) * d          # distance down to the next multiple
         above = math.ceil(hi / d + 1e-9) * d - hi
@@ -570,13 +575,17 @@ class _Layout:
             self._cache[(runs, window)] = {k: np.concatenate(x) for k, x in out.items()}
         return self._cache[(runs, window)]
 
-    def spike(self, i, window, strip):
-        """Largest |value| before the transient ended, if outside the strip's range (None if not)."""
+    def spike(self, i, window, strip, rng):
+        """The value furthest outside the strip's range ``rng`` before the transient ended (None
+        if every value before it lies inside; angles are unwrapped, so no ±180° wrap counts)."""
         run, tr = self.runs[i], self.transients[i]
         m = run.t_s < tr
-        if window == "after" or not m.any():
+        if window == "after" or not m.any() or rng is None:
             return None
-        return float(max(np.abs(self.values[i]["series"][m, s.index]).max() for s in strip))
+        v = np.concatenate([self.values[i]["series"][m, s.index] for s in strip])
+        v = v[np.isfinite(v)]
+        out = np.maximum(v - rng[1], rng[0] - v)
+        return float(v[np.argmax(out)]) if len(v) and out.max() > 0 else None
 
 
 PANEL_QUANTITIES = {"ав": ("gamma", "delta", "beta", "theta", "omega", "b"), "бг": ("H", "Hdot")}
@@ -598,7 +607,7 @@ def _only(series, keys, color=None, name=None):
     return rr.SeriesLines(visible_series=vis, names=names, **kw)
 
 
-def _shared_range(lay, i, strip, window):
+def _shared_range(lay, i, strip, window, max_ticks=None):
     """Run i's y range for ``strip``: the range of the runs of its mode pooled, or, where their
     levels lie apart by more than LEVEL_RATIO times their variation (γ of orbit I at −154°, of
     orbit II at −94°), the same extent (one scale) about run i's own data."""
@@ -609,8 +618,8 @@ def _shared_range(lay, i, strip, window):
         return None
     pooled = np.concatenate(list(own.values()))
     if _span(pooled) <= LEVEL_RATIO * max(_span(v) for v in own.values()):
-        return y_range([pooled])
-    ranges = {j: y_range([v]) for j, v in own.items()}
+        return y_range([pooled], max_ticks=max_ticks)
+    ranges = {j: y_range([v], max_ticks=max_ticks) for j, v in own.items()}
     extent = max(hi - lo for lo, hi in ranges.values())
     lo, hi = ranges[i]
     c = (lo + hi) / 2
@@ -622,16 +631,16 @@ def _strip_view(lay, i, strip, window, cell_px):
     title leads with the quantity; the run is named at the column's head, the window in the tab."""
     run = lay.runs[i]
     all_series = series_of(run.params.mode)
-    rng = _shared_range(lay, i, strip, window)
+    rng = _shared_range(lay, i, strip, window, max_ticks=3 if len(strip) == 1 else None)
     unit = strip[0].unit
     keys = {s.key for s in strip}
     vector = len(strip) > 1 and strip[0].key[-1] in "123"
     names = (strip[0].label[:-1] + ", |" + strip[0].label[:-1] + "|" if vector and any(k.endswith("_norm") for k in keys)
              else strip[0].label[:-1] if vector and len(strip) == 3 else ", ".join(s.label for s in strip))
     parts = [f"{names} ({unit})"]
-    peak = lay.spike(i, window, strip)
-    if rng is not None and peak is not None and peak > max(abs(rng[0]), abs(rng[1])):
-        parts.append(f"; start-up {peak:.3g} off scale")
+    peak = lay.spike(i, window, strip, rng)
+    if peak is not None:
+        parts.append(f"; start-up {peak:.4g} off scale")
     own = lay.data(i, window)            # this run's own data (the range is shared, the max is not)
     if "b_norm" in keys and len(own["b_norm"]):
         bmax = float(np.abs(own["b_norm"]).max())
@@ -981,11 +990,15 @@ def read_scalars(path, entity, timeline="t"):
     return t[order], v[order]
 
 
-def blueprint_views(path) -> list[dict]:
+def blueprint_views(path, window_px=style.WINDOW_PX) -> list[dict]:
     """The views of a recording's embedded blueprint, as stored: class, display name, origin,
     contents, whether a time-series view shows the whole run (``full_range``), its x window
-    (``x_range_s``, None for the whole run), its y range (``y_range``, None for automatic) and
-    the visible series per entity set by overrides (``visible``: entity -> [bool])."""
+    (``x_range_s``, None for the whole run), its y range (``y_range``, None for automatic), the
+    visible series and their colours per entity set by overrides (``visible``: entity -> [bool];
+    ``colors``: entity -> [(r, g, b)]), the name of the
+    top-level tab it sits in (``tab``, and its place ``tab_index``; the views come in tab order)
+    and the width of its cell in a ``window_px`` window
+    (``width_px``, from the containers' kinds, shares and grid columns)."""
     reader = rr.chunk.RrdReader(str(path))
     comps: dict[str, dict] = {}
     for bp in reader.blueprints():
@@ -997,6 +1010,7 @@ def blueprint_views(path) -> list[dict]:
                 vals = [v for v in rb.column(col).to_pylist() if v is not None]
                 if vals:
                     d[col] = vals[-1]
+    place = _places(comps, window_px)
     views = []
     for entity, d in comps.items():
         if "ViewBlueprint:class_identifier" not in d:
@@ -1006,12 +1020,16 @@ def blueprint_views(path) -> list[dict]:
         y = scalar.get("ScalarAxis:range")
         x = _time_range_s((axis.get("TimeAxis:view_range") or [None])[0])
         contents = comps.get(f"{entity}/ViewContents", {}).get("ViewContents:query") or []
-        visible = {}
+        visible, colors = {}, {}
         marker = f"{entity}/ViewContents/overrides"
         for e, dd in comps.items():
             if e.startswith(marker) and "SeriesLines:visible_series" in dd:
                 target = e[len(marker):].split("/visualizers")[0] or "/"
                 visible[target] = list(dd["SeriesLines:visible_series"])
+            if e.startswith(marker) and "SeriesLines:colors" in dd:
+                target = e[len(marker):].split("/visualizers")[0] or "/"
+                colors[target] = [((int(c) >> 24) & 255, (int(c) >> 16) & 255, (int(c) >> 8) & 255)
+                                  for c in dd["SeriesLines:colors"]]
         views.append({"class": d["ViewBlueprint:class_identifier"][0],
                       "name": (d.get("ViewBlueprint:display_name") or [""])[0],
                       "origin": (d.get("ViewBlueprint:space_origin") or [""])[0],
@@ -1019,8 +1037,51 @@ def blueprint_views(path) -> list[dict]:
                       "full_range": x is not None and x == (None, None),
                       "x_range_s": None if x in (None, (None, None)) else x,
                       "y_range": None if y is None else _as_pair(y),
-                      "visible": visible})
-    return views
+                      "visible": visible,
+                      "colors": colors,
+                      "tab": place.get(entity.strip("/"), (None,) * 4)[0],
+                      "tab_index": place.get(entity.strip("/"), (None,) * 4)[2],
+                      "width_px": place.get(entity.strip("/"), (None,) * 4)[1],
+                      "_key": entity.strip("/")})
+    order = {k: v[3] for k, v in place.items()}
+    return sorted(views, key=lambda v: order.get(v.pop("_key"), 1 << 30))
+
+
+def _places(comps, window_px):
+    """blueprint entity ('view/…', 'container/…') -> (top-level tab name, cell width px, tab index)."""
+    root = (comps.get("/viewport", {}) or comps.get("viewport", {})).get("ViewportBlueprint:root_container")
+    if root is None:
+        return {}
+    import uuid
+    raw = root[0] if isinstance(root[0], (list, bytes)) else root
+    start = f"container/{uuid.UUID(bytes=bytes(raw))}"
+    out = {}
+
+    def walk(key, width, tab, index):
+        d = comps.get("/" + key, comps.get(key, {}))
+        out[key] = (tab, width, index, len(out))          # the last: depth-first order, as laid out
+        kind = (d.get("ContainerBlueprint:container_kind") or [None])[0]
+        kids = d.get("ContainerBlueprint:contents") or []
+        if kind is None or not kids:
+            return
+        if kind == 2:                                            # Horizontal
+            shares = d.get("ContainerBlueprint:col_shares") or [1.0] * len(kids)
+            widths = [width * sh / sum(shares) for sh in shares]
+        elif kind == 4:                                          # Grid
+            cols = (d.get("ContainerBlueprint:grid_columns") or [math.ceil(math.sqrt(len(kids)))])[0]
+            widths = [width / min(cols, len(kids))] * len(kids)
+        else:                                                    # Tabs, Vertical
+            widths = [width] * len(kids)
+        for n, (k, w) in enumerate(zip(kids, widths)):
+            name, at = tab, index
+            if kind == 1 and tab is None:
+                dk = comps.get("/" + k, comps.get(k, {}))
+                name = ((dk.get("ContainerBlueprint:display_name") or dk.get("ViewBlueprint:display_name"))
+                        or [""])[0]
+                at = n
+            walk(k, w, name, at)
+    walk(start, float(window_px), None, None)
+    return out
 
 
 def _as_pair(y):
@@ -1091,45 +1152,103 @@ def _display_once(viewer):
 
 
 # --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
-CAMPAIGN_SERIES = (  # (table column, entity name, unit label, divisor)
+CAMPAIGN_SERIES = (  # (table column, entity name, title: quantity first, short; divisor)
     # the ISS quasi-steady requirement, both criteria (|b| ≤ 1 µg and perp ≤ 0.2 µg), leads;
     # the magnitude-only share beside it ("perp", not the glyph: the viewer's font lacks it)
     ("vol_frac_iss", "compartment_iss_compliant", "compartment ISS-compliant, both criteria (share)", 1.0),
     ("vol_frac_le_1ug", "compartment_le_1ug", "compartment |b| ≤ 1 µg only (share)", 1.0),
     ("pt0_iss_compliant", "iss_compliant_at_P", "P ISS-compliant, both criteria (1 yes, 0 no)", 1.0),
-    ("pt0_b_max_m_s2", "b_max_at_P_ug", "max|b| at P (µg)", 9.80665e-6),
-    ("pt0_perp_max_m_s2", "perp_max_at_P_ug", "max perp part at P, limit 0.2 µg (µg)", 9.80665e-6),
-    ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", 9.80665e-6),
+    ("pt0_b_max_m_s2", "b_max_at_P_ug", "max|b| at P (µg)", G0_M_S2 * 1e-6),
+    ("pt0_perp_max_m_s2", "perp_max_at_P_ug", "max perp part at P (µg)", G0_M_S2 * 1e-6),
+    ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", G0_M_S2 * 1e-6),
     ("pt0_frac_le_1ug", "time_le_1ug_at_P", "time with |b| ≤ 1 µg at P (share)", 1.0),
     ("H_rate_Nms_day", "H_rate_Nms_day", "H accumulation (N·m·s/day)", 1.0),
     ("H_days_to_capacity", "H_days_to_capacity", "days to wheel capacity", 1.0),
     ("array_power_frac", "array_power_frac", "array power fraction", 1.0),
-    ("shadow_frac", "shadow_frac", "time in shadow", 1.0),
+    ("shadow_frac", "shadow_frac", "time in shadow (share)", 1.0),
     ("phi0_deg", "phi0_deg", "φ at the epoch (deg)", 1.0),
 )
-CAMPAIGN_MODE_COLORS = {"solar": [228, 26, 28], "orbital": [55, 126, 184]}
+# the figures of merit the campaign recording opens on
+CAMPAIGN_KEY = ("vol_frac_iss", "pt0_b_max_m_s2", "pt0_perp_max_m_s2", "H_days_to_capacity")
+# reference lines: (table column, value in the plotted unit, label); the ISS quasi-steady limits
+# (SSP 41000: |b| ≤ 1 µg; the part perpendicular to the orbital average ≤ 0.2 µg, docs/model.md §13)
+CAMPAIGN_LIMITS = (("pt0_b_max_m_s2", 1.0, "ISS limit 1 µg"), ("pt0_b_p95_m_s2", 1.0, "ISS limit 1 µg"),
+                   ("pt0_perp_max_m_s2", 0.2, "ISS limit 0.2 µg"))
+
+
+def campaign_modes(table):
+    """{label: rows} of the table's runs with status ok, one entry per mode (and ξ where a mode
+    holds several), in date order."""
+    ok = table[table["status"] == "ok"]
+    out = {}
+    for mode, g in ok.groupby("mode", sort=False):
+        xis = g["xi_1_s"].dropna().unique() if "xi_1_s" in g else []
+        if len(xis) > 1:
+            for xi, gx in g.groupby("xi_1_s"):
+                out[f"{mode}, ξ = {xi:g} 1/s"] = (mode, gx.sort_values("epoch_utc"))
+        else:
+            out[mode] = (mode, g.sort_values("epoch_utc"))
+    return out
+
+
+def _epochs_ns(g):
+    return np.array([np.datetime64(e.rstrip("Z"), "ns") for e in g["epoch_utc"]])
 
 
 def write_campaign_recording(path, table, recording_id: str = "campaign") -> Path:
-    """A campaign's figures of merit as time series on an ``epoch`` timeline (one value per run's
-    date), both modes side by side in one view per quantity; atomic replace."""
+    """A campaign's figures of merit on an ``epoch`` timeline (one value per run's date): one view
+    per quantity over the whole campaign, a line per mode (``style.MODE_COLORS``, the PNG's) with a
+    marker at each epoch, the ISS limits as labelled lines; it opens on the key figures of merit
+    (``CAMPAIGN_KEY``), every figure in the next tab; atomic replace."""
+    modes = campaign_modes(table)
+    if not modes:
+        raise ValueError("table: no run with status 'ok' to record")
     ok = table[table["status"] == "ok"]
-    cols = [s for s in CAMPAIGN_SERIES if s[0] in ok.columns]
-    views = [rrb.TimeSeriesView(name=label, origin=f"campaign/{name}", plot_legend=rrb.PlotLegend(visible=True))
-             for _, name, label, _ in cols]
-    bp = rrb.Blueprint(rrb.Grid(*views, name="figures of merit vs epoch"),
-                       rrb.TimePanel(timeline="epoch", state="collapsed"), collapse_panels=True)
+    cols = [s for s in CAMPAIGN_SERIES if s[0] in ok.columns and ok[s[0]].notna().any()]
+    when = np.sort(np.concatenate([_epochs_ns(g) for _, g in modes.values()]))
+    shades = {m: k for m, k in zip(modes, style.shades_in_order([m for m, _ in modes.values()]))}
+
+    def view(col, name, label, scale, cell_px):
+        vals = [ok[col].to_numpy(np.float64) / scale] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
+        rng = y_range(vals)
+        return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=FULL_RANGE,
+                                  axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
+                                  plot_legend=rrb.PlotLegend(corner="RightBottom", visible=True))
+    key = [view(*c, style.WINDOW_PX / 2) for k in CAMPAIGN_KEY for c in cols if c[0] == k]
+    every = [view(*c, style.WINDOW_PX / 4) for c in cols]
+    span = f"{str(when[0])[:10]} to {str(when[-1])[:10]}, {len(np.unique(when))} epochs"
+    tabs = ([rrb.Grid(*key, grid_columns=2, name="key figures of merit")] if key else []) + [
+        rrb.Grid(*every, grid_columns=4, name="every figure of merit")]
+    bp = rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="epoch", state="expanded", play_state="paused"),
+                       collapse_panels=True)
     with atomic_target(path) as tmp:
         with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
             rec.save(str(tmp), default_blueprint=bp)
-            for mode, g in ok.groupby("mode"):
-                g = g.sort_values("epoch_utc")
-                when = np.array([np.datetime64(e.rstrip("Z"), "ns") for e in g["epoch_utc"]])
-                idx = [rr.TimeColumn("epoch", timestamp=when)]
-                for col, name, label, scale in cols:
-                    ent = f"campaign/{name}/{mode}"
-                    rec.log(ent, rr.SeriesLines(names=[mode], colors=[CAMPAIGN_MODE_COLORS.get(mode, [0, 0, 0])]),
-                            static=True)
+            rec.log("campaign", rr.TextDocument(f"campaign {span}"), static=True)
+            for label, (mode, g) in modes.items():
+                rgb = list(_shade_mode(mode, shades[label]))
+                idx = [rr.TimeColumn("epoch", timestamp=_epochs_ns(g))]
+                for col, name, _, scale in cols:
+                    ent = f"campaign/{name}/{_path_part(label)}"
+                    rec.log(ent, rr.SeriesLines(names=[label], colors=[rgb], widths=[1.5]), static=True)
+                    rec.log(ent, rr.SeriesPoints(names=[label], colors=[rgb], markers=["circle"],
+                                                 marker_sizes=[3.0]), static=True)
                     rec.send_columns(ent, indexes=idx, columns=rr.Scalars.columns(
                         scalars=np.ascontiguousarray(g[col].to_numpy(np.float64) / scale)))
+            ends = [rr.TimeColumn("epoch", timestamp=when[[0, -1]])]
+            for col, value, label in CAMPAIGN_LIMITS:
+                name = next((c[1] for c in cols if c[0] == col), None)
+                if name is None:
+                    continue
+                ent = f"campaign/{name}/limit"
+                rec.log(ent, rr.SeriesLines(names=[label], colors=[[235, 235, 235]], widths=[1.0]), static=True)
+                rec.send_columns(ent, indexes=ends, columns=rr.Scalars.columns(scalars=np.array([value, value])))
     return Path(path)
+
+
+def _shade_mode(mode, k):
+    return style._shade(style.mode_color(mode), style.SHADES[k % len(style.SHADES)][0])
+
+
+def _path_part(label):
+    return "".join(ch if ch.isalnum() or ch in "._" else "_" for ch in label.replace("ξ", "xi")).strip("_")
