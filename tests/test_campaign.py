@@ -249,3 +249,26 @@ def test_the_campaign_subcommand_is_wired_into_the_cli(capsys):
     assert cli.main(["campaign", "--from", "2004-05-01", "--to", "2004-01-01", "--mode", "solar"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--to" in err[0] and "before" in err[0]
+
+
+def test_campaign_help_loads_no_model():
+    """`campaign --help` answers at once: the parser's defaults are the study's, and building it
+    imports neither numba nor the models nor Dask."""
+    import subprocess
+    import sys
+    from workbench import campaign_cli
+    from workbench.study import merit as m
+    from workbench.study.simulate import MODES
+    assert campaign_cli.MODES == MODES and campaign_cli.DEFAULT_H_CAPACITY_NMS == m.DEFAULT_H_CAPACITY_NMS
+    code = ("import sys; from workbench import campaign_cli; campaign_cli.build_parser().format_help(); "
+            "heavy = [m for m in ('numba', 'dask', 'workbench.study.simulate', 'scipy') if m in sys.modules]; "
+            "assert not heavy, heavy")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_orbits_help_has_a_description(capsys):
+    from workbench import cli
+    with pytest.raises(SystemExit):
+        cli.main(["orbits", "--help"])
+    out = capsys.readouterr().out
+    assert "nodal period" in out and "density" in out

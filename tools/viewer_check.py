@@ -66,10 +66,11 @@ class Viewer:
             raise ViewerUnavailable(f"no viewer binary at {exe}")
         self.port = _free_port()
         self.log_path = log_path
+        self._log = open(log_path, "w")
         self.proc = subprocess.Popen(
             [str(exe), "--headless", "--bind", "127.0.0.1", "--port", str(self.port), "--window-size", WINDOW,
              "--hide-welcome-screen", *map(str, files)],
-            stdout=open(log_path, "w"), stderr=subprocess.STDOUT, start_new_session=True)
+            stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
         self.client = None
 
     def log_tail(self, n=6):
@@ -121,6 +122,8 @@ class Viewer:
             self.proc.wait(10)
         except subprocess.TimeoutExpired:
             os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(10)
+        self._log.close()
 
 
 def _tabs(bp: dict):
@@ -129,6 +132,7 @@ def _tabs(bp: dict):
         c = v.get("ContainerBlueprint", {})
         if c.get("container_kind") == "Tabs":
             tabs = c.get("contents") or []
+            tabs = [tabs] if isinstance(tabs, str) else list(tabs)     # one child: stored bare
             return k, tabs, [bp.get(t, {}).get("ContainerBlueprint", {}).get("display_name")
                              or bp.get(t, {}).get("ViewBlueprint", {}).get("display_name") or str(i)
                              for i, t in enumerate(tabs)]
@@ -145,44 +149,52 @@ def check_file(path, shots=None) -> list[str]:
     try:
         try:
             state = v.connect()
-        except ViewerUnavailable as exc:
-            return [f"{path.name}: {exc}"]
-        rec = state.recordings[0]
-        tl = {t.name: t for t in rec.timelines}
-        if "t" in tl and tl["t"].end is not None:       # the cursor well into a run (the 3D scene, b's tip)
-            v.client.set_time("t", duration=min(30000.0, tl["t"].end * 1e-9), play_state="paused")
-        elif "epoch" in tl and tl["epoch"].end is not None:
-            v.client.set_time("epoch", timestamp=tl["epoch"].end * 1e-9, play_state="paused")
-        bp = v.client.get_blueprint().blueprint
-        key, tabs, names = _tabs(bp)
-        seq = 0
-        for i in range(max(1, len(tabs))):
-            if tabs:
-                d2 = copy.deepcopy(bp)
-                d2[key]["ContainerBlueprint"]["active_tab"] = tabs[i]
-                v.client.set_blueprint(d2, of="recording")
-            png = v.settle()
-            label = names[i] if tabs else "layout"
-            if not v.alive():
-                problems.append(f"{path.name}: the viewer exited on tab {label!r}: {v.log_tail()}")
-                break
-            if shots and png:
-                safe = "".join(ch if ch.isalnum() else "_" for ch in str(label))[:40]
-                (logdir / f"{path.stem}_{i}_{safe}.png").write_bytes(png)
-            if png and _coloured_pixels(png) < MIN_PIXELS:
-                problems.append(f"{path.name}: tab {label!r} shows nothing")
-            for view in v.client.get_state().views:
-                for r in view.reports:
-                    if r.severity == "error":
-                        problems.append(f"{path.name}: tab {label!r}, view {view.name!r}: {r.summary}")
-            logs = v.client.get_logs(after_sequence=seq)
-            for e in logs:
-                seq = max(seq, e.sequence)
-                if e.level == "ERROR":
-                    problems.append(f"{path.name}: viewer error on tab {label!r}: {e.message[:200]}")
+            problems += _walk_tabs(v, state, path, shots, logdir)
+        except Exception as exc:              # the viewer died under us (a panic) or stopped answering
+            problems.append(f"{path.name}: the viewer failed ({type(exc).__name__}: {exc}); "
+                            f"{'it exited: ' if not v.alive() else ''}{v.log_tail()}")
     finally:
         v.close()
     return sorted(set(problems)) + empty_views(path)
+
+
+def _walk_tabs(v, state, path, shots, logdir) -> list[str]:
+    """Show each top-level tab; the problems seen (viewer exit, errors, a blank tab)."""
+    problems = []
+    rec = state.recordings[0]
+    tl = {t.name: t for t in rec.timelines}
+    if "t" in tl and tl["t"].end is not None:       # the cursor well into a run (the 3D scene, b's tip)
+        v.client.set_time("t", duration=min(30000.0, tl["t"].end * 1e-9), play_state="paused")
+    elif "epoch" in tl and tl["epoch"].end is not None:
+        v.client.set_time("epoch", timestamp=tl["epoch"].end * 1e-9, play_state="paused")
+    bp = v.client.get_blueprint().blueprint
+    key, tabs, names = _tabs(bp)
+    seq = 0
+    for i in range(max(1, len(tabs))):
+        if tabs:
+            d2 = copy.deepcopy(bp)
+            d2[key]["ContainerBlueprint"]["active_tab"] = tabs[i]
+            v.client.set_blueprint(d2, of="recording")
+        png = v.settle()
+        label = names[i] if tabs else "layout"
+        if not v.alive():
+            problems.append(f"{path.name}: the viewer exited on tab {label!r}: {v.log_tail()}")
+            break
+        if shots and png:
+            safe = "".join(ch if ch.isalnum() else "_" for ch in str(label))[:40]
+            (logdir / f"{path.stem}_{i}_{safe}.png").write_bytes(png)
+        if png and _coloured_pixels(png) < MIN_PIXELS:
+            problems.append(f"{path.name}: tab {label!r} shows nothing")
+        for view in v.client.get_state().views:
+            for r in view.reports:
+                if r.severity == "error":
+                    problems.append(f"{path.name}: tab {label!r}, view {view.name!r}: {r.summary}")
+        logs = v.client.get_logs(after_sequence=seq)
+        for e in logs:
+            seq = max(seq, e.sequence)
+            if e.level == "ERROR":
+                problems.append(f"{path.name}: viewer error on tab {label!r}: {e.message[:200]}")
+    return problems
 
 
 def empty_views(path) -> list[str]:

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.environment.timescales import parse_utc
-from workbench.study import merit
-from workbench.study.campaign import MODES, campaign_params, epoch_range, params_key, run_campaign
-from workbench.study.simulate import simulate
+# `campaign --help` answers without loading the models (numba, the geopotential: seconds); they load
+# when a campaign runs.  These two equal simulate.MODES and merit.DEFAULT_H_CAPACITY_NMS (a test checks).
+MODES = ("solar", "orbital")
+DEFAULT_H_CAPACITY_NMS = 1000.0
 
 _SCHEDULER = re.compile(r"^((tcp|tls|ucx|ws|wss)://)?(\[[0-9A-Fa-f:]+\]|[A-Za-z0-9_.\-]+):\d{1,5}$")
 
@@ -24,6 +24,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _date(text):
+    from workbench.environment.timescales import parse_utc
     try:
         return parse_utc(text)
     except ValueError:
@@ -44,8 +45,8 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    help="density model (default: gost)")
     p.add_argument("--space-weather", default="paper", choices=["paper", "observed"],
                    help="the paper's constant indices or the observed ones of each day (default: paper)")
-    p.add_argument("--capacity", type=float, default=merit.DEFAULT_H_CAPACITY_NMS,
-                   help=f"wheel capacity, N·m·s (default {merit.DEFAULT_H_CAPACITY_NMS:g})")
+    p.add_argument("--capacity", type=float, default=DEFAULT_H_CAPACITY_NMS,
+                   help=f"wheel capacity, N·m·s (default {DEFAULT_H_CAPACITY_NMS:g})")
     p.add_argument("--out", default="recordings/campaign", help="results folder (default recordings/campaign)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="an existing Dask scheduler (e.g. tcp://10.0.0.5:8786); default a local cluster")
@@ -74,6 +75,7 @@ def campaign_main(argv=None, prog="python -m workbench campaign") -> int:
 
 def run_from_args(args, prog="python -m workbench campaign") -> int:
     """The campaign of parsed arguments (also for a subparser built with ``add_arguments``)."""
+    from workbench.study.campaign import campaign_params, epoch_range, run_campaign
     try:
         if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
             raise ValueError(f"--scheduler={args.scheduler!r} must be an address like tcp://HOST:PORT or HOST:PORT")
@@ -184,6 +186,8 @@ def write_figures(table, plist, out_dir):
     of the compartment that meets the ISS requirement (both criteria; ties broken by the share at
     or below 1 µg), that run simulated again here."""
     from workbench.output import campaign_figures
+    from workbench.study.campaign import params_key
+    from workbench.study.simulate import simulate
     by_key = {params_key(p): p for p in plist}
     ok = table[table["status"] == "ok"]
     runs = {}

@@ -480,7 +480,10 @@ def build_parser():
     rp.add_argument("--spawn", action="store_true", help="open the Rerun viewer when done")
     rp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rp.add_argument("--no-sweep", action="store_true", help="skip the ξ sweeps of the claims report")
-    sub.add_parser("orbits", help="orbits I and II alone: a table of φ(0), altitudes, periods, densities")
+    sub.add_parser("orbits", help="orbits I and II alone: a table of φ(0), altitudes, periods, densities",
+                   description="Orbits I and II alone (no attitude): propagate each over 2 days (EGM96 "
+                               "16×16 and GOST drag) and print a table of the epoch, φ(0), the altitude "
+                               "range, the nodal period and the density range along the orbit.")
     ru = sub.add_parser("run", help="one run with any parameter overridden",
                         description="One run of the model; prints its summary, optionally writes a recording.")
     ru.add_argument("--orbit", default="I", choices=["I", "II"], help="(default: %(default)s)")
