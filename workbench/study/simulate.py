@@ -36,6 +36,7 @@ from workbench.environment.timescales import EPOCH_MAX_UTC, parse_utc
 
 DEG = math.pi / 180.0
 MODES = ("solar", "orbital")
+MOMENTUM_MODES = ("none", "limit")
 XI_DEFAULT_1_S = {"solar": 0.2, "orbital": 0.005}   # paper §2, §3
 POINT_P_B_M = (-2.5, 0.7, 0.7)                       # paper §1
 DAY_S = 86400.0
@@ -181,6 +182,10 @@ class Params:
     rtol: float = 1e-9                           # attitude integrator (orbit: trajectory.ORBIT_RTOL)
     atmosphere: str = "gost"                     # "gost" (GOST R 25645.166-2004) | "nrlmsis2.1"
     space_weather: str = "paper"                 # "paper": `indices`, constant | "observed": SW-All.csv
+    momentum: str = "none"                       # "none": the paper | "limit": momentum management (§14)
+    momentum_tau_s: float | None = None          # limit: the feedback's time constant (None: 1 day)
+    momentum_angle_max_deg: float | None = None  # limit: |ψ| or |bias| bound (None: 30° solar, 5° orbital)
+    capacity_Nms: float = 1000.0                 # the wheels' capacity (an assumption; the paper gives none)
 
     def __post_init__(self):
         set_ = lambda name, v: object.__setattr__(self, name, v)  # normalised copies (frozen)
@@ -264,6 +269,21 @@ class Params:
                 raise TypeError(f"{name}={v!r} must be one of {allowed}, not {type(v).__name__}")
             if v not in allowed:
                 raise ValueError(f"{name}={v!r} is not one of {allowed}")
+        if not isinstance(self.momentum, str):
+            raise TypeError(f"momentum={self.momentum!r} must be one of {MOMENTUM_MODES}, "
+                            f"not {type(self.momentum).__name__}")
+        if self.momentum not in MOMENTUM_MODES:
+            raise ValueError(f"momentum={self.momentum!r} is not one of {MOMENTUM_MODES}")
+        for name in ("momentum_tau_s", "momentum_angle_max_deg"):
+            v = _real(name, getattr(self, name), none_ok=True)
+            if v is not None:
+                set_(name, v)
+        cap = _real("capacity_Nms", self.capacity_Nms)
+        if not (np.isfinite(cap) and cap > 0):
+            raise ValueError(f"capacity_Nms={self.capacity_Nms} must be a finite number > 0 N·m·s")
+        set_("capacity_Nms", cap)
+        from workbench.study import momentum as _mom
+        _mom.check_momentum(self)
         if self.space_weather == "observed":   # the record must cover the run: say which date not
             from workbench.environment import spaceweather as sw  # before any work is done
             ends = sw.utc_from_epoch(self.initial_state.epoch_utc, np.array([0.0, total]))
