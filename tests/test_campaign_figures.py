@@ -32,7 +32,7 @@ def test_merit_lines_are_the_table_in_date_order():
     np.testing.assert_allclose(y, [0.4, 0.6, 0.2])
     assert len(lines["solar"].get_xdata()) == 3
     with pytest.raises(ValueError, match="no column"):
-        cf.merit_vs_date(t.drop(columns="H_rate_Nms_day"))
+        cf.merit_vs_date(t.drop(columns="H_rate_Nms_per_day"))
 
 
 def test_compartment_map_is_max_b_of_the_run():

@@ -156,7 +156,7 @@ def test_wheel_accumulation_rate_and_capacity():
     H = np.outer(t / day, s) + 20.0 * np.column_stack([np.sin(n * t), np.cos(n * t), np.sin(2 * n * t)])
     w = m.wheel_stats(t, H, capacity_Nms=500.0)
     # the periodic part (20 N·m·s, 31.4 periods) biases a 2-day fit by a few 0.1 %
-    assert w["H_rate_Nms_day"] == pytest.approx(50.0, rel=5e-3)
+    assert w["H_rate_Nms_per_day"] == pytest.approx(50.0, rel=5e-3)
     assert w["H_days_to_capacity"] == pytest.approx(10.0, rel=1e-2)
     assert w["H_max_Nms"] == pytest.approx(np.linalg.norm(H, axis=1).max())
     # capacity reached within the series: the first sample at or above it
@@ -165,7 +165,7 @@ def test_wheel_accumulation_rate_and_capacity():
     assert w2["H_days_to_capacity"] == pytest.approx(first)
     # no secular part: the capacity is never reached
     w3 = m.wheel_stats(t, H - np.outer(t / day, s), capacity_Nms=500.0)
-    assert w3["H_rate_Nms_day"] < 0.5
+    assert w3["H_rate_Nms_per_day"] < 0.5
 
 
 def test_cylindrical_shadow_fraction_on_constructed_orbits():

@@ -92,3 +92,17 @@ def angles_from_dcm(A):
     gamma = np.arctan2(-A[..., 1, 2], A[..., 1, 1])
     delta = np.arctan2(-A[..., 0, 0], -A[..., 2, 0])
     return gamma, delta, beta
+
+
+def nominal_dcm_GB(mode, r_G, v_G, s_G, signs=(1, 1), omega_E=OMEGA_E_RAD_S):
+    """Body axes (columns) of the ideal attitude: solar rest (11) with n3 = +n3°, or orbital (13)."""
+    N = orbit_normal_G(r_G, v_G, omega_E)
+    if mode == "solar":
+        c = np.einsum("...i,...i", s_G, N)[..., None]
+        q = np.sqrt(1.0 - c**2)
+        x1, x2, x3 = np.cross(s_G, N) / q, np.broadcast_to(s_G, N.shape), (N - c * s_G) / q
+    else:
+        x1 = signs[0] * unit(np.asarray(r_G, float))
+        x2 = signs[1] * N
+        x3 = np.cross(x1, x2)
+    return np.stack([x1, x2, x3], axis=-1)

@@ -27,7 +27,7 @@ PANELS = (
     ("pt0_b_max_m_s2", "max|b| at P (µg)", UG, 1.0),
     ("pt0_perp_max_m_s2", "max perp part at P (µg)", UG, 0.2),
     ("pt0_b_p95_m_s2", "95th percentile |b| at P (µg)", UG, 1.0),
-    ("H_rate_Nms_day", "H accumulation (N·m·s/day)", 1.0, None),
+    ("H_rate_Nms_per_day", "H accumulation (N·m·s/day)", 1.0, None),
     ("array_power_frac", "array power fraction", 1.0, None),
 )
 PAPER_EPOCHS = {"orbit I": ORBIT_I.epoch_utc, "orbit II": ORBIT_II.epoch_utc}

@@ -865,7 +865,7 @@ CAMPAIGN_SERIES = (  # (table column, entity name, unit label, divisor)
     ("pt0_perp_max_m_s2", "perp_max_at_P_ug", "max perp part at P, limit 0.2 µg (µg)", 9.80665e-6),
     ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", 9.80665e-6),
     ("pt0_frac_le_1ug", "time_le_1ug_at_P", "time with |b| ≤ 1 µg at P (share)", 1.0),
-    ("H_rate_Nms_day", "H_rate_Nms_day", "H accumulation (N·m·s/day)", 1.0),
+    ("H_rate_Nms_per_day", "H_rate_Nms_per_day", "H accumulation (N·m·s/day)", 1.0),
     ("H_days_to_capacity", "H_days_to_capacity", "days to wheel capacity", 1.0),
     ("array_power_frac", "array_power_frac", "array power fraction", 1.0),
     ("shadow_frac", "shadow_frac", "time in shadow", 1.0),

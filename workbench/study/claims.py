@@ -11,7 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pandas as pd
 
-from workbench.study import analysis
+from workbench.study import analysis, merit
 from workbench.study.simulate import Params, Run, simulate
 
 B_LIMIT_M_S2 = 1e-5          # paper, abstract and §§2–3
@@ -41,7 +41,7 @@ def unperturbed(run: Run) -> Run:
 
 
 # How much run each metric needs (measured on the paper's runs, docs/model.md §7):
-# * max|b|, the region b sweeps, max|H|, max|Ḣ|, mean and max ϑ, max|β| and |H(end)|/days are
+# * max|b|, the region b sweeps, max|H|, max|Ḣ|, mean and max ϑ, max|β| and the accumulation rate (merit.H_rate_Nms_per_day) are
 #   taken over the steady part (after the first revolution) and need at least STEADY_MIN_REV
 #   revolutions of it: b, H, ϑ vary with the orbit, so less than a revolution sees only part of a
 #   cycle (over one steady revolution max|b| and the region are within 0.5 % of their 2-day values).
@@ -88,12 +88,12 @@ def metrics(run: Run, reference: Run | None = None) -> Metrics:
     have = f"the run has {steady_rev:.2f} after the first revolution"
     if steady_rev >= STEADY_MIN_REV:
         b = st[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()
-        days = (df.index[-1] - df.index[0]) / 86400.0
         out.update({
             "max_b_m_s2": float(st["b_norm_m_s2"].max()),
             "b_region_m_s2": analysis.swept_region_size(b),
             "max_H_Nms": float(st["H_norm_Nms"].max()),
-            "H_rate_Nms_per_day": float(df["H_norm_Nms"].iloc[-1] / days),
+            "H_rate_Nms_per_day": merit.H_rate_Nms_per_day(
+                st.index.to_numpy(), st[["H1_Nms", "H2_Nms", "H3_Nms"]].to_numpy())[0],
             "max_Hdot_Nm": float(st["Hdot_norm_Nm"].max()),
             "theta_mean_deg": float(st["theta_deg"].mean()),
             "theta_max_deg": float(st["theta_deg"].max()),
@@ -172,7 +172,7 @@ def claims_report(runs: dict, sweeps: dict | None = None, metrics_by_run: dict |
         if (orbit, "solar") in m and (orbit, "orbital") in m:
             hs, ho = m[(orbit, "solar")]["H_rate_Nms_per_day"], m[(orbit, "orbital")]["H_rate_Nms_per_day"]
             rows.append(_row("orbital mode accumulates H slowly (slower than solar)", f"orbit {orbit}",
-                             f"|H(end)|/days: orbital {ho:.1f}, solar {hs:.1f} N·m·s/day",
+                             f"H_rate_Nms_per_day (fitted slope): orbital {ho:.1f}, solar {hs:.1f} N·m·s/day",
                              "orbital < solar", ho < hs))
     for mode, sw in (sweeps or {}).items():
         rows += _sweep_rows(mode, sw)

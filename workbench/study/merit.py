@@ -301,6 +301,19 @@ def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2
 # wheels and arrays
 # ---------------------------------------------------------------------------
 
+def H_rate_Nms_per_day(t_s, H_Nms):
+    """The accumulation rate of the wheels, N·m·s/day: the one meaning used everywhere (merit,
+    claims, the atmosphere table).  A least-squares straight line fitted to each component of H
+    (N, 3) against t; rate = |slope vector|.  Components, not |H|: the periodic part averages out
+    of a component's fit but biases a fit of the magnitude (and |H(end)|/days counts the
+    transient's momentum as accumulation).  Returns (rate, intercept a, slope s per day)."""
+    t, H = _check_series(t_s, H_Nms)
+    td = t / DAY_S
+    A = np.column_stack([np.ones_like(td), td])
+    (a, s), *_ = np.linalg.lstsq(A, H, rcond=None)
+    return float(np.linalg.norm(s)), a, s
+
+
 def wheel_stats(t_s, H_Nms, capacity_Nms=DEFAULT_H_CAPACITY_NMS, t_fit_from_s=None):
     """The gyro system's angular momentum H (N, 3), N·m·s.
 
@@ -319,10 +332,7 @@ def wheel_stats(t_s, H_Nms, capacity_Nms=DEFAULT_H_CAPACITY_NMS, t_fit_from_s=No
     sel = t >= (t[0] if t_fit_from_s is None else t_fit_from_s)
     if sel.sum() < 2:
         raise ValueError(f"t_fit_from_s={t_fit_from_s} leaves fewer than 2 samples to fit")
-    td = t[sel] / DAY_S
-    A = np.column_stack([np.ones_like(td), td])
-    (a, s), *_ = np.linalg.lstsq(A, H[sel], rcond=None)
-    rate = float(np.linalg.norm(s))
+    rate, a, s = H_rate_Nms_per_day(t[sel], H[sel])
     hit = np.nonzero(Hn >= capacity_Nms)[0]
     if len(hit):
         days = float(t[hit[0]] / DAY_S)
@@ -332,7 +342,7 @@ def wheel_stats(t_s, H_Nms, capacity_Nms=DEFAULT_H_CAPACITY_NMS, t_fit_from_s=No
         disc = qb * qb - 4 * qa * qc
         days = float((-qb + math.sqrt(disc)) / (2 * qa)) if qa > 0 and disc >= 0 else math.inf
         days = max(days, float(t[-1] / DAY_S)) if math.isfinite(days) else days
-    return {"H_max_Nms": float(Hn.max()), "H_rate_Nms_day": rate,
+    return {"H_max_Nms": float(Hn.max()), "H_rate_Nms_per_day": rate,
             "H_days_to_capacity": days, "H_capacity_Nms": float(capacity_Nms)}
 
 
@@ -378,13 +388,18 @@ def run_perp_field(run, points_B_m):
 
 
 def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_PERP_LIMIT_M_S2,
-              capacity_Nms=DEFAULT_H_CAPACITY_NMS, grid_spacing_m=0.25, grid=True):
+              capacity_Nms=None, grid_spacing_m=0.25, grid=True, days_model=True):
     """All figures of merit of a ``simulate.Run``, as a flat dict of floats (SI, units in names).
 
     points: body points (P, 3) in m (default: the run's ``params.points_B_m``; the first is P);
     their columns are prefixed ``pt0_``, ``pt1_``, …  The window is the steady part
     [rev_s, end]; the perpendicular part uses the whole revolutions in it.  The compartment grid
     (``grid=False`` skips it) covers the hull of ``params.satellite``.
+
+    The wheels: ``capacity_Nms`` (default the run's ``params.capacity_Nms``); ``H_days_to_capacity``
+    from the run if it gets there, otherwise from the secular model of H along φ(t)
+    (``momentum.days_to_capacity``, docs/model.md §14.2) for an unmanaged run (``days_model``;
+    False, or a managed run: the fitted line, ``H_days_to_capacity_line``, always given beside it).
     """
     t = np.asarray(run.t_s, dtype=np.float64)
     first = int(np.searchsorted(t, run.rev_s))
@@ -417,7 +432,13 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
                                      perp_limit_m_s2)[0])
     df = run.df
     H = np.column_stack([df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
-    out.update(wheel_stats(t[first:], H[first:], capacity_Nms))
+    cap = float(run.params.capacity_Nms if capacity_Nms is None else capacity_Nms)
+    wheels = wheel_stats(t[first:], H[first:], cap)
+    wheels["H_days_to_capacity_line"] = wheels["H_days_to_capacity"]
+    if days_model and getattr(run.params, "momentum", "none") == "none":
+        from workbench.study import momentum   # the model propagates sample revolutions
+        wheels["H_days_to_capacity"] = momentum.days_to_capacity(run, cap)
+    out.update(wheels)
     s_B = run.s_B[lo:]
     s_G = np.einsum("nij,nj->ni", run.dcm_GB[lo:], s_B)
     r_G, _ = run.orbit.state(ts)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from workbench.study import claims
+from workbench.study import claims, merit
 from workbench.study.simulate import DAY_S, PAPER_RUNS, Run, preset, simulate
 
 VARIANTS = {   # name: (Params.atmosphere, Params.space_weather)
@@ -36,11 +36,12 @@ def run_variants(cases=PAPER_RUNS, variants=tuple(VARIANTS), **changes) -> dict:
 
 
 def H_rate_Nms_per_day(run: Run) -> float:
-    """Least-squares slope of |H| over the steady part (after the first revolution), N·m·s/day."""
+    """The accumulation rate over the steady part (after the first revolution), N·m·s/day:
+    ``merit.H_rate_Nms_per_day`` (|slope vector| of a line fitted to each component of H)."""
     st = run.steady()
     if len(st) < 2:
         return float("nan")
-    return float(np.polyfit(st.index.to_numpy() / DAY_S, st["H_norm_Nms"].to_numpy(), 1)[0])
+    return merit.H_rate_Nms_per_day(st.index.to_numpy(), st[["H1_Nms", "H2_Nms", "H3_Nms"]].to_numpy())[0]
 
 
 def drag_numbers(run: Run) -> dict:

@@ -28,6 +28,8 @@ from workbench.dynamics import attitude as att
 from workbench.dynamics import attitude_stiff
 from workbench.dynamics.attitude import attitude_atol
 from workbench.dynamics import frames, integrator, microaccel
+from workbench.dynamics.frames import nominal_dcm_GB  # noqa: F401  (the nominal attitude; re-exported)
+from workbench.study import momentum_law
 from workbench.dynamics import orbit as _o
 from workbench.dynamics import trajectory as tr
 from workbench.dynamics.orbit import MU_NOMINAL_M3_S2, ORBITS, InitialState
@@ -36,7 +38,7 @@ from workbench.environment.timescales import EPOCH_MAX_UTC, parse_utc
 
 DEG = math.pi / 180.0
 MODES = ("solar", "orbital")
-MOMENTUM_MODES = ("none", "limit")
+MOMENTUM_MODES = momentum_law.MOMENTUM_MODES
 XI_DEFAULT_1_S = {"solar": 0.2, "orbital": 0.005}   # paper §2, §3
 POINT_P_B_M = (-2.5, 0.7, 0.7)                       # paper §1
 DAY_S = 86400.0
@@ -282,8 +284,7 @@ class Params:
         if not (np.isfinite(cap) and cap > 0):
             raise ValueError(f"capacity_Nms={self.capacity_Nms} must be a finite number > 0 N·m·s")
         set_("capacity_Nms", cap)
-        from workbench.study import momentum as _mom
-        _mom.check_momentum(self)
+        momentum_law.check_momentum(self)
         if self.space_weather == "observed":   # the record must cover the run: say which date not
             from workbench.environment import spaceweather as sw  # before any work is done
             ends = sw.utc_from_epoch(self.initial_state.epoch_utc, np.array([0.0, total]))
@@ -404,20 +405,6 @@ def _mean_motion(mu, r_G, v_G, omega_E):
     v_abs = frames.absolute_velocity_G(r_G, v_G, omega_E)
     a = 1.0 / (2.0 / np.linalg.norm(r_G) - v_abs @ v_abs / mu)  # vis-viva
     return math.sqrt(mu / a**3)
-
-
-def nominal_dcm_GB(mode, r_G, v_G, s_G, signs=(1, 1), omega_E=frames.OMEGA_E_RAD_S):
-    """Body axes (columns) of the ideal attitude: solar rest (11) with n3 = +n3°, or orbital (13)."""
-    N = frames.orbit_normal_G(r_G, v_G, omega_E)
-    if mode == "solar":
-        c = np.einsum("...i,...i", s_G, N)[..., None]
-        q = np.sqrt(1.0 - c**2)
-        x1, x2, x3 = np.cross(s_G, N) / q, np.broadcast_to(s_G, N.shape), (N - c * s_G) / q
-    else:
-        x1 = signs[0] * frames.unit(np.asarray(r_G, float))
-        x2 = signs[1] * N
-        x3 = np.cross(x1, x2)
-    return np.stack([x1, x2, x3], axis=-1)
 
 
 def _sv_over_m(sat, v_B):

@@ -1,0 +1,112 @@
+"""The wheels' physics (docs/model.md §14): the averaged torques against their closed form, the
+secular model of H along φ(t) against long runs, one accumulation rate everywhere."""
+import math
+
+import numpy as np
+import pytest
+
+from workbench import preset, simulate
+from workbench.study import merit, momentum as mm
+from workbench.study import momentum_law as law
+from workbench.study.simulate import MU_NOMINAL_M3_S2
+
+DAY = 86400.0
+
+
+@pytest.mark.parametrize("orbit", ["I", "II"])
+def test_revolution_mean_gravity_gradient_matches_closed_form(orbit):
+    """(Gψ), derived from ⟨r̂ r̂ᵀ⟩ = (1 − n nᵀ)/2 on a circular orbit, against the quadrature of
+    the kernel's own torque along a propagated revolution (J2–J16 orbit, real eccentricity) on
+    the solar attitude turned by ψ: agree to 5 % of the largest component + 3e-5 N·m (2.6 N·m·s/day;
+    the quadrature also holds what (Gψ) leaves out: e ≈ 1e-3, the J2 short-period terms, the
+    plane's 0.35° regression within the revolution: 5.5e-5 N·m about s at ψ = 0 on orbit I, 2.5e-5
+    on orbit II)."""
+    pr = preset(orbit, "solar", aero=False)
+    st = pr.initial_state
+    for psi_deg in (0.0, 20.0, 45.0, -60.0, 90.0):
+        psi = math.radians(psi_deg)
+        rv = mm.revolution_torques(pr, st, psi)
+        ref = rv["ref_TOD"]
+        quad = ref.T @ rv["M_g"]
+        cf = law.solar_mean_gg_reference(rv["phi_rad"], psi, rv["r_m"], pr.satellite.inertia, MU_NOMINAL_M3_S2)
+        assert np.max(np.abs(quad - cf)) <= 0.05 * np.max(np.abs(cf)) + 3e-5, (psi_deg, quad, cf)
+        assert np.all(np.abs(rv["M_a"]) == 0.0)
+    # the e1⁰ part keeps the sign of sin 2φ and is least at ψ = 0 (the paper's attitude)
+    S = math.sin(2 * rv["phi_rad"])
+    e1 = [law.solar_mean_gg_reference(rv["phi_rad"], math.radians(a), rv["r_m"], pr.satellite.inertia,
+                                     MU_NOMINAL_M3_S2)[0] for a in np.linspace(-90, 90, 37)]
+    assert np.all(np.sign(e1) == np.sign(S)) and np.argmin(np.abs(e1)) == 18
+
+
+def test_closed_form_in_body_axes():
+    """⟨M_g⟩ = −(3/2)(μ/r³) n × I n against a direct average of (3μ/r³) r̂ × I r̂ over a circle."""
+    rng = np.random.default_rng(1)
+    I = np.array([4500.0, 32000.0, 30000.0])
+    for _ in range(5):
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        a = np.cross(n, rng.normal(size=3))
+        a /= np.linalg.norm(a)
+        b = np.cross(n, a)
+        u = np.linspace(0, 2 * np.pi, 721)[:-1]
+        r = np.cos(u)[:, None] * a + np.sin(u)[:, None] * b
+        direct = (3 * MU_NOMINAL_M3_S2 / 6.75e6**3 * np.cross(r, r * I)).mean(axis=0)
+        cf = law.gravity_gradient_mean_closed_form(n, 6.75e6, I, MU_NOMINAL_M3_S2)
+        np.testing.assert_allclose(direct, cf, atol=1e-12 * np.abs(cf).max() + 1e-18)
+
+
+def _compare_with_long_run(orbit, mode, epoch=None, days=15.0):
+    if epoch is not None:
+        from workbench.study import orbit_family
+        orbit = orbit_family.family_state(epoch)
+    run = simulate(preset(orbit, mode, duration_s=days * DAY))
+    model = mm.secular_from_run(run, horizon_s=days * DAY)
+    Hn = run.df["H_norm_Nms"].to_numpy()
+    hit = np.nonzero(Hn >= 1000.0)[0]
+    if len(hit):
+        d_run = run.t_s[hit[0]] / DAY
+        return "days", d_run, model.days_to(1000.0)
+    return "H_end", Hn[-1], float(np.interp(run.t_s[-1], model.t_s, model.H_norm))
+
+
+def test_secular_model_against_a_long_run_orbit_I_solar():
+    """The 2-day line says 7.1 days; a 15-day run reaches 1000 N·m·s at 6.40 days."""
+    kind, ref, model = _compare_with_long_run("I", "solar")
+    assert kind == "days" and ref == pytest.approx(6.40, abs=0.02)
+    assert model == pytest.approx(ref, rel=0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["solar", "orbital"])
+@pytest.mark.parametrize("orbit,epoch", [("I", None), ("II", None), ("I", "2004-05-01T00:00:00Z"),
+                                         ("I", "2004-08-20T00:00:00Z"), ("I", "2004-11-10T00:00:00Z")])
+def test_secular_model_against_long_runs(orbit, epoch, mode):
+    """Five epochs × both modes, 15-day runs: days to 1000 N·m·s (or |H| at 15 days where the run
+    does not get there) from the secular model within 5 % of the run's."""
+    kind, ref, model = _compare_with_long_run(orbit, mode, epoch)
+    assert model == pytest.approx(ref, rel=0.05), (kind, ref, model)
+
+
+def test_days_to_capacity_model_in_merit():
+    """run_merit's days to capacity on a paper-length run come from the secular model: orbit II
+    solar, whose 2-day line says 24 days, reaches 1000 N·m·s at 9.94 days in a long run."""
+    run = simulate(preset("II", "solar"))
+    m = merit.run_merit(run, grid=False)
+    assert m["H_days_to_capacity_line"] > 15.0
+    assert m["H_days_to_capacity"] == pytest.approx(9.94, rel=0.05)
+
+
+def test_one_accumulation_rate():
+    """The claims' rate is merit's fitted slope of the components over the steady part (not
+    |H(end)|/days), and equals the slope of a constructed H = s t + periodic terms."""
+    from workbench import claims
+    run = simulate(preset("I", "solar"))
+    st = run.steady()
+    H = st[["H1_Nms", "H2_Nms", "H3_Nms"]].to_numpy()
+    rate = merit.H_rate_Nms_per_day(st.index.to_numpy(), H)[0]
+    assert claims.metrics(run, reference=run)["H_rate_Nms_per_day"] == rate
+    assert merit.run_merit(run, grid=False, days_model=False)["H_rate_Nms_per_day"] == pytest.approx(rate, rel=1e-12)
+    t = np.linspace(0, 5 * DAY, 5001)
+    s = np.array([30.0, -40.0, 0.0])
+    Hc = t[:, None] / DAY * s + 20 * np.sin(2 * np.pi * t / 5520.0)[:, None]
+    assert merit.H_rate_Nms_per_day(t, Hc)[0] == pytest.approx(50.0, rel=2e-3)
