@@ -32,7 +32,7 @@ def test_merit_lines_are_the_table_in_date_order():
     np.testing.assert_allclose(y, [0.4, 0.6, 0.2])
     assert len(lines["solar"].get_xdata()) == 3
     with pytest.raises(ValueError, match="no column"):
-        cf.merit_vs_date(t.drop(columns="H_rate_Nms_day"))
+        cf.merit_vs_date(t.drop(columns="H_rate_Nms_per_day"))
 
 
 SOLAR_RED, ORBITAL_BLUE = (228, 26, 28), (55, 126, 184)    # the campaign's mode colours (style.py)
