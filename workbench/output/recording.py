@@ -50,6 +50,7 @@ from workbench.output.figures import group_by_scale, transient_s, unwrap_deg   #
 APP_ID = "microaccel_workbench"
 UM_S2_PER_M_S2 = 1e6        # b and its hodograph are logged in µm/s²
 G0_M_S2 = 9.80665           # standard gravity (CGPM 1901): 1 µg = 9.80665e-6 m/s²
+UG_M_S2 = 9.80665e-6        # 1 µg in m/s² (the campaign table's figures of merit are divided by it)
 SCENE_STEP_S = 60.0         # 3D scene and hodograph tip: one sample a minute (attitude is slow)
 SUN_STEP_S = 600.0          # the Sun turns ~1°/day in the orbital frame's plane angle φ
 SLOW_STEP_S = 60.0          # φ
@@ -1158,9 +1159,9 @@ CAMPAIGN_SERIES = (  # (table column, entity name, title: quantity first, short;
     ("vol_frac_iss", "compartment_iss_compliant", "compartment ISS-compliant, both criteria (share)", 1.0),
     ("vol_frac_le_1ug", "compartment_le_1ug", "compartment |b| ≤ 1 µg only (share)", 1.0),
     ("pt0_iss_compliant", "iss_compliant_at_P", "P ISS-compliant, both criteria (1 yes, 0 no)", 1.0),
-    ("pt0_b_max_m_s2", "b_max_at_P_ug", "max|b| at P (µg)", G0_M_S2 * 1e-6),
-    ("pt0_perp_max_m_s2", "perp_max_at_P_ug", "max perp part at P (µg)", G0_M_S2 * 1e-6),
-    ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", G0_M_S2 * 1e-6),
+    ("pt0_b_max_m_s2", "b_max_at_P_ug", "max|b| at P (µg)", UG_M_S2),
+    ("pt0_perp_max_m_s2", "perp_max_at_P_ug", "max perp part at P (µg)", UG_M_S2),
+    ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", UG_M_S2),
     ("pt0_frac_le_1ug", "time_le_1ug_at_P", "time with |b| ≤ 1 µg at P (share)", 1.0),
     ("H_rate_Nms_per_day", "H_rate_Nms_per_day", "H accumulation (N·m·s/day)", 1.0),
     ("H_days_to_capacity", "H_days_to_capacity", "days to wheel capacity", 1.0),
