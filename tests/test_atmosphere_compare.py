@@ -45,8 +45,12 @@ def test_observed_indices_lower_gost_by_the_formulas_factor(orbit_I):
     assert str(utc[-1].astype("datetime64[D]")) == "2004-02-15"  # one UTC day: one index set
     F81 = sw.gost_f81(sw.load_space_weather(), np.datetime64("2004-02-15"))
     assert gost.select_column(F81) == 2  # F0 = 125 sfu instead of the paper's 150
-    # F10.7 of 14 Feb 103.7 and Ap of 15 Feb 24 (published values, tests/data/README.md).
-    expect = _expected_gost(s, 103.7, F81, 24.0) / _expected_gost(s, 150.0, 150.0, 12.0)
+    # GOST's own inputs over 01:49–03:22 UT of 15 Feb: F10.7 at t − 1.7 d is 13 Feb's 107.8, the
+    # daily mean Kp at t − 0.6 d is 14 Feb's KP_SUM 277 / 80 (SW-All.csv, read off the file);
+    # factors() takes Ap, so the Ap whose table Kp that is (the inverse of the same table).
+    expect = (_expected_gost(s, 107.8, F81, gost.ap_from_kp(277 / 80))
+              / _expected_gost(s, 150.0, 150.0, 12.0))
+    assert gost.kp_from_ap(gost.ap_from_kp(277 / 80)) == pytest.approx(277 / 80, rel=1e-14)
     ratio = v["gost_observed"] / v["gost_paper"]
     np.testing.assert_allclose(ratio, expect, rtol=1e-10)
     # A quieter Sun: about 0.6 of the paper's density all along the revolution.

@@ -69,21 +69,59 @@ def test_published_values(rec, day):
     assert rec.f107_type[k] == "OBS"
 
 
-def test_previous_day_rule_for_f107_same_day_for_ap():
-    t = np.array(["2004-02-15T00:00:00", "2004-02-15T23:59:59.999", "2004-02-16T00:00:00",
-                  "2004-02-29T02:28:12", "2004-03-01T00:00:00"], dtype="datetime64[ns]")
+def test_gost_reads_f107_at_t_minus_1_7_d_and_the_daily_mean_kp_at_t_minus_0_6_d(raw_rows):
+    # GOST R 25645.166-2004's own inputs (docs/model.md §9, §12.2), against the file read with the
+    # csv module alone: F10.7_OBS of the UTC day of t − 1.7 d, Kp = KP_SUM/80 of the day of t − 0.6 d.
+    t = np.array(["2004-02-15T00:00:00", "2004-02-15T14:23:59", "2004-02-15T14:24:01",
+                  "2004-02-15T16:47:59", "2004-02-15T16:48:01", "2004-02-29T02:28:12"], dtype="datetime64[ns]")
     g = sw.gost_indices(t)
+    f_day = ["2004-02-13", "2004-02-13", "2004-02-13", "2004-02-13", "2004-02-14", "2004-02-27"]
+    k_day = ["2004-02-14", "2004-02-14", "2004-02-15", "2004-02-15", "2004-02-15", "2004-02-28"]
+    np.testing.assert_array_equal(g.F107, [float(raw_rows[d]["F10.7_OBS"]) for d in f_day])
+    np.testing.assert_array_equal(g.Kp, [float(raw_rows[d]["KP_SUM"]) / 80 for d in k_day])
+    # 15 Feb 2004: KP_SUM 287 → daily mean Kp 3.5875, against 3.80 from its Ap of 24 (the old rule)
+    assert g.Kp[2] == 287 / 80
+    from workbench.environment.atmosphere_gost import kp_from_ap
+    assert kp_from_ap(24) == pytest.approx(3.80, abs=5e-3)
+    np.testing.assert_array_equal(g.F107[4], 103.7)           # the published 14 Feb value
+    # NRLMSIS keeps pymsis' day rule: f107 of the previous day
     m = sw.msis_indices(t)
-    # F10.7 observed of the previous UTC day: 14 Feb 103.7, 15 Feb 102.1, 28 Feb 115.8, 29 Feb 110.0.
-    np.testing.assert_array_equal(g.F107, [103.7, 103.7, 102.1, 115.8, 110.0])
-    np.testing.assert_array_equal(m.f107, g.F107)
-    # Daily Ap of the day itself: 15 Feb 24, 16 Feb 7, 29 Feb 24.
-    np.testing.assert_array_equal(g.Ap[:4], [24, 24, 7, 24])
-    np.testing.assert_array_equal(m.ap[:4, 0], [24, 24, 7, 24])
-    # Centred 81-day mean of the day itself (published 109.7 on 15 Feb, 108.2 on 29 Feb).
-    assert m.f107a[0] == 109.7 and m.f107a[3] == 108.2
-    # Kp from Ap by the Kp-ap table: Ap 24 lies 2/5 of the way from 22 (4-) to 27 (4o).
-    np.testing.assert_allclose(g.Kp[:3], [(11 + 0.4) / 3, (11 + 0.4) / 3, 2.0], rtol=1e-12)
+    np.testing.assert_array_equal(m.f107[:2], [103.7, 103.7])
+    np.testing.assert_array_equal(m.ap[[0, 5], 0], [24, 24])
+    assert m.f107a[0] == 109.7 and m.f107a[5] == 108.2
+
+
+def test_gost_breaks_are_where_its_lagged_inputs_step():
+    b = sw.gost_breaks_s("2004-02-15T01:49:26Z", 2 * 86400.0)
+    tod = (np.asarray(b) + 1 * 3600 + 49 * 60 + 26) % 86400 / 3600
+    np.testing.assert_allclose(sorted(set(np.round(tod, 6))), [0.0, 14.4, 16.8])
+    assert len(b) == 6
+
+
+def test_gost_path_refuses_values_outside_its_range(tmp_path):
+    # F10.7 = 5000 in the file: refused with the date, the column and the range (it used to run
+    # and give density ×2.3), as NRLMSIS refuses F10.7 > 400
+    days = np.arange(np.datetime64("2004-01-01"), np.datetime64("2004-04-01"))
+    lines = [HEADER] + [_row(str(d), f=(5000.0 if str(d) == "2004-03-19" else 100.0)) for d in days]
+    rec = sw.load_space_weather(_write(tmp_path, lines))
+    with pytest.raises(ValueError, match=r"date 2004-03-19: F10.7 = 5000 \(F10.7_OBS.*0 < F10.7 <= 400 sfu"):
+        sw.gost_indices(np.datetime64("2004-03-21T00:00"), record=rec)
+    # F81 over the 81 days that include it: 5000/… still within 400 here, and the day after is fine
+    sw.gost_indices(np.datetime64("2004-03-21T17:00"), record=rec)
+    lines = [HEADER] + [_row(str(d)).replace(",0,0,0,0,0,0,0,0,0,", ",0,0,0,0,0,0,0,0,800,")
+                        for d in days]   # KP_SUM 800 → Kp 10
+    rec = sw.load_space_weather(_write(tmp_path, lines, "kp.csv"))
+    with pytest.raises(ValueError, match=r"Kp = 10 \(KP_SUM/80.*0 <= Kp <= 9"):
+        sw.gost_indices(np.datetime64("2004-03-21T00:00"), record=rec)
+
+
+def test_a_real_radio_burst_is_refused_on_the_gost_path_before_any_work():
+    # 2003-11-04: F10.7_OBS 560.9 (served as observed); a GOST run that reads it is refused
+    from workbench import Params
+    from workbench import orbit_family
+    with pytest.raises(ValueError, match=r"date 2003-11-04: F10.7 = 560.9.*F10.7_OBS"):
+        Params(orbit=orbit_family.family_state("2003-11-05T20:00:00Z", family="fixed"), mode="solar",
+               space_weather="observed", duration_s=3600.0)
 
 
 def test_msis_3hour_history_on_15_february():
@@ -136,7 +174,8 @@ def test_daily_table_rows_are_the_day_indices():
     assert day0 == np.datetime64("2004-02-15") and tab.shape == (3, sw.SW_NCOL)
     assert tab.dtype == np.float64 and not tab.flags.writeable
     assert len(sw.SW_COLUMNS) == sw.SW_NCOL
-    noon = day0 + np.arange(3) * np.timedelta64(1, "D") + np.timedelta64(12, "h")
+    # at 20:00 UT both of GOST's lagged days (t − 1.7 d: D−1; t − 0.6 d: D) are the table's
+    noon = day0 + np.arange(3) * np.timedelta64(1, "D") + np.timedelta64(20, "h")
     g, m = sw.gost_indices(noon), sw.msis_indices(noon)
     np.testing.assert_array_equal(tab[:, sw.SW_F107_PREV], g.F107)
     np.testing.assert_array_equal(tab[:, sw.SW_F81], g.F81)
@@ -150,9 +189,9 @@ def test_daily_table_rows_are_the_day_indices():
 
 
 @pytest.mark.parametrize("when, text", [
-    ("1957-10-01T12:00", "1957-09-30"),   # F10.7 of the previous day precedes the file
+    ("1957-10-01T12:00", "1957-09-29"),   # F10.7 at t − 1.7 d precedes the file
     ("1957-11-01T12:00", "1957-08"),      # F81 needs 80 days before
-    ("2050-01-01T00:00", "2049-12-31"),   # past the end of the file
+    ("2050-01-01T00:00", "2049-12-3"),    # past the end of the file
     ("2026-03-10T00:00", "predicted"),    # only predicted values
 ])
 def test_dates_outside_the_observed_record(when, text):
@@ -192,7 +231,9 @@ def test_malformed_files(tmp_path, lines, text):
 def test_small_file_and_missing_values(tmp_path):
     days = np.arange(np.datetime64("2004-01-01"), np.datetime64("2004-04-01"))
     lines = [HEADER] + [_row(str(d), f=100.0 + i) for i, d in enumerate(days)]
-    lines[81] = _row(str(days[80]), ap="", f=100.0 + 80)  # 2004-03-21: Ap empty
+    fields = _row(str(days[80]), f=100.0 + 80).split(",")
+    fields[11] = ""                                      # 2004-03-21: KP_SUM empty
+    lines[81] = ",".join(fields)
     lines.append(_row("2004-05-01", kind="PRM"))  # monthly prediction rows are skipped
     rec = sw.load_space_weather(_write(tmp_path, lines))
     assert rec.day[-1] == np.datetime64("2004-03-31")
@@ -200,7 +241,25 @@ def test_small_file_and_missing_values(tmp_path):
     i = np.arange(81)
     assert sw.gost_f81(rec, np.datetime64("2004-03-21")) == pytest.approx(
         np.sum((100.0 + i) * (0.5 + i / 160)) / np.sum(0.5 + i / 160), rel=1e-14)
-    with pytest.raises(ValueError, match="2004-03-21 .needed for GOST daily Ap. has an empty field"):
-        sw.gost_indices(np.datetime64("2004-03-21T10:00"), record=rec)
-    g = sw.gost_indices(np.datetime64("2004-03-22T06:00"), record=rec)
+    with pytest.raises(ValueError, match=r"2004-03-21 .needed for GOST daily mean Kp at t - 0.6 d .KP_SUM/80.. has an empty field"):
+        sw.gost_indices(np.datetime64("2004-03-21T16:00"), record=rec)
+    g = sw.gost_indices(np.datetime64("2004-03-22T18:00"), record=rec)
     assert g.F107[()] == 100.0 + 80 and g.Ap[()] == 5.0
+
+
+def test_f81_near_a_gost_column_boundary_is_reported():
+    # orbit II's F81 lies 0.63 sfu below the 112.5-sfu boundary between the F0 = 100 and 125
+    # columns (the reference's number): a run there is flagged in its parameters and its row
+    from workbench import Params
+    from workbench.study.simulate import gost_f81_report, gost_f81_text
+    b, d = sw.f81_boundary(sw.gost_f81(sw.load_space_weather(), np.datetime64("2004-02-29")))
+    assert b == 112.5 and d == pytest.approx(-0.63, abs=0.005)
+    r = gost_f81_report(Params(orbit="II", mode="solar", space_weather="observed"))
+    assert r["gost_near_boundary"] == 1.0 and r["gost_f81_boundary_sfu"] == 112.5
+    assert -0.64 < r["gost_f81_margin_sfu"] < -0.55
+    assert "WITHIN 2 sfu" in gost_f81_text(Params(orbit="II", mode="solar", space_weather="observed"))
+    # the paper's constant F81 = 150 is 12.5 sfu from either boundary; NRLMSIS has no columns
+    paper = gost_f81_report(Params(orbit="II", mode="solar"))
+    assert paper["gost_near_boundary"] == 0.0 and abs(paper["gost_f81_margin_sfu"]) == 12.5
+    assert np.isnan(gost_f81_report(Params(orbit="II", mode="solar", atmosphere="nrlmsis2.1",
+                                           space_weather="observed"))["gost_near_boundary"])

@@ -251,14 +251,18 @@ def density_table_along(orbit: OrbitSolution, duration_s, atmosphere="gost", spa
     """The density of ``atmosphere`` with ``space_weather`` indices along ``orbit`` over
     [0, duration_s], as ``density_table`` rows (docs/model.md §12.4).
 
-    Pieces end at each 0 h UTC, where the daily indices and GOST's d change; the last knot of a
-    piece is evaluated BREAK_LEFT_S before the break (position and time), so the piece keeps its
-    own day's value there (relative error ≤ |dρ/dt| / ρ · 1 µs ≈ 3e-10).
+    Pieces end at each 0 h UTC, where the daily indices and GOST's d change, and for GOST with
+    observed indices also at 16:48 and 14:24 UT, where its lagged F10.7 (t − 1.7 d) and Kp
+    (t − 0.6 d) step (``spaceweather.gost_breaks_s``); the last knot of a piece is evaluated
+    BREAK_LEFT_S before the break (position and time), so the piece keeps its own value there
+    (relative error ≤ |dρ/dt| / ρ · 1 µs ≈ 3e-10).
     """
     from workbench.environment import atmosphere_compare
     from workbench.environment import spaceweather as sw
     sec0 = float(orbit.params[_orb.P_SEC0])
     breaks = np.arange(1, int(np.ceil((sec0 + duration_s) / SECONDS_PER_DAY)) + 1) * SECONDS_PER_DAY - sec0
+    if atmosphere == "gost" and space_weather == "observed":
+        breaks = sw.gost_breaks_s(orbit.epoch_utc, duration_s)
     knots = [density_table.piece_knots(a, b) for a, b in density_table.pieces(duration_s, breaks)]
     t_eval = np.concatenate([np.r_[k[:-1], k[-1] - (BREAK_LEFT_S if k[-1] < duration_s else 0.0)]
                              for k in knots])

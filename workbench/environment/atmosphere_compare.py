@@ -35,8 +35,12 @@ def _split(t: np.ndarray):
     return jd0, sec, doy
 
 
-def gost_density_along(r_G_m, utc, F107, F81, Ap) -> np.ndarray:
-    """GOST density, kg/m^3, at positions r_G_m (N, 3) m and UTC instants (N,); indices scalars or (N,)."""
+def gost_density_along(r_G_m, utc, F107, F81, Ap=None, *, Kp=None) -> np.ndarray:
+    """GOST density, kg/m^3, at positions r_G_m (N, 3) m and UTC instants (N,); indices scalars or
+    (N,): the daily Kp itself (``Kp``, the observed path's KP_SUM/80) or Ap converted through the
+    Kp-ap table (the paper's constant Ap = 12)."""
+    if (Ap is None) == (Kp is None):
+        raise ValueError("give exactly one of Ap and Kp")
     r = np.ascontiguousarray(r_G_m, dtype=np.float64)
     if r.ndim != 2 or r.shape[1] != 3:
         raise ValueError(f"r_G_m must have shape (N, 3), got {r.shape}")
@@ -44,13 +48,18 @@ def gost_density_along(r_G_m, utc, F107, F81, Ap) -> np.ndarray:
     n = r.shape[0]
     if t.shape != (n,):
         raise ValueError(f"utc must have shape ({n},) like r_G_m, got {t.shape}")
-    f107, f81, ap = (np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)) for v in (F107, F81, Ap))
+    f107, f81 = (np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)) for v in (F107, F81))
     _, _, h_m = geodetic_lat_lon_height(r)
     gost._check_alt(np.asarray(h_m) * 1e-3)
     for name, v in (("F107", f107), ("F81", f81)):
         if not np.all(np.isfinite(v) & (v > 0.0)):
             raise ValueError(f"{name}={v[~(np.isfinite(v) & (v > 0))][0]} must be a positive finite flux in sfu")
-    kp = np.asarray(gost.kp_from_ap(ap), dtype=np.float64).reshape(n)  # raises outside 0..400
+    if Kp is None:
+        kp = np.broadcast_to(np.asarray(gost.kp_from_ap(Ap), dtype=np.float64), (n,))  # raises outside 0..400
+    else:
+        kp = np.broadcast_to(np.asarray(Kp, dtype=np.float64), (n,))
+        if not np.all((kp >= 0) & (kp <= 9)):
+            raise ValueError(f"Kp={kp[~((kp >= 0) & (kp <= 9))][0]} is outside the Kp scale 0..9")
     jd0, sec, doy = _split(t)
     out = np.empty(n)
     tables = {}
@@ -70,7 +79,7 @@ def density_variants(r_G_m, utc, record: sw.SpaceWeatherRecord | None = None) ->
     g = sw.gost_indices(t, record)
     return {
         "gost_paper": gost_density_along(r_G_m, t, PAPER_F107, PAPER_F81, PAPER_AP),
-        "gost_observed": gost_density_along(r_G_m, t, g.F107, g.F81, g.Ap),
+        "gost_observed": gost_density_along(r_G_m, t, g.F107, g.F81, Kp=g.Kp),
         "msis_observed": msis.density_at_positions(r_G_m, t, record=record),
     }
 
@@ -87,7 +96,7 @@ def density_at(r_G_m, utc, atmosphere="gost", space_weather="paper", indices=Non
     if atmosphere == "gost":
         if space_weather == "observed":
             g = sw.gost_indices(t)
-            F107, F81, Ap = g.F107, g.F81, g.Ap
+            return gost_density_along(r_G_m, t, g.F107, g.F81, Kp=g.Kp)
         return gost_density_along(r_G_m, t, F107, F81, Ap)
     if atmosphere == "nrlmsis2.1":
         if space_weather == "observed":

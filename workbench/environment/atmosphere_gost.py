@@ -284,6 +284,17 @@ def kp_from_ap(ap):
     return float(kp) if kp.ndim == 0 else kp
 
 
+def ap_from_kp(kp):
+    """The inverse of ``kp_from_ap`` (the same table, linear): the Ap whose daily Kp is kp (0..9)."""
+    k = np.asarray(kp, dtype=np.float64)
+    bad = ~((k >= 0.0) & (k <= 9.0))
+    if np.any(bad):
+        v = k[bad].flat[0] if k.ndim else float(k)
+        raise ValueError(f"Kp={v} is outside the Kp-ap table range 0..9")
+    ap = np.interp(k * 3.0, _KP_THIRDS, _AP_TABLE)
+    return float(ap) if ap.ndim == 0 else ap
+
+
 # --- numba kernels -----------------------------------------------------------------------------
 # One compiled version (the offsets and degrees are compile-time constants at the call sites,
 # which would otherwise give one specialisation per literal); any C-contiguous table, read-only

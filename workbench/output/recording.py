@@ -178,7 +178,7 @@ def _installed_versions():
 
 def parameters_document(run, transient: float | None = None) -> str:
     """The values in force as a Markdown table, the units of the recording, then the raw record."""
-    from workbench.study.simulate import XI_DEFAULT_1_S, attitude_atol
+    from workbench.study.simulate import XI_DEFAULT_1_S, attitude_atol, gost_f81_text
     from workbench.dynamics.trajectory import ORBIT_RTOL
 
     def plain(v):
@@ -204,7 +204,8 @@ def parameters_document(run, transient: float | None = None) -> str:
         ("atmosphere model", {"gost": "GOST R 25645.166-2004", "nrlmsis2.1": "NRLMSIS 2.1 (pymsis)"}[p.atmosphere]),
         ("atmosphere indices F10.7, F81 (sfu), Ap",
          f"{ind.F107:g}, {ind.F81:g}, {ind.Ap:g} (the paper's, constant)" if p.space_weather == "paper"
-         else "observed, each UTC day (CelesTrak SW-All.csv; docs/model.md §12)"),
+         else "observed (CelesTrak SW-All.csv; GOST: F10.7 at t − 1.7 d, Kp = KP_SUM/80 at t − 0.6 d; docs/model.md §12)"),
+        ("GOST F81 against the column boundaries", gost_f81_text(p)),
         ("point P (body axes, m)" + (" and other points" if len(p.points_B_m) > 1 else ""), pts),
         ("ω(0), deg/s", ", ".join(f"{w:g}" for w in p.omega0_deg_s)),
         ("orbital rate ω₀, rad/s; revolution 2π/ω₀, s", f"{run.omega0_rad_s:.6e}; {run.rev_s:.1f}"),

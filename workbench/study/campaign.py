@@ -44,7 +44,7 @@ import pandas as pd
 
 from workbench import atomic
 from workbench.study import merit, orbit_family
-from workbench.study.simulate import MODES, Params, simulate
+from workbench.study.simulate import MODES, Params, gost_f81_report, simulate
 from workbench.environment.timescales import parse_utc
 
 KEY_VERSION = 1          # bump when the meaning of a key's JSON changes
@@ -156,7 +156,7 @@ def run_one(params: Params, merit_kwargs: dict | None = None) -> dict:
     row = {"key": params_key(params), **_describe(params), "params_json": params_json(params)}
     try:
         m = merit.run_merit(simulate(params), **(merit_kwargs or {}))
-        row.update(status="ok", error="", **m)
+        row.update(status="ok", error="", **m, **gost_f81_report(params))
     except Exception as exc:  # the run's own failure: recorded, the campaign goes on
         last = traceback.extract_tb(exc.__traceback__)[-1:]
         where = f" ({Path(last[0].filename).name}:{last[0].lineno})" if last else ""

@@ -268,7 +268,12 @@ class Params:
             from workbench.environment import spaceweather as sw  # before any work is done
             ends = sw.utc_from_epoch(self.initial_state.epoch_utc, np.array([0.0, total]))
             try:
-                sw.gost_indices(ends) if self.atmosphere == "gost" else sw.msis_indices(ends)
+                if self.atmosphere == "gost":  # every day the run reads, in GOST's range
+                    brk = sw.gost_breaks_s(self.initial_state.epoch_utc, total)
+                    sw.gost_indices(sw.utc_from_epoch(self.initial_state.epoch_utc,
+                                                      np.r_[0.0, brk, brk - 1e-3, total]))
+                else:
+                    sw.msis_indices(ends)
             except ValueError as exc:
                 raise ValueError(f"space_weather='observed': {exc}") from None
         off = ~self.satellite.on_board(self.points_B_m)
@@ -650,7 +655,9 @@ def _orbit_with_tabulated_density(params: Params, init, duration, c0, progress):
     if params.space_weather == "observed":
         from workbench.environment import spaceweather as sw
         g = sw.gost_indices(sw.utc_from_epoch(init.epoch_utc, np.array([0.0])))
-        start = tr.AtmosphereIndices(F107=float(g.F107[0]), F81=float(g.F81[0]), Ap=float(g.Ap[0]))
+        # the kernels take Ap; the Ap whose table Kp is the day's mean Kp (KP_SUM/80)
+        start = tr.AtmosphereIndices(F107=float(g.F107[0]), F81=float(g.F81[0]),
+                                     Ap=float(gost.ap_from_kp(g.Kp[0])))
     t_ends = np.array([0.0, duration])
     orbit = tr.propagate(init, duration, t_out=t_ends, n_max=params.n_max, c0_m2_kg=c0, indices=start,
                          progress=progress)
@@ -700,6 +707,52 @@ def attitude_problem(params: Params, orbit_progress=None) -> dict:
     arrays = (orbit.dense.rows, gost_table, _work_array(p, duration))
     return dict(orbit=orbit, t_out=t_out, y0=y0, p=p, gost_table=gost_table, arrays=arrays,
                 segments=segments, duration=duration, omega0=omega0, rev_s=rev_s, c0=c0)
+
+
+GOST_BOUNDARY_WARN_SFU = 2.0  # F81 this close to a GOST column boundary: the density jumps 6–14 % there
+
+
+def gost_f81_report(params: Params) -> dict:
+    """Where the run's GOST F81 lies against the standard's column boundaries (the mid-points
+    87.5, 112.5, …, 225 sfu between its F0 levels, docs/model.md §9.1): ``gost_f81_min_sfu``,
+    ``gost_f81_max_sfu`` over the run's UTC days, ``gost_f81_boundary_sfu`` (the boundary nearest
+    to any of them), ``gost_f81_margin_sfu`` (F81 − that boundary, signed) and
+    ``gost_near_boundary`` (1.0 when |margin| <= 2 sfu: a small error in F81 moves the column
+    and the density by 6–14 %).  NaN for NRLMSIS 2.1, which has no columns."""
+    nan = float("nan")
+    keys = ("gost_f81_min_sfu", "gost_f81_max_sfu", "gost_f81_boundary_sfu", "gost_f81_margin_sfu",
+            "gost_near_boundary")
+    if params.atmosphere != "gost":
+        return dict.fromkeys(keys, nan)
+    from workbench.environment import spaceweather as sw
+    if params.space_weather == "observed":
+        t0 = sw.as_utc(params.initial_state.epoch_utc)
+        days = np.arange(t0.astype("datetime64[D]"),
+                         (t0 + np.timedelta64(int(params.run_duration_s * 1e9), "ns")).astype("datetime64[D]")
+                         + np.timedelta64(1, "D"))
+        f81 = np.atleast_1d(sw.gost_f81(sw.load_space_weather(), days))
+    else:
+        f81 = np.array([float(params.indices.F81)])
+    b, d = sw.f81_boundary(f81)
+    k = int(np.argmin(np.abs(d)))
+    return {"gost_f81_min_sfu": float(f81.min()), "gost_f81_max_sfu": float(f81.max()),
+            "gost_f81_boundary_sfu": float(b[k]), "gost_f81_margin_sfu": float(d[k]),
+            "gost_near_boundary": float(abs(d[k]) <= GOST_BOUNDARY_WARN_SFU)}
+
+
+def gost_f81_text(params: Params) -> str:
+    """One line for a run's parameters: its F81 against the nearest GOST column boundary."""
+    r = gost_f81_report(params)
+    if not np.isfinite(r["gost_f81_margin_sfu"]):
+        return "— (NRLMSIS 2.1 has no F81 columns)"
+    span = (f"{r['gost_f81_min_sfu']:.2f}" if r["gost_f81_min_sfu"] == r["gost_f81_max_sfu"]
+            else f"{r['gost_f81_min_sfu']:.2f}…{r['gost_f81_max_sfu']:.2f}")
+    m = r["gost_f81_margin_sfu"]
+    where = f"{abs(m):.2f} sfu {'above' if m >= 0 else 'below'} the {r['gost_f81_boundary_sfu']:g}-sfu boundary"
+    if r["gost_near_boundary"]:
+        return (f"F81 {span} sfu: WITHIN {GOST_BOUNDARY_WARN_SFU:g} sfu of a column boundary ({where}); "
+                "the density jumps 6–14 % across it")
+    return f"F81 {span} sfu ({where})"
 
 
 def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
