@@ -166,14 +166,25 @@ _unwrap_180 = unwrap_deg     # the PNG figures' rule (figures.unwrap_deg): no ±
 
 def entity_values(run) -> dict[str, np.ndarray]:
     """entity (under the prefix) -> (N, k) float64 in the logged units (b in µm/s²)."""
-    df = run.df
     cols = [DF_COLUMNS.get(s.key) or ("delta_prime_deg" if run.params.mode == "solar" else "delta_deg")
             for s in series_of(run.params.mode)]
-    v = df[cols].to_numpy(dtype=np.float64, copy=True)
+    v = run.columns(cols).to_numpy(dtype=np.float64, copy=True)   # only these (a long run: from disk)
     for k in range(4):                  # γ, δ′/δ, β, ϑ: no square waves from the ±180° wrap
         v[:, k] = _unwrap_180(v[:, k])
     v[:, 7:11] *= UM_S2_PER_M_S2
     return {"series": v}
+
+
+SERIES_CHUNK_ROWS = 32768   # rows per Rerun chunk of a run's series
+
+
+def _run_column(run, name):
+    """One column of the run's table (a long, streamed run reads only it)."""
+    return run.columns([name])[name].to_numpy()
+
+
+def _b_columns(run):
+    return run.columns(["b1_m_s2", "b2_m_s2", "b3_m_s2"]).to_numpy()
 
 
 def _every(t_s, step_s):
@@ -278,12 +289,16 @@ def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: 
     path = f"{prefix}/series"
     rec.log(path, rr.SeriesLines(names=[f"{s.label}, {s.unit}" for s in series], colors=SERIES_COLORS),
             static=True)
-    rec.send_columns(path, indexes=[_t_col(run.t_s), rr.TimeColumn("utc", timestamp=run.df["utc"].to_numpy())],
-                     columns=rr.Scalars.columns(scalars=entity_values(run)["series"]))
+    t_s, utc, v = run.t_s, run.utc, entity_values(run)["series"]
+    for a in range(0, len(t_s), SERIES_CHUNK_ROWS):   # one Rerun chunk per piece: no second whole copy
+        b = a + SERIES_CHUNK_ROWS
+        rec.send_columns(path, indexes=[_t_col(t_s[a:b]), rr.TimeColumn("utc", timestamp=utc[a:b])],
+                         columns=rr.Scalars.columns(scalars=v[a:b]))
+    del v
     slow = _every(run.t_s, SLOW_STEP_S)
     rec.log(f"{prefix}/phi", rr.SeriesLines(names=["φ, deg"], colors=[BRIGHT]), static=True)
     rec.send_columns(f"{prefix}/phi", indexes=[_t_col(run.t_s[slow])],
-                     columns=rr.Scalars.columns(scalars=run.df["phi_deg"].to_numpy()[slow]))
+                     columns=rr.Scalars.columns(scalars=_run_column(run, "phi_deg")[slow]))
     k, drag = drag_values(run)
     rec.log(f"{prefix}/drag", rr.SeriesLines(names=[f"{q[1]}, {q[2]}" for q in RATIO_QUANTITIES],
                                              colors=[BRIGHT, RED, BLUE, GREEN]), static=True)
@@ -299,7 +314,7 @@ def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: 
 def _log_phases(rec, run, prefix, transient):
     """Two state lanes: transient/steady, and first revolution/the following days."""
     end = float(run.t_s[-1])
-    epoch = run.df["utc"].to_numpy()[0]
+    epoch = run.utc[0]
     lanes = {"motion": [(0.0, "transient"), (transient, "steady")],
              "window": [(0.0, "first revolution (а, б)"), (run.rev_s, "following days (в, г)")]}
     colors = {"transient": [230, 120, 0], "steady": [60, 160, 60],
@@ -368,7 +383,7 @@ def _log_scene(rec, run, prefix):
     k = _every(run.t_s, SCENE_STEP_S)
     t_col = _t_col(run.t_s[k])
     rec.send_columns(body, indexes=[t_col], columns=rr.Transform3D.columns(quaternion=_quat_xyzw(run.dcm_OB[k])))
-    b_um = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()[k] * UM_S2_PER_M_S2
+    b_um = _b_columns(run)[k] * UM_S2_PER_M_S2
     P = np.asarray(run.params.points_B_m[0], float)
     # 1 µm/s² of b is drawn as 0.5 m of arrow at P
     rec.log(f"{body}/b_at_P", rr.Arrows3D.from_fields(origins=[P], colors=[[255, 140, 0]]), static=True)
@@ -397,7 +412,7 @@ def _log_hodograph(rec, run, prefix, half=None):
     """The tip of b in body axes (µm/s²): the steady part as one static line, a box with
     numbered ticks around it, and the current tip (every SCENE_STEP_S)."""
     hod = f"{prefix}/hodograph"
-    b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy() * UM_S2_PER_M_S2
+    b = _b_columns(run) * UM_S2_PER_M_S2
     steady = b[run.t_s >= run.rev_s]
     if len(steady) > 1:
         step = max(1, -(-len(steady) // TRAIL_POINTS))
@@ -789,10 +804,10 @@ NG_M3_PER_KG_M3 = 1e12      # ρ is logged in ng/m³ (1e-12 kg/m³): 1–10 at t
 def drag_values(run):
     """(indices of the slow grid, (n, 4): ρ (ng/m³), |b_drag| (µm/s²), |b| at P (µm/s²), |H| (N·m·s))."""
     k = _every(run.t_s, SLOW_STEP_S)
-    rho = run.df["rho_kg_m3"].to_numpy()[k] * NG_M3_PER_KG_M3
+    rho = _run_column(run, "rho_kg_m3")[k] * NG_M3_PER_KG_M3
     drag = np.linalg.norm(run.b_drag[k], axis=1) * UM_S2_PER_M_S2
-    return k, np.column_stack([rho, drag, run.df["b_norm_m_s2"].to_numpy()[k] * UM_S2_PER_M_S2,
-                               run.df["H_norm_Nms"].to_numpy()[k]])
+    return k, np.column_stack([rho, drag, _run_column(run, "b_norm_m_s2")[k] * UM_S2_PER_M_S2,
+                               _run_column(run, "H_norm_Nms")[k]])
 
 
 def ratio_values(run, base):
@@ -841,9 +856,10 @@ def hodograph_box(run, half=None):
     """(lower, upper) corners (µm/s²) of the cube drawn around the steady hodograph of b; ``half``:
     the cube's half side (default: 0.55 × the hodograph's largest extent; a recording gives the
     runs of one mode one size, so that the orbits compare on one scale)."""
-    b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
+    b_all = _b_columns(run)
+    b = b_all[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
     if len(b) == 0:
-        b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy() * UM_S2_PER_M_S2
+        b = b_all * UM_S2_PER_M_S2
     lo, hi = b.min(axis=0), b.max(axis=0)
     if half is None:   # a cube (true proportions; ticks on all three edges spread alike) around the steady tip
         half = 0.55 * max(float((hi - lo).max()), 1e-6)
