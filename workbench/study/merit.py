@@ -133,10 +133,12 @@ def time_mean(t_s, x):
     return np.trapezoid(x, t, axis=0) / (t[-1] - t[0])
 
 
-def window(t_s, x, t0, t1):
+def window(t_s, x, t0, t1, checked=False):
     """The samples of x (N,) or (N, k) within [t0, t1], with values interpolated linearly at
-    t0 and t1 added, so that time statistics over the window are exact for the interpolant."""
-    t, x = _check_series(t_s, x)
+    t0 and t1 added, so that time statistics over the window are exact for the interpolant.
+    ``checked``: t_s and x have passed ``_check_series`` already (a loop over the revolutions of
+    a long series: the check is O(N), the window itself O(its samples))."""
+    t, x = (t_s, x) if checked else _check_series(t_s, x)
     tol = 1e-9 * max(1.0, abs(t[-1]))  # window edges computed as t_start + k·rev round off
     t0 = t[0] if t[0] - tol <= t0 < t[0] else t0
     t1 = t[-1] if t[-1] < t1 <= t[-1] + tol else t1
@@ -186,7 +188,7 @@ def orbit_average(t_s, b, t_start, rev_s):
     """
     t, b = _check_series(t_s, b)
     edges = revolution_edges(t_start, t[-1], rev_s)
-    means = [time_mean(*window(t, b, e0, e1)) for e0, e1 in zip(edges[:-1], edges[1:])]
+    means = [time_mean(*window(t, b, e0, e1, checked=True)) for e0, e1 in zip(edges[:-1], edges[1:])]
     return np.array(means).reshape(-1, 3), edges
 
 
@@ -208,7 +210,7 @@ def perpendicular_stats(t_s, b, t_start, rev_s, limit_m_s2=ISS_PERP_LIMIT_M_S2):
                 "bbar_m_s2": np.full(3, nan), "bbar_norm_m_s2": nan, "n_revolutions": 0}
     perp_max = dev_max = below = 0.0
     for m, e0, e1 in zip(means, edges[:-1], edges[1:]):
-        tw, bw = window(t, b, e0, e1)
+        tw, bw = window(t, b, e0, e1, checked=True)
         e = m / np.linalg.norm(m)
         perp = np.linalg.norm(np.cross(bw, e), axis=1)
         perp_max = max(perp_max, float(perp.max()))
@@ -285,7 +287,7 @@ def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s):
     X = np.concatenate([G.reshape(len(t), 9), b_drag], axis=1)
     out = np.zeros(len(pts))
     for e0, e1 in zip(edges[:-1], edges[1:]):
-        tw, xw = window(t, X, e0, e1)
+        tw, xw = window(t, X, e0, e1, checked=True)
         mean = time_mean(tw, xw)
         perp = microaccel.field_perp_max(pts, xw[:, :9].reshape(-1, 3, 3), xw[:, 9:],
                                          mean[:9].reshape(3, 3), mean[9:])
