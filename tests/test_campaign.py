@@ -249,3 +249,53 @@ def test_the_campaign_subcommand_is_wired_into_the_cli(capsys):
     assert cli.main(["campaign", "--from", "2004-05-01", "--to", "2004-01-01", "--mode", "solar"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--to" in err[0] and "before" in err[0]
+
+
+@pytest.mark.slow
+def test_a_cluster_of_separate_processes_gives_the_serial_table(plist, serial_table, tmp_path):
+    """`dask scheduler` and two `dask worker` processes, started as a user would on several
+    machines (here all on 127.0.0.1), run the campaign to the serial loop's table."""
+    import socket
+    import time
+    from pathlib import Path
+
+    from dask.distributed import Client
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    tree = str(Path(c.__file__).resolve().parents[2])          # the workers import this workbench
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")]))
+    run = [sys.executable, "-m"]      # `dask scheduler`, `dask worker` of this interpreter
+    procs = [subprocess.Popen(run + ["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                     "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        t = time.monotonic()
+        while True:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            assert time.monotonic() - t < 60, "the scheduler did not start listening in 60 s"
+            time.sleep(0.1)
+        for _ in range(2):
+            procs.append(subprocess.Popen(run + ["distributed.cli.dask_worker", address, "--nthreads", "1",
+                                                 "--nworkers", "1", "--host", "127.0.0.1", "--no-dashboard"],
+                                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with Client(address, set_as_default=False, timeout=30) as client:
+            client.wait_for_workers(2, timeout=120)
+            workers = client.run(os.getpid)
+        assert len(workers) == 2 and not set(workers.values()) & {os.getpid()}
+        out = tmp_path / "camp"
+        table = c.run_campaign(plist, out=out, scheduler=address, progress=None)
+    finally:
+        for p in reversed(procs):                                  # the processes this test started
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    same(table, serial_table)
+    same(pd.read_parquet(out / "campaign.parquet"), serial_table)

@@ -533,3 +533,444 @@ def test_ctrl_c_in_a_terminal_while_figures_are_drawn_stops_every_process(tmp_pa
     time.sleep(0.3)
     assert not [q for q in family if q.is_running() and q.status() != psutil.STATUS_ZOMBIE]
     assert _snapshot(out) == before and not list(out.rglob(".*.tmp"))
+
+
+# ==================================================================================================
+# Issue 21, second round: campaigns, long runs and the disk — no traceback, no hang, no lost row
+# ==================================================================================================
+import contextlib
+import socket
+
+import pandas as pd
+
+from workbench import campaign_cli
+from workbench.study import campaign as camp
+from workbench.study import orbit_family
+
+CAMPAIGN_S = 7000.0   # one revolution (5509 s) + a steady part: every figure of merit is measured
+
+
+def _env():
+    return dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(cli.__file__).parents[1]),
+                                                       os.environ.get("PYTHONPATH", "")]))
+
+
+@contextlib.contextmanager
+def _tmpfs(path: Path, size="3m", ro=False):
+    """A tmpfs of ``size`` mounted at ``path`` for the test (root only; skipped otherwise)."""
+    path.mkdir(parents=True, exist_ok=True)
+    opts = f"size={size}" + (",ro" if ro else "")
+    res = subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(path)], capture_output=True, text=True)
+    if res.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here (needs root and CAP_SYS_ADMIN): {res.stderr.strip()}")
+    try:
+        yield path
+    finally:
+        subprocess.run(["umount", "-l", str(path)], capture_output=True)
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _one_error_line(err: str, text: str):
+    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    assert "Traceback" not in err and lines and text in lines[-1], err
+    return lines
+
+
+@pytest.fixture(scope="module")
+def tiny_plist():
+    eps = camp.epoch_range("2004-03-01", "2004-03-02", "1d")
+    return camp.campaign_params(eps, modes=("orbital",), duration_s=CAMPAIGN_S)
+
+
+def _no_campaign_work(monkeypatch, runs_only=False):
+    def built(*a, **k):
+        raise AssertionError("work started")
+    if not runs_only:
+        monkeypatch.setattr(orbit_family, "family_state", built)
+    monkeypatch.setattr(camp, "run_one", built)
+    monkeypatch.setattr(sim, "simulate", built)
+
+
+# ---------------------------------------- 2, 8, 11: the campaign's arguments, checked before work
+def _immutable(folder: Path):
+    folder.mkdir()
+    if subprocess.run(["chattr", "+i", str(folder)], capture_output=True).returncode != 0:
+        pytest.skip("chattr +i is not supported on this file system")
+    return folder
+
+
+CAMPAIGN_CLI_CASES = [
+    # (case, extra argv ({tmp}: a fresh folder), text the one stderr line must contain, set-up)
+    ("2: 1.3 M runs counted before anything is built",
+     ["--from", "2004-01-01", "--to", "2004-03-31", "--every", "1min", "--xi", "0.1", "0.2", "0.3", "0.4", "0.5"],
+     "1296010 runs (129601 epochs × 2 modes × 5 ξ), more than 200000; they would take about", None),
+    ("8: --out is a file", ["--out", "{tmp}/a_file"], "--out={tmp}/a_file is an existing file", None),
+    ("8: --out inside a file", ["--out", "{tmp}/a_file/camp"], "is a file, not a folder", None),
+    ("8: --out in an unwritable folder", ["--out", "/sys/workbench_test/camp"], "cannot write", None),
+    ("8: --out on a read-only file system", ["--out", "{tmp}/ro/camp"], "Read-only file system", "ro"),
+    ("8: --out an immutable folder", ["--out", "{tmp}/frozen"], "cannot write", "immutable"),
+    ("8: --out/runs read-only", ["--out", "{tmp}/camp"], "camp/runs: cannot write", "runs ro"),
+    ("11: --from 1850 is outside the models' range", ["--from", "1850-01-01"], "outside 1900-01-01 … 2100-01-01", None),
+]
+
+
+@pytest.mark.parametrize("case, extra, text, setup", CAMPAIGN_CLI_CASES, ids=[c[0] for c in CAMPAIGN_CLI_CASES])
+def test_campaign_bad_input_one_line_exit_2_before_any_work(case, extra, text, setup, tmp_path, monkeypatch,
+                                                            capsys):
+    (tmp_path / "a_file").write_text("")
+    if "/sys/" in " ".join(extra) and not Path("/sys/kernel").is_dir():
+        pytest.skip("no sysfs (a folder nobody may create files in) on this machine")
+    with contextlib.ExitStack() as stack:
+        if setup == "ro":
+            stack.enter_context(_tmpfs(tmp_path / "ro", "1m", ro=True))
+        elif setup == "runs ro":
+            stack.enter_context(_tmpfs(tmp_path / "camp" / "runs", "1m", ro=True))
+        elif setup == "immutable":
+            frozen = _immutable(tmp_path / "frozen")
+            stack.callback(subprocess.run, ["chattr", "-i", str(frozen)], capture_output=True)
+        argv = ["--from", "2004-03-01", "--to", "2004-03-02", "--serial", "--duration", "7000",
+                "--out", str(tmp_path / "unused")]
+        argv += [a.replace("{tmp}", str(tmp_path)) for a in extra]
+        _no_campaign_work(monkeypatch)
+        assert campaign_cli.campaign_main(argv) == 2, case
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and text.replace("{tmp}", str(tmp_path)) in err[0], (case, err)
+        assert not (tmp_path / "unused").exists()
+
+
+# ------------------------------------------------------------------ 1: damaged row files resume
+@pytest.mark.parametrize("damage", ["truncated", "random", "empty", "another run's row"])
+def test_a_damaged_row_file_is_set_aside_and_its_run_computed_again(damage, tiny_plist, tmp_path):
+    out = tmp_path / "camp"
+    first = camp.run_campaign(tiny_plist, out=out, serial=True, progress=None)
+    assert list(first["status"]) == ["ok", "ok"]
+    victim, other = (out / "runs" / f"{k}.parquet" for k in first["key"])
+    if damage == "truncated":
+        os.truncate(victim, 100)
+    elif damage == "random":
+        victim.write_bytes(np.random.default_rng(1).bytes(5000))
+    elif damage == "empty":
+        victim.write_bytes(b"")
+    else:
+        victim.write_bytes(other.read_bytes())
+    said, again = [], []
+    table = camp.run_campaign(tiny_plist, out=out, serial=True, progress=None, say=said.append,
+                              on_result=again.append)
+    assert [r["key"] for r in again] == [victim.stem]          # only the damaged one, recomputed
+    pd.testing.assert_frame_equal(table.drop(columns="wall_s"), first.drop(columns="wall_s"))
+    assert len(said) == 1 and str(victim) in said[0] and "set aside" in said[0], said
+    assert (out / "runs" / f"{victim.name}.damaged").exists() and victim.exists()
+
+
+def test_a_damaged_row_file_in_the_cli_is_one_line_not_a_traceback(tiny_plist, tmp_path, capsys):
+    out = tmp_path / "camp"
+    argv = ["--from", "2004-03-01", "--to", "2004-03-02", "--mode", "orbital", "--duration", str(CAMPAIGN_S),
+            "--serial", "--no-figures", "--out", str(out)]
+    assert campaign_cli.campaign_main(argv) == 0
+    victim = sorted((out / "runs").glob("*.parquet"))[0]
+    os.truncate(victim, 100)
+    capsys.readouterr()
+    assert campaign_cli.campaign_main(argv) == 0
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and sum("set aside" in ln for ln in err.splitlines()) == 1, err
+    assert len(pd.read_parquet(out / "campaign.parquet")) == 2
+
+
+# -------------------------------------------------- 7: one campaign per folder; others' temporaries
+def test_read_results_removes_only_dead_processes_temporaries(tiny_plist, tmp_path):
+    out = tmp_path / "camp"
+    camp.run_campaign(tiny_plist[:1], out=out, serial=True, progress=None)
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        dead = _dead_pid()
+        mine = out / "runs" / f".{'a' * 24}.parquet.{live.pid}.tmp"   # another live writer's
+        stale = out / "runs" / f".{'b' * 24}.parquet.{dead}.tmp"
+        mine.write_bytes(b"half a row")
+        stale.write_bytes(b"half a row")
+        assert len(camp.read_results(out)) == 1 and stale.exists()   # reading alone removes nothing
+        camp.run_campaign(tiny_plist[:1], out=out, serial=True, progress=None)
+        assert mine.exists() and not stale.exists()
+    finally:
+        live.kill()
+        live.wait()
+
+
+def test_a_second_campaign_on_a_folder_in_use_says_who_holds_it_and_exits_2(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "camp"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time\nfrom workbench.study import campaign as c\n"
+                               f"with c.lock_folder({str(out)!r}):\n    print('held', flush=True)\n"
+                               "    sys.stdin.read()"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=_env())
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        _no_campaign_work(monkeypatch, runs_only=True)
+        rc = campaign_cli.campaign_main(["--from", "2004-03-01", "--to", "2004-03-02", "--serial",
+                                         "--out", str(out)])
+        assert rc == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "in use by another campaign" in err[0] and f"pid {holder.pid}" in err[0], err
+    finally:
+        holder.stdin.close()
+        holder.wait(timeout=30)
+        holder.stdout.close()
+    with camp.lock_folder(out):     # released with its holder: free again
+        with camp.lock_folder(out):  # and re-entrant within one process
+            pass
+
+
+# -------------------------------------------------- 3: memory limits other than free RAM; MemoryError
+@pytest.mark.parametrize("layout", ["v1", "v2"])
+def test_memory_available_takes_the_cgroup_limit(layout, tmp_path):
+    root = tmp_path / "cgroup"
+    if layout == "v1":
+        (root / "memory" / "job" / "step").mkdir(parents=True)
+        (root / "memory" / "memory.limit_in_bytes").write_text(str(2**63 - 4096))   # no limit
+        (root / "memory" / "job" / "memory.limit_in_bytes").write_text(str(2 * 10**9))
+        (root / "memory" / "job" / "memory.usage_in_bytes").write_text(str(5 * 10**8))
+        (root / "memory" / "job" / "step" / "memory.limit_in_bytes").write_text(str(4 * 10**9))
+        (root / "memory" / "job" / "step" / "memory.usage_in_bytes").write_text(str(10**8))
+        proc = "4:memory:/job/step\n0::/\n"
+    else:
+        (root / "job" / "step").mkdir(parents=True)
+        (root / "cgroup.controllers").write_text("memory")
+        (root / "job" / "memory.max").write_text(str(2 * 10**9))
+        (root / "job" / "memory.current").write_text(str(5 * 10**8))
+        (root / "job" / "step" / "memory.max").write_text("max")
+        (root / "job" / "step" / "memory.current").write_text(str(10**8))
+        proc = "0::/job/step\n"
+    (tmp_path / "cgroup_of_self").write_text(proc)
+    room, which = sim.memory_available(str(root), str(tmp_path / "cgroup_of_self"))
+    assert which == "the memory cgroup's limit" and room == 1.5e9   # the parent's 2 GB less its 0.5 GB
+    p = Params(orbit="II", mode="orbital", duration_s=365 * 86400.0)
+    with pytest.raises(sim.DoesNotFitError, match="set by the memory cgroup's limit"):
+        sim.check_fits(p, available_bytes=room, source=which)
+
+
+def test_run_under_ulimit_v_is_refused_before_it_starts():
+    import resource
+
+    def limit():   # `ulimit -v 3000000` (KiB) in the child only
+        resource.setrlimit(resource.RLIMIT_AS, (3_000_000 * 1024, resource.RLIM_INFINITY))
+
+    try:
+        p = subprocess.run([sys.executable, "-m", "workbench", "run", "--orbit", "II", "--mode", "orbital",
+                            "--duration", "31536000"], capture_output=True, text=True, env=_env(),
+                           preexec_fn=limit, timeout=120)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the year-long run was started under a 3 GB address-space limit instead of refused")
+    assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
+    line = _one_error_line(p.stderr, "ulimit -v")[-1]
+    assert "duration_s" in line and "allowed here" in line and "running" not in p.stdout
+
+
+def test_memory_error_in_a_run_is_one_line_with_what_would_fit(monkeypatch, capsys):
+    def out_of_memory(*a, **k):
+        raise MemoryError
+    monkeypatch.setattr("workbench.study.simulate.simulate", out_of_memory)
+    assert cli.main(["run", "--duration", "30000", "--step-first", "10"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "out of memory" in err[0] and "allowed here" not in err[0], err
+    assert "try half:" in err[0] and ("duration_s <=" in err[0] or "_s >=" in err[0]), err
+
+
+# --------------------------------------------------------------- 4, 11: a full disk; both files staged
+def _old_outputs(folder: Path):
+    (folder / "r.rrd").write_bytes(b"old recording")
+    (folder / "r.csv").write_text("old table\n")
+    return {p.name: p.read_bytes() for p in folder.iterdir()}
+
+
+def test_a_full_disk_while_writing_the_table_is_one_line_and_leaves_the_old_files(tmp_path, capsys):
+    with _tmpfs(tmp_path / "T", "3m") as T:
+        before = _old_outputs(T)
+        rc = cli.main(["run", "--duration", "20000", "--step-first", "1", "--out", str(T / "r.rrd"),
+                       "--csv", str(T / "r.csv")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 1 and len(err) == 1, err
+        assert f"writing {T / 'r.csv'}: No space left on device (ENOSPC)" in err[0], err
+        assert {p.name: p.read_bytes() for p in T.iterdir()} == before   # both old, no temporary
+
+
+@pytest.mark.slow
+def test_a_full_disk_while_writing_the_recording_is_one_line(tmp_path):
+    """A real process: Rerun's file writer logs from Rust on its own unless told not to."""
+    with _tmpfs(tmp_path / "T", "1m") as T:
+        before = _old_outputs(T)
+        p = subprocess.run([sys.executable, "-m", "workbench", "run", "--duration", "20000", "--step-first", "1",
+                            "--out", str(T / "r.rrd"), "--csv", str(T / "r.csv")],
+                           capture_output=True, text=True, env=_env(), timeout=300)
+        assert p.returncode == 1, p.stderr
+        lines = _one_error_line(p.stderr, "is the disk full?")
+        assert len(lines) == 1 and f"writing {T / 'r.rrd'}" in lines[0], p.stderr
+        assert {q.name: q.read_bytes() for q in T.iterdir()} == before
+
+
+def test_ctrl_c_between_runs_two_files_leaves_both_old(tmp_path, monkeypatch, capsys):
+    before = _old_outputs(tmp_path)
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli, "write_csv", interrupted, raising=False)   # the recording is written by now
+    monkeypatch.setattr(atomic, "write_text", interrupted)
+    rc = cli.main(["run", "--duration", "600", "--step-first", "10", "--out", str(tmp_path / "r.rrd"),
+                   "--csv", str(tmp_path / "r.csv")])
+    assert rc == 130 and "interrupted" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_a_large_table_is_written_in_chunks_with_a_line_first(tmp_path, monkeypatch, capsys, short_run):
+    monkeypatch.setattr(cli, "CSV_CHUNK_ROWS", 7, raising=False)
+    monkeypatch.setattr(cli, "CSV_SECONDS_PER_ROW", 1.0, raising=False)   # as if it took long
+    cli.write_csv(tmp_path / "x.csv", short_run.df, "x.csv")
+    assert (tmp_path / "x.csv").read_text() == short_run.df.to_csv()      # the same text as in one piece
+    assert f"writing the table x.csv: {len(short_run.df)} rows" in capsys.readouterr().out
+
+
+def test_a_reentry_in_the_cli_saves_the_partial_orbit_it_points_at(tmp_path, capsys):
+    csv = tmp_path / "decay.csv"
+    assert cli.main(["run", "--c0", "100", "--duration", "7000", "--step-first", "10", "--csv", str(csv)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    partial = tmp_path / "decay.partial_orbit.csv"
+    assert len(err) == 1 and "re-entry" in err[0] and str(partial) in err[0] and ".partial " not in err[0], err
+    df = pd.read_csv(partial, index_col="t_s")
+    # it ends where GOST ends: at the 120 km floor, after a decay from the orbit's ~370 km
+    assert df["h_km"].iloc[0] > 300 and 110 < df["h_km"].iloc[-1] < 125 and not csv.exists()
+
+
+# ------------------------------------------------------------------ 11: the progress of long runs
+def test_orbital_progress_advances_during_the_attitude_integration():
+    seen = []
+    p = preset("II", "orbital", duration_s=20 * 86400.0)
+    simulate(p, progress=lambda done, total: seen.append(done / total))
+    e = sim.estimate(p)
+    f_orbit = e.orbit_steps * sim.SECONDS_PER_ORBIT_STEP / e.seconds
+    between = [f for f in seen if f_orbit + 0.01 < f < 0.99]
+    assert seen[-1] == 1.0 and all(b >= a for a, b in zip(seen, seen[1:]))
+    assert len(between) >= 2, seen      # was: 0, 0.2, then 1.0 at the end
+
+
+# ------------------------------------------------------- 11: figure processes die with `reproduce`
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
+def test_figure_processes_end_with_a_killed_reproduce(sig, tmp_path):
+    import psutil
+
+    p = subprocess.Popen([sys.executable, "-m", "workbench", "reproduce", "--out", str(tmp_path / "rec"),
+                          "--no-sweep"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=_env())
+    try:
+        for line in p.stdout:                       # the figures are being drawn
+            if line.startswith("[2/"):
+                break
+        t = time.monotonic()
+        while len(psutil.Process(p.pid).children(recursive=True)) < 2 and time.monotonic() - t < 30:
+            time.sleep(0.02)
+        family = psutil.Process(p.pid).children(recursive=True)
+        assert len(family) == 2
+        os.kill(p.pid, sig)
+        p.wait(timeout=30)
+        time.sleep(0.3)
+        alive = [q for q in family if q.is_running() and q.status() != psutil.STATUS_ZOMBIE]
+        assert not alive, alive
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        p.stdout.close()
+
+
+# --------------------------------------------------------------------- 5, 6, 9: Dask's failures
+def _campaign(*extra, out, **kw):
+    return subprocess.run([sys.executable, "-m", "workbench", "campaign", "--from", "2004-03-01", "--to",
+                           "2004-03-02", "--mode", "orbital", "--duration", str(CAMPAIGN_S), "--no-figures",
+                           "--out", str(out), *extra], capture_output=True, text=True, env=_env(), **kw)
+
+
+@contextlib.contextmanager
+def _scheduler(port):
+    """A real `dask scheduler` on 127.0.0.1, no workers; stopped at the end."""
+    proc = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                             "--port", str(port), "--no-dashboard"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env=_env())
+    try:
+        t = time.monotonic()
+        while time.monotonic() - t < 60:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.1)
+        else:
+            pytest.fail("the scheduler did not start listening in 60 s")
+        yield f"tcp://127.0.0.1:{port}"
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.mark.slow
+def test_a_scheduler_without_workers_is_waited_for_a_bounded_time(tmp_path):
+    with _scheduler(_free_port()) as address:
+        try:
+            p = _campaign("--scheduler", address, "--worker-wait", "1", out=tmp_path / "camp", timeout=120)
+        except subprocess.TimeoutExpired:
+            pytest.fail("the campaign waited for workers for more than 120 s")
+    assert p.returncode == 1, p.stderr
+    lines = _one_error_line(p.stderr, f"no worker joined the scheduler {address} in 1 s")
+    assert any("waiting up to 1 s" in ln for ln in lines[:-1]), p.stderr
+
+
+@pytest.mark.slow
+def test_a_scheduler_address_that_does_not_answer_is_one_line_after_a_bounded_time(tmp_path):
+    address = f"tcp://127.0.0.1:{_free_port()}"   # nothing listens there
+    p = _campaign("--scheduler", address, out=tmp_path / "camp", timeout=120)
+    assert p.returncode == 1, p.stderr
+    _one_error_line(p.stderr, f"the Dask scheduler {address} does not answer")
+
+
+def test_no_loopback_interface_is_one_line_with_the_hint_to_use_serial(tmp_path):
+    if subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode != 0:
+        pytest.skip("cannot make a network namespace here (unshare -n needs root)")
+    try:   # a new network namespace: its loopback interface is down
+        p = subprocess.run(["unshare", "-n", sys.executable, "-m", "workbench", "campaign", "--from", "2004-03-01",
+                            "--to", "2004-03-02", "--duration", str(CAMPAIGN_S), "--out", str(tmp_path / "camp")],
+                           capture_output=True, text=True, env=_env(), timeout=45)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the campaign waited 45 s for a cluster that cannot start")
+    assert p.returncode == 1, p.stderr
+    lines = _one_error_line(p.stderr, "run with --serial")
+    assert len(lines) == 1 and "127.0.0.1" in lines[0], p.stderr
+
+
+@pytest.mark.slow
+def test_ctrl_c_of_a_campaign_stops_the_workers_quietly(tmp_path):
+    import psutil
+
+    p = subprocess.Popen([sys.executable, "-m", "workbench", "campaign", "--from", "2004-03-01", "--to", "2004-03-05",
+                          "--mode", "solar", "orbital", "--duration", "400000", "--no-figures",
+                          "--out", str(tmp_path / "camp")], stderr=subprocess.PIPE, text=True, env=_env(),
+                         start_new_session=True)
+    try:
+        for line in p.stderr:                       # the cluster is up and a run has finished
+            if line.startswith("[1/"):
+                break
+        family = psutil.Process(p.pid).children(recursive=True)
+        os.killpg(p.pid, signal.SIGINT)            # as a terminal's Ctrl-C: the whole group
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.strip().splitlines()[-1].startswith("interrupted"), err
+    assert len(family) >= 2
+    time.sleep(0.5)
+    assert not [q for q in family if q.is_running() and q.status() != psutil.STATUS_ZOMBIE]

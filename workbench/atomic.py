@@ -3,12 +3,14 @@ final name and never destroys the previous file.
 
 Temporaries are named ``.<name>.<pid>.tmp`` beside their target; one left by a process that was
 killed (SIGKILL, power loss) is removed by ``remove_stale_temporaries`` at the next run.
+Output paths are checked before any work (``check_output_file``, ``check_output_folder``).
 """
 from __future__ import annotations
 
 import os
 import re
 import shutil
+import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -83,3 +85,46 @@ def remove_stale_temporaries(folder) -> list[Path]:
             if not p.exists():
                 removed.append(p)
     return removed
+
+
+# --- output paths, checked before any work -------------------------------------------------------
+class BadOutput(ValueError):
+    """An output path that cannot be written; raised before any work is done."""
+
+
+def nearest_existing(path: Path) -> Path:
+    p = path.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _check_writable_folder(option, value, folder: Path):
+    anc = nearest_existing(folder)
+    if not anc.is_dir():
+        raise BadOutput(f"{option}={value}: {anc} is a file, not a folder")
+    try:
+        with tempfile.TemporaryFile(dir=anc):
+            pass
+    except OSError as exc:
+        raise BadOutput(f"{option}={value}: cannot write in {anc} ({exc.strerror or exc})") from None
+
+
+def check_output_file(option, value):
+    """A file to be written: not an existing folder, inside a folder that exists or can be made
+    and is writable."""
+    path = Path(value)
+    if path.is_dir():
+        raise BadOutput(f"{option}={value} is an existing folder; give a file name inside it "
+                        f"(e.g. {path / 'my_run'}{Path(value).suffix or ''})")
+    _check_writable_folder(option, value, path.parent)
+    return path
+
+
+def check_output_folder(option, value):
+    """A folder to be written into: not an existing file; it or its nearest ancestor writable."""
+    path = Path(value)
+    if path.exists() and not path.is_dir():
+        raise BadOutput(f"{option}={value} is an existing file; give a folder")
+    _check_writable_folder(option, value, path if path.exists() else path.parent)
+    return path

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.environment.timescales import parse_utc
-from workbench.study import merit
+from workbench.environment.timescales import EPOCH_MAX_UTC, EPOCH_MIN_UTC, parse_utc
+from workbench.study import campaign, merit
 from workbench.study.campaign import MODES, campaign_params, epoch_range, params_key, run_campaign
 from workbench.study.simulate import simulate
 
@@ -26,7 +26,10 @@ class _Parser(argparse.ArgumentParser):
 def _date(text):
     try:
         return parse_utc(text)
-    except ValueError:
+    except ValueError as exc:
+        if "outside" in str(exc):   # a date, but not one the models hold
+            raise argparse.ArgumentTypeError(f"{text!r} is outside {EPOCH_MIN_UTC[:10]} … {EPOCH_MAX_UTC[:10]}, "
+                                             "the models' range of validity") from None
         raise argparse.ArgumentTypeError(f"{text!r} is not a date (YYYY-MM-DD or an ISO date-time)") from None
 
 
@@ -49,6 +52,8 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--out", default="recordings/campaign", help="results folder (default recordings/campaign)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="an existing Dask scheduler (e.g. tcp://10.0.0.5:8786); default a local cluster")
+    p.add_argument("--worker-wait", type=float, default=campaign.WORKER_WAIT_S, metavar="S",
+                   help="with --scheduler: how long to wait for a worker to join, s (default %(default)g)")
     p.add_argument("--workers", type=int, default=None, help="local cluster: worker processes (default one per core)")
     p.add_argument("--serial", action="store_true", help="no Dask: a plain loop in this process")
     p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
@@ -77,6 +82,8 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
     try:
         if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
             raise ValueError(f"--scheduler={args.scheduler!r} must be an address like tcp://HOST:PORT or HOST:PORT")
+        if not (np.isfinite(args.worker_wait) and args.worker_wait >= 0):
+            raise ValueError(f"--worker-wait={args.worker_wait} must be >= 0 s")
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers={args.workers} must be >= 1")
         if args.xi is not None:
@@ -87,30 +94,63 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
             raise ValueError(f"--duration={args.duration} must be > 0 s")
         if not (np.isfinite(args.capacity) and args.capacity > 0):
             raise ValueError(f"--capacity={args.capacity} must be > 0 N·m·s")
+        _check_out(args.out)
         epochs = epoch_range(args.start, args.stop, args.every)
         plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
                                 duration_s=args.duration, atmosphere=args.atmosphere,
                                 space_weather=args.space_weather)
-    except ValueError as exc:
+        if not args.serial and args.scheduler is None:
+            campaign.check_loopback()
+    except (ValueError, campaign.ClusterError) as exc:
         from workbench import warmup
         warmup.interrupted_line()
         print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2 if isinstance(exc, ValueError) else 1
+    try:
+        with campaign.lock_folder(args.out):   # held to the end: one campaign per folder
+            return _run_locked(args, prog, epochs, plist)
+    except campaign.FolderInUse as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted; finished runs are kept and a new start resumes", file=sys.stderr)
+        return 130
+    except campaign.ClusterError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:   # a full or failing disk, a scheduler gone: the file and the errno
+        print(f"{prog}: error: {_os_error_text(exc)}", file=sys.stderr)
+        return 1
+
+
+def _os_error_text(exc: OSError) -> str:
+    import errno
+    name = errno.errorcode.get(exc.errno, "") if exc.errno else ""
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"{where}{exc.strerror or exc}" + (f" ({name})" if name else "")
+
+
+def _check_out(out):
+    """--out and the folders a campaign writes in it: writable, checked before anything starts."""
+    from workbench.atomic import BadOutput, check_output_folder
+    try:
+        folder = check_output_folder("--out", out)
+        for sub in ("runs", "figures"):
+            if (folder / sub).exists():
+                check_output_folder("--out", str(folder / sub))
+    except BadOutput as exc:
+        raise ValueError(str(exc)) from None
+
+
+def _run_locked(args, prog, epochs, plist) -> int:
     from workbench import warmup
     warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
     print(f"campaign: {len(epochs)} epochs × {len(args.mode)} modes × {len(args.xi or [None])} ξ "
           f"= {len(plist)} runs → {args.out}", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
-    try:
-        table = run_campaign(plist, out=args.out, scheduler=args.scheduler, n_workers=args.workers,
-                             serial=args.serial, retry_failed=args.retry_failed,
-                             merit_kwargs={"capacity_Nms": args.capacity})
-    except KeyboardInterrupt:
-        print("interrupted; finished runs are kept and a new start resumes", file=sys.stderr)
-        return 130
-    except OSError as exc:  # e.g. an unreachable scheduler
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 1
+    table = run_campaign(plist, out=args.out, scheduler=args.scheduler, n_workers=args.workers,
+                         serial=args.serial, retry_failed=args.retry_failed,
+                         merit_kwargs={"capacity_Nms": args.capacity}, worker_wait_s=args.worker_wait)
     n_failed = int((table["status"] != "ok").sum())
     print(f"campaign done in {time.perf_counter() - t0:.1f} s: {len(table)} runs, {n_failed} not ok; "
           f"table {Path(args.out) / 'campaign.parquet'}", file=sys.stderr)

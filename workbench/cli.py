@@ -18,6 +18,9 @@ import time
 import warnings
 from pathlib import Path
 
+from workbench.atomic import BadOutput, check_output_file, check_output_folder
+from workbench.atomic import nearest_existing as _nearest_existing
+
 RECORDINGS = Path("recordings")
 PROGRESS_MIN_S = 3.0          # show a progress bar for runs estimated to take longer than this
 CLI_MEMORY_SHARE = 0.5        # `run` also holds the transient's reference run and the recording's
@@ -30,10 +33,6 @@ REPRODUCE_PRODUCTS = ("solar_orientation.rrd", "orbital_orientation.rrd", "summa
 OPTION_OF_FIELD = {"step_first_rev_s": "--step-first", "step_after_s": "--step", "duration_s": "--duration",
                    "xi_1_s": "--xi", "points_B_m": "--point", "c0_m2_kg": "--c0", "n_max": "--n-max",
                    "orbital_signs": "--signs"}
-
-
-class BadOutput(ValueError):
-    """An output path that cannot be written; raised before any work is done."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -98,44 +97,7 @@ def _simulate(params, label):
         bar.close()
 
 
-# --- output paths: checked before any work ------------------------------------------------------
-def _nearest_existing(path: Path) -> Path:
-    p = path.absolute()
-    while not p.exists() and p != p.parent:
-        p = p.parent
-    return p
-
-
-def _check_writable_folder(option, value, folder: Path):
-    anc = _nearest_existing(folder)
-    if not anc.is_dir():
-        raise BadOutput(f"{option}={value}: {anc} is a file, not a folder")
-    try:
-        import tempfile
-        with tempfile.TemporaryFile(dir=anc):
-            pass
-    except OSError as exc:
-        raise BadOutput(f"{option}={value}: cannot write in {anc} ({exc.strerror or exc})") from None
-
-
-def check_output_file(option, value):
-    """A file to be written: not an existing folder, inside a folder that exists or can be made
-    and is writable."""
-    path = Path(value)
-    if path.is_dir():
-        raise BadOutput(f"{option}={value} is an existing folder; give a file name inside it "
-                        f"(e.g. {path / 'my_run'}{Path(value).suffix or ''})")
-    _check_writable_folder(option, value, path.parent)
-    return path
-
-
-def check_output_folder(option, value):
-    """A folder to be written into: not an existing file; it or its nearest ancestor writable."""
-    path = Path(value)
-    if path.exists() and not path.is_dir():
-        raise BadOutput(f"{option}={value} is an existing file; give a folder")
-    _check_writable_folder(option, value, path if path.exists() else path.parent)
-    return path
+# output paths are checked before any work (workbench.atomic: check_output_file, check_output_folder)
 
 
 @contextlib.contextmanager
@@ -413,17 +375,10 @@ def atmosphere(args) -> int:
     return 0
 
 
-def run_one(args) -> int:
-    from workbench import atomic, warmup
-    from workbench.study import claims
-    from workbench.output import recording
-    from workbench.study.simulate import Params, check_fits, estimate
+def _run_params(args):
+    """The Params of `run`'s arguments."""
+    from workbench.study.simulate import Params
     from workbench.dynamics.trajectory import AtmosphereIndices
-
-    if args.out:
-        check_output_file("--out", args.out)
-    if args.csv:
-        check_output_file("--csv", args.csv)
     points = tuple(tuple(p) for p in args.point) if args.point else None
     kw = dict(orbit=args.orbit, mode=args.mode, xi_1_s=args.xi, duration_s=args.duration,
               step_after_s=args.step, step_first_rev_s=args.step_first, c0_m2_kg=args.c0,
@@ -432,9 +387,23 @@ def run_one(args) -> int:
               space_weather=args.space_weather)
     if points:
         kw["points_B_m"] = points
-    params = Params(**kw)
-    import psutil
-    check_fits(params, available_bytes=CLI_MEMORY_SHARE * psutil.virtual_memory().available)
+    return Params(**kw)
+
+
+def run_one(args) -> int:
+    from workbench import atomic, warmup
+    from workbench.study import claims
+    from workbench.output import recording
+    from workbench.study.simulate import check_fits, estimate, memory_available
+    from workbench.dynamics.trajectory import ReentryError
+
+    if args.out:
+        check_output_file("--out", args.out)
+    if args.csv:
+        check_output_file("--csv", args.csv)
+    params = _run_params(args)
+    room, limit = memory_available()
+    check_fits(params, available_bytes=CLI_MEMORY_SHARE * room, source=limit)
     for target in (args.out, args.csv):
         if target:
             atomic.remove_stale_temporaries(Path(target).absolute().parent)
@@ -445,13 +414,32 @@ def run_one(args) -> int:
     if e.seconds > PROGRESS_MIN_S:
         print(f"      about {e.rows:.3g} output rows, {e.bytes / 1e9:.2g} GB, {e.seconds:.0f} s (estimated)",
               flush=True)
-    r = _simulate(params, f"orbit {args.orbit}, {args.mode}")
+    try:
+        r = _simulate(params, f"orbit {args.orbit}, {args.mode}")
+    except ReentryError as exc:     # what was computed is saved, where the message says
+        raise RuntimeError(_save_partial(exc, args)) from None
     print(f"simulated {r.t_s[-1]:.0f} s in {time.perf_counter() - t0:.1f} s")
-    if args.out:   # saved first: nothing after the run can lose it
-        path = recording.write_recording(args.out, [r], recording_id=Path(args.out).stem)
-        print(f"recording: rerun {path}")
+    # both files staged beside their targets, then swapped in together (Ctrl-C held off): an
+    # interrupted or failed job leaves both old files, a finished one both new ones
+    staged = {}
+    try:
+        if args.out:
+            staged[args.out] = atomic.temporary_name(args.out)
+            with _writing(args.out):
+                recording.write_recording(staged[args.out], [r], recording_id=Path(args.out).stem)
+        if args.csv:
+            staged[args.csv] = atomic.temporary_name(args.csv)
+            with _writing(args.csv):
+                write_csv(staged[args.csv], r.df, args.csv)
+        with _sigint_deferred(), _writing(", ".join(staged)):
+            for final, tmp in staged.items():
+                os.replace(tmp, final)
+    finally:
+        for tmp in staged.values():
+            atomic.discard(tmp)
+    if args.out:
+        print(f"recording: rerun {args.out}")
     if args.csv:
-        atomic.write_text(args.csv, r.df.to_csv())
         print(f"table: {args.csv}")
     summary = claims.summary({(params.orbit_name, params.mode): r})
     print(_plain(_markdown(summary)))
@@ -459,6 +447,73 @@ def run_one(args) -> int:
         for column, why in cells.items():
             print(f"      {column}: not measured, {why}")
     return 0
+
+
+CSV_CHUNK_ROWS = 50_000       # a large table is written in pieces, with a progress bar
+CSV_SECONDS_PER_ROW = 40e-6   # pandas' to_csv of a run's ~40 float columns, measured (one core)
+
+
+def write_csv(path, df, label):
+    """A run's table as CSV at ``path``, in chunks (the same text as one ``to_csv``), with a bar on
+    a terminal and a line first when it takes long (a year at 10 s: 3·10⁶ rows, minutes)."""
+    n = len(df)
+    expected_s = n * CSV_SECONDS_PER_ROW
+    if expected_s > PROGRESS_MIN_S:
+        print(f"writing the table {label}: {n} rows, about {expected_s:.0f} s …", flush=True)
+    from tqdm import tqdm
+    with open(path, "w", encoding="utf-8", newline="") as f, \
+            tqdm(total=n, desc=f"table {label}", unit="rows", file=sys.stderr, leave=False,
+                 disable=not (sys.stderr.isatty() and expected_s > PROGRESS_MIN_S)) as bar:
+        for i in range(0, max(n, 1), CSV_CHUNK_ROWS):
+            df.iloc[i:i + CSV_CHUNK_ROWS].to_csv(f, header=i == 0)
+            bar.update(min(CSV_CHUNK_ROWS, n - i))
+
+
+class OutputError(RuntimeError):
+    """Writing an output failed after the up-front checks (a full disk, an I/O error); one line."""
+
+
+@contextlib.contextmanager
+def _writing(path):
+    """Turn a failure to write ``path`` into one line naming the file and the errno."""
+    import errno
+    try:
+        yield
+    except OSError as exc:
+        name = errno.errorcode.get(exc.errno, "") if exc.errno else ""
+        raise OutputError(f"writing {path}: {exc.strerror or exc}" + (f" ({name})" if name else "")) from None
+    except RuntimeError as exc:   # Rerun's file writer: its errno is only in its own log
+        folder = _nearest_existing(Path(str(path).split(", ")[0]).parent)
+        try:
+            st = os.statvfs(folder)
+            free = f"; {st.f_bavail * st.f_frsize / 1e6:.3g} MB free on {folder} now"
+        except OSError:
+            free = ""
+        raise OutputError(f"writing {path}: the recording could not be written ({exc}){free}; "
+                          "is the disk full?") from None
+
+
+def _save_partial(exc, args) -> str:
+    """The orbit up to a re-entry, saved as CSV beside the run's outputs (or in recordings/);
+    the message, with where it went."""
+    import numpy as np
+    import pandas as pd
+    from workbench import atomic
+    sol = exc.partial
+    target = Path(args.csv or args.out or RECORDINGS / "run.csv")
+    path = target.with_name(f"{target.stem}.partial_orbit.csv")
+    text = str(exc).replace("; the partial solution is in .partial", "")
+    if sol is None or not len(sol.t_s):
+        return text
+    df = pd.DataFrame({"utc": sol.utc, "h_km": sol.altitude_km(),
+                       **{f"r{i + 1}_G_m": sol.r_G_m[:, i] for i in range(3)},
+                       **{f"v{i + 1}_G_m_s": sol.v_G_m_s[:, i] for i in range(3)}},
+                      index=pd.Index(np.asarray(sol.t_s), name="t_s"))
+    try:
+        atomic.write_text(path, df.to_csv())
+    except OSError as err:
+        return f"{text}; the orbit up to there could not be saved to {path} ({err.strerror or err})"
+    return f"{text}; the orbit up to there is in {path}"
 
 
 def _signed(text):
@@ -519,6 +574,22 @@ def build_parser():
     return parser
 
 
+def _what_fits(args) -> str:
+    """After a MemoryError in `run`: a run needing half of what this one was estimated to need."""
+    if args.command != "run":
+        return ""
+    try:
+        from workbench.study.simulate import DoesNotFitError, MEMORY_FRACTION, check_fits, estimate
+        p = _run_params(args)
+        check_fits(p, available_bytes=0.5 * estimate(p).bytes / MEMORY_FRACTION)
+    except DoesNotFitError as exc:
+        hint = str(exc).split("allowed here: ", 1)[-1]
+        return f" although about {estimate(p).bytes / 1e9:.2g} GB seemed free; try half: {hint}"
+    except Exception:
+        pass
+    return ""
+
+
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
     print(f"python -m workbench: warning: {message}", file=sys.stderr)
 
@@ -548,6 +619,9 @@ def main(argv=None) -> int:
     # matrices, and idle BLAS threads spin after each call (~10 % of reproduce's CPU time);
     # set before numpy loads, so also for the figure processes
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    # Rerun's own log lines (a failed file write logs three) off: its errors reach Python as
+    # exceptions, which are reported in one line (RUST_LOG=warn shows them again)
+    os.environ.setdefault("RUST_LOG", "off")
     figure_pool = None
     if args.command == "reproduce" and not args.no_figures:
         try:
@@ -602,6 +676,9 @@ def _main(parser, args, figure_pool) -> int:
             where = f"; {args.out} is as it was" if args.command == "reproduce" else ""
             print(f"{parser.prog}: interrupted{where}", file=sys.stderr)
             return 130
+        if isinstance(exc, MemoryError):
+            print(f"{parser.prog}: run failed: out of memory (MemoryError){_what_fits(args)}", file=sys.stderr)
+            return 1
         if isinstance(exc, ValueError):  # bad parameter values: one line naming the field
             print(_error_line(parser.prog, args.command, exc), file=sys.stderr)
             return 2

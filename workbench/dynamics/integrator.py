@@ -397,6 +397,13 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1
                         last_report = now
                 continue
             break
+        # a segment (a day of GOST's indices) shorter than a chunk ends without a pause: report
+        # there too, or a run of many short segments shows nothing until its end
+        if progress is not None and status == STATUS_OK and j + 1 < len(bounds):
+            now = time.perf_counter()
+            if now - last_report >= 0.5 * PROGRESS_EVERY_S:
+                progress(t, t_end)
+                last_report = now
     if progress is not None and status == STATUS_OK:
         progress(t, t_end)
     dense = None

@@ -14,7 +14,7 @@ Protocol (pickles over one pair of pipes per worker).  Parent → worker: ``("dr
 (a Ctrl-C reaches the whole process group): the parent, which prints the one "interrupted"
 line, stops them (``FigurePool.stop``: SIGTERM to the first, which ends the forked one and
 waits for it) before it removes the staging folder, so nothing is written afterwards.  A
-worker whose parent has gone (killed) stops at its next figure.
+worker whose parent dies (SIGKILL, SIGTERM) is killed with it by the kernel (``die_with_parent``).
 """
 from __future__ import annotations
 
@@ -105,7 +105,7 @@ class FigurePool:
         pipes = [(os.pipe(), os.pipe()) for _ in shares[1:]]    # (to a forked one, from it)
         argv = [str(fd) for (r_in, _), (_, w_out) in pipes for fd in (r_in, w_out)]
         package_root = str(Path(__file__).resolve().parents[2])   # this tree's workbench, there too
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        env = dict(os.environ, WORKBENCH_FIGURE_PARENT=str(os.getpid()), PYTHONPATH=os.pathsep.join(
             [package_root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
         ends = [fd for (r_in, _), (_, w_out) in pipes for fd in (r_in, w_out)]
         try:
@@ -221,6 +221,22 @@ def _serve(stdin, stdout):
                           .replace("\n", " "))
 
 
+def die_with_parent(parent: int) -> None:
+    """Be killed (SIGKILL) by the kernel the moment ``parent`` dies (Linux ``PR_SET_PDEATHSIG``):
+    a killed or terminated ``reproduce`` leaves no process drawing behind it, not even for the
+    length of a figure.  If the parent is already gone, end now.  Elsewhere: the ``getppid``
+    check between figures remains."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)   # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:
+        os._exit(0)
+
+
 def _main(argv, stdin, stdout):
     """The started worker: import, fork one worker per further (fd in, fd out) pair in argv,
     draw its own share, then wait for them; on SIGTERM end them first."""
@@ -248,10 +264,12 @@ def _main(argv, stdin, stdout):
 
     signal.signal(signal.SIGTERM, end_all)      # before the forks: no moment without it
     forks = [(int(argv[i]), int(argv[i + 1])) for i in range(0, len(argv) - 1, 2)]
+    first = os.getpid()
     for k, (fd_in, fd_out) in enumerate(forks):
         pid = os.fork()
         if pid == 0:      # a forked worker: its own pipes only; SIGTERM ends it at once
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            die_with_parent(first)
             code = 0
             try:
                 for a, b in forks[k + 1:]:
@@ -279,6 +297,7 @@ def _main(argv, stdin, stdout):
 
 
 if __name__ == "__main__":
+    die_with_parent(int(os.environ.get("WORKBENCH_FIGURE_PARENT", os.getppid())))
     import gc
     gc.disable()                                   # until the imports are done (see _main)
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C and stops these processes

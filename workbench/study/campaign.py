@@ -27,13 +27,17 @@ figures of merit of ``merit.run_merit`` as columns.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime as _dt
+import fcntl
 import hashlib
 import json
 import math
 import os
 import re
+import signal
+import socket
 import sys
 import time
 import traceback
@@ -44,7 +48,7 @@ import pandas as pd
 
 from workbench import atomic
 from workbench.study import merit, orbit_family
-from workbench.study.simulate import MODES, Params, simulate
+from workbench.study.simulate import MODES, Params, estimate, simulate
 from workbench.environment.timescales import parse_utc
 
 KEY_VERSION = 1          # bump when the meaning of a key's JSON changes
@@ -113,6 +117,31 @@ def epoch_range(start, stop, every) -> list[str]:
     return [(t0 + _dt.timedelta(seconds=k * step)).strftime("%Y-%m-%dT%H:%M:%SZ") for k in range(n)]
 
 
+def _duration_text(s: float) -> str:
+    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if s >= 2 * size:
+            return f"{s / size:.3g} {unit}"
+    return f"{s:.0f} s"
+
+
+def check_size(axes: dict, examples=(), max_runs=None, cores=None) -> int:
+    """The number of runs of a campaign, the product of its axes' lengths (``{"epochs": 91,
+    "modes": 2, …}``), counted before anything is built; over ``max_runs`` (MAX_RUNS) a
+    ValueError with the count and the time the runs would take on ``cores`` (this machine's),
+    from ``simulate.estimate`` of ``examples`` (one Params per mode, their mean)."""
+    n = math.prod(int(v) for v in axes.values())
+    limit = MAX_RUNS if max_runs is None else max_runs
+    if n <= limit:
+        return n
+    cores = cores or os.cpu_count() or 1
+    took = ""
+    if examples:
+        per_run_s = sum(estimate(p).seconds for p in examples) / len(examples)
+        took = f"; they would take about {_duration_text(n * per_run_s / cores)} on {cores} cores"
+    raise ValueError(f"the campaign has {n} runs ({' × '.join(f'{v} {k}' for k, v in axes.items())}), more than "
+                     f"{limit}{took}; use a coarser --every, a shorter --from/--to range or fewer values")
+
+
 def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None, u_deg=0.0,
                     **changes) -> list[Params]:
     """The product epochs × modes × ξ: one Params per combination, the orbit of each epoch from
@@ -122,6 +151,8 @@ def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None
     for m in modes:
         if m not in MODES:
             raise ValueError(f"mode={m!r} is not one of {MODES}")
+    check_size({"epochs": len(epochs), "modes": len(modes), "ξ": len(xis)},
+               [base.replace(mode=m, epoch_utc=None, **changes) for m in modes])
     states = [orbit_family.family_state(e, u_deg) for e in epochs]
     out = []
     for s in states:
@@ -178,18 +209,108 @@ def write_row(out, row: dict) -> Path:
     return path
 
 
-def read_results(out) -> pd.DataFrame:
-    """Every finished run under OUT/runs as one table (empty if none).  Leftover temporaries of an
-    interrupted write (hidden ``.*.tmp`` files) are removed: they never hold a finished run."""
+DAMAGED_SUFFIX = ".damaged"   # a row file that cannot be read is renamed <key>.parquet.damaged
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def _set_aside(path: Path) -> Path:
+    """Rename a damaged row file out of the dataset (``<name>.damaged``, ``.damaged.1``, …)."""
+    aside = path.with_name(path.name + DAMAGED_SUFFIX)
+    k = 0
+    while aside.exists():
+        k += 1
+        aside = path.with_name(f"{path.name}{DAMAGED_SUFFIX}.{k}")
+    os.replace(path, aside)
+    return aside
+
+
+def _read_row_file(path: Path) -> pd.DataFrame:
+    """One run's row; ValueError if the file is not one (truncated, random, empty, foreign)."""
+    try:
+        df = pd.read_parquet(path)
+    except (OSError, ValueError) as exc:   # pyarrow's ArrowInvalid is a ValueError
+        raise ValueError(f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
+    if len(df) != 1 or "key" not in df.columns or df["key"].iloc[0] != path.stem or "status" not in df.columns:
+        raise ValueError("not one row of this run")
+    return df
+
+
+def read_results(out, on_damaged=_say, clean=False) -> pd.DataFrame:
+    """Every finished run under OUT/runs as one table (empty if none).
+
+    A row file that cannot be read (truncated, random bytes, empty, not the row of its key) is
+    set aside (renamed ``<key>.parquet.damaged``) and reported by ``on_damaged(one line)``: its
+    run counts as missing, so a resume computes it again.  ``clean=True`` (a campaign holding
+    the folder's lock) also removes the temporaries left by interrupted writes of processes that
+    are gone; a live process's temporary is never touched."""
     d = _runs_dir(out)
     if not d.is_dir():
         return pd.DataFrame(columns=ID_COLUMNS)
-    for tmp in d.glob(".*.tmp"):
-        tmp.unlink(missing_ok=True)
-    files = sorted(d.glob("*.parquet"))
-    if not files:
+    if clean:
+        atomic.remove_stale_temporaries(d)
+    frames = []
+    for f in sorted(d.glob("*.parquet")):
+        try:
+            frames.append(_read_row_file(f))
+        except ValueError as exc:
+            try:
+                aside = _set_aside(f)
+            except OSError as err:
+                raise OSError(err.errno, f"{f} is damaged ({exc}) and cannot be set aside: {err.strerror}") from None
+            if on_damaged:
+                on_damaged(f"campaign: damaged row file {f} ({exc}) set aside as {aside.name}; its run is computed again")
+    if not frames:
         return pd.DataFrame(columns=ID_COLUMNS)
-    return _order(pd.concat([pd.read_parquet(f) for f in files], ignore_index=True))
+    return _order(pd.concat(frames, ignore_index=True))
+
+
+# ---------------------------------------------------------------------------
+# one campaign per results folder
+# ---------------------------------------------------------------------------
+
+LOCK_NAME = ".campaign.lock"
+_held_locks: dict[str, int] = {}   # folders this process holds (re-entrant: flock is per open file)
+
+
+class FolderInUse(RuntimeError):
+    """Another campaign (a live process) holds the results folder."""
+
+
+@contextlib.contextmanager
+def lock_folder(out):
+    """Hold OUT for this campaign (an exclusive ``flock`` on OUT/.campaign.lock, released by the
+    kernel when the process ends, however it ends); ``FolderInUse`` naming the holder otherwise."""
+    path = Path(out).absolute() / LOCK_NAME
+    key = str(path)
+    if key in _held_locks:
+        _held_locks[key] += 1
+        try:
+            yield path
+        finally:
+            _held_locks[key] -= 1
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 400, 0).decode(errors="replace").strip() or "a process that has not said which"
+            raise FolderInUse(f"--out={out} is in use by another campaign ({holder}); wait for it to end, "
+                              "or give another --out") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()} on {socket.gethostname()} since "
+                      f"{_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M:%S} UTC\n".encode(), 0)
+        _held_locks[key] = 1
+        try:
+            yield path
+        finally:
+            del _held_locks[key]
+    finally:
+        os.close(fd)   # releases the lock; the file stays (removing it would race a waiting opener)
 
 
 # ---------------------------------------------------------------------------
@@ -227,21 +348,62 @@ def _print_progress(p: Progress, row: dict) -> None:
     print(p.line(), file=sys.stderr, flush=True)
 
 
+CONNECT_TIMEOUT_S = 15.0   # an address that does not answer: give up after this long
+WORKER_WAIT_S = 120.0      # a scheduler with no workers: wait this long for one to join
+POLL_S = 2.0               # how often a campaign on Dask looks whether any worker is left
+
+
+class ClusterError(RuntimeError):
+    """The Dask side could not run the campaign (no loopback, no scheduler, no workers)."""
+
+
+def dask_setup(worker):
+    """Dask preload hook of the local cluster's workers (``preload=[this module]``): they ignore
+    SIGINT.  A Ctrl-C in a terminal reaches the whole process group; the campaign's own process
+    prints the one line and closes the cluster, which ends the workers quietly (without this each
+    printed a 30-line KeyboardInterrupt traceback).  Run in the worker's main thread."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def check_loopback() -> None:
+    """A local cluster listens on 127.0.0.1 only: refuse at once (``ClusterError``) where that
+    interface does not answer, rather than waiting for Dask's 60-s start-up timeout."""
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as srv:
+            srv.bind(("127.0.0.1", 0))
+            srv.listen(1)
+            with socket.create_connection(srv.getsockname(), timeout=2.0):
+                pass
+    except OSError as exc:
+        raise ClusterError(f"a local Dask cluster needs the loopback interface 127.0.0.1, which does not "
+                           f"answer here ({exc.strerror or exc}); run with --serial (no Dask), or give "
+                           "--scheduler ADDRESS of a cluster") from None
+
+
 def _local_cluster(n_workers):
     from dask.distributed import LocalCluster
-    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                        host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=50)
+    check_loopback()
+    try:
+        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                            host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=50,
+                            preload=[__name__])
+    except Exception as exc:   # Dask's "Cluster failed to start" and its causes
+        raise ClusterError(f"the local Dask cluster failed to start ({type(exc).__name__}: "
+                           f"{str(exc).splitlines()[0] if str(exc) else ''}); run with --serial (no Dask)") from None
 
 
 def run_campaign(params_list, out=None, scheduler=None, n_workers=None, serial=False,
                  retry_failed=False, merit_kwargs=None, progress=_print_progress,
-                 on_result=None) -> pd.DataFrame:
+                 on_result=None, say=_say, worker_wait_s=None) -> pd.DataFrame:
     """Run every Params of the list (duplicates once) and return the table, one row per run.
 
-    out: the results folder (None: nothing is written, nothing resumed); scheduler: the address of
-    an existing Dask scheduler (None: a local cluster of n_workers processes, default one per core);
+    out: the results folder (None: nothing is written, nothing resumed), held by this campaign
+    (``lock_folder``: a second one on it gets ``FolderInUse``); scheduler: the address of an
+    existing Dask scheduler (None: a local cluster of n_workers processes, default one per core);
     serial=True: a plain loop in this process, no Dask (the reference the Dask path must match).
-    progress(Progress, row) and on_result(row) are called after each run.
+    progress(Progress, row) and on_result(row) are called after each run; say(line) tells what
+    the campaign waits for (a scheduler without workers, up to worker_wait_s, default
+    WORKER_WAIT_S; then ``ClusterError``) and which damaged row files it set aside.
     """
     params_list = list(params_list)
     for p in params_list:
@@ -249,11 +411,19 @@ def run_campaign(params_list, out=None, scheduler=None, n_workers=None, serial=F
             raise TypeError(f"params_list holds {type(p).__name__}, not simulate.Params")
     if n_workers is not None and not (isinstance(n_workers, int) and n_workers >= 1):
         raise ValueError(f"n_workers={n_workers!r} must be an integer >= 1")
+    with (lock_folder(out) if out is not None else contextlib.nullcontext()):
+        return _run_campaign(params_list, out, scheduler, n_workers, serial, retry_failed, merit_kwargs,
+                             progress, on_result, say, WORKER_WAIT_S if worker_wait_s is None else worker_wait_s)
+
+
+def _run_campaign(params_list, out, scheduler, n_workers, serial, retry_failed, merit_kwargs, progress,
+                  on_result, say, worker_wait_s):
     todo = {}
     for p in params_list:
         todo.setdefault(params_key(p), p)
     order = list(todo)
-    stored = read_results(out) if out is not None else pd.DataFrame(columns=ID_COLUMNS)
+    stored = (read_results(out, on_damaged=say, clean=True) if out is not None
+              else pd.DataFrame(columns=ID_COLUMNS))
     keep = stored[stored["key"].isin(order)]
     if retry_failed:
         keep = keep[keep["status"] == "ok"]
@@ -279,7 +449,7 @@ def run_campaign(params_list, out=None, scheduler=None, n_workers=None, serial=F
         for k in pending:
             finish(run_one(todo[k], merit_kwargs))
     elif pending:
-        _run_dask(pending, todo, scheduler, n_workers, merit_kwargs, finish)
+        _run_dask(pending, todo, scheduler, n_workers, merit_kwargs, finish, say, worker_wait_s)
     table = _order(pd.DataFrame([rows[k] for k in order if k in rows]))
     if out is not None:
         with atomic.atomic_target(Path(out) / "campaign.parquet") as tmp:
@@ -287,8 +457,18 @@ def run_campaign(params_list, out=None, scheduler=None, n_workers=None, serial=F
     return table.reset_index(drop=True)
 
 
-def _run_dask(pending, todo, scheduler, n_workers, merit_kwargs, finish):
-    from dask.distributed import Client, as_completed
+def _connect(address):
+    from dask.distributed import Client
+    try:
+        return Client(address, set_as_default=False, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError) as exc:
+        raise ClusterError(f"the Dask scheduler {address} does not answer ({type(exc).__name__}: "
+                           f"{str(exc).splitlines()[0] if str(exc) else 'no reply'}); is it running, "
+                           "and reachable from here?") from None
+
+
+def _run_dask(pending, todo, scheduler, n_workers, merit_kwargs, finish, say, worker_wait_s):
+    from dask.distributed import wait
 
     cluster = None
     if scheduler is None:
@@ -297,22 +477,40 @@ def _run_dask(pending, todo, scheduler, n_workers, merit_kwargs, finish):
     else:
         address = scheduler
     try:
-        with Client(address, set_as_default=False) as client:
+        with _connect(address) as client:
             futures = {client.submit(run_one, todo[k], merit_kwargs, key=f"run-{k}", pure=False): k
                        for k in pending}
-            for fut in as_completed(list(futures), loop=client.loop):
-                k = futures[fut]
-                if fut.status == "finished":
-                    finish(fut.result())
-                else:  # the task itself never raises: this is the infrastructure's failure
-                    try:
-                        exc = fut.exception()
-                    except Exception as e:  # e.g. a cancelled future
-                        exc = e
-                    finish({"key": k, **_describe(todo[k]), "params_json": params_json(todo[k]),
-                            "status": "lost", "error": f"{type(exc).__name__}: {exc}",
-                            "wall_s": float("nan")})
-                fut.release()
+            left, idle_since = set(futures), None
+            while left:
+                try:
+                    with client.as_current():
+                        done, left = wait(left, timeout=POLL_S, return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    done = set()
+                for fut in done:
+                    k = futures[fut]
+                    if fut.status == "finished":
+                        finish(fut.result())
+                    else:  # the task itself never raises: this is the infrastructure's failure
+                        try:
+                            exc = fut.exception()
+                        except Exception as e:  # e.g. a cancelled future
+                            exc = e
+                        finish({"key": k, **_describe(todo[k]), "params_json": params_json(todo[k]),
+                                "status": "lost", "error": f"{type(exc).__name__}: {exc}",
+                                "wall_s": float("nan")})
+                    fut.release()
+                if done or not left:
+                    continue
+                if client.nthreads():     # workers there: they are busy
+                    idle_since = None
+                elif idle_since is None:
+                    idle_since = time.monotonic()
+                    say(f"campaign: the scheduler {address} has no workers; waiting up to {worker_wait_s:.0f} s "
+                        f"for one (start one with: dask worker {address})")
+                elif time.monotonic() - idle_since > worker_wait_s:
+                    raise ClusterError(f"no worker joined the scheduler {address} in {worker_wait_s:.0f} s; "
+                                       f"start workers with `dask worker {address}` (finished runs are kept)")
     finally:
         if cluster is not None:
             cluster.close()

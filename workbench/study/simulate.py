@@ -18,6 +18,7 @@ import math
 import numbers
 import warnings
 import threading
+from pathlib import Path
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -546,19 +547,78 @@ def _gb(x):
     return f"{x / 1e9:.3g} GB"
 
 
-def check_fits(params: Params, available_bytes: float | None = None) -> Estimate:
+_NO_LIMIT = 2 ** 60   # cgroup v1 writes "no limit" as a number near 2^63
+
+
+def _read_number(path: Path):
+    try:
+        text = path.read_text().strip()
+    except (OSError, ValueError):
+        return None
+    return None if text in ("", "max") or not text.isdigit() or int(text) >= _NO_LIMIT else int(text)
+
+
+def _cgroup_room(cgroup_root="/sys/fs/cgroup", proc_cgroup="/proc/self/cgroup"):
+    """The room left under this process's memory cgroup limits (its group and every group above
+    it; v2 memory.max − memory.current, v1 memory.limit_in_bytes − memory.usage_in_bytes), or None."""
+    root = Path(cgroup_root)
+    try:
+        lines = Path(proc_cgroup).read_text().splitlines()
+    except OSError:
+        return None
+    rooms = []
+    for line in lines:
+        _, controllers, rel = line.split(":", 2) if line.count(":") >= 2 else ("", "", "")
+        if controllers == "":           # v2: files in the unified hierarchy
+            base, limit_name, usage_name = root, "memory.max", "memory.current"
+            if not (root / "cgroup.controllers").exists() and (root / "unified").is_dir():
+                base = root / "unified"
+        elif "memory" in controllers.split(","):
+            base, limit_name, usage_name = root / "memory", "memory.limit_in_bytes", "memory.usage_in_bytes"
+        else:
+            continue
+        parts = [p for p in rel.strip().split("/") if p]
+        for k in range(len(parts), -1, -1):   # the group itself, then each one above it
+            folder = base.joinpath(*parts[:k])
+            limit, usage = _read_number(folder / limit_name), _read_number(folder / usage_name)
+            if limit is not None:
+                rooms.append(max(limit - (usage or 0), 0))
+    return min(rooms) if rooms else None
+
+
+def memory_available(cgroup_root="/sys/fs/cgroup", proc_cgroup="/proc/self/cgroup") -> tuple[float, str]:
+    """(bytes, which limit): the memory this process can still take, the smallest of the RAM
+    available (psutil), the address-space limit (``ulimit -v``, RLIMIT_AS) less what the process
+    has mapped, and its memory cgroup's limit less the group's usage (a container's limit)."""
+    import resource
+
+    import psutil
+    limits = {"available RAM": float(psutil.virtual_memory().available)}
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        limits["the address-space limit (ulimit -v)"] = float(max(soft - psutil.Process().memory_info().vms, 0))
+    room = _cgroup_room(cgroup_root, proc_cgroup)
+    if room is not None:
+        limits["the memory cgroup's limit"] = float(room)
+    which = min(limits, key=limits.get)
+    return limits[which], which
+
+
+def check_fits(params: Params, available_bytes: float | None = None, source: str | None = None) -> Estimate:
     """Refuse (``DoesNotFitError``) a run that would not fit in memory; say what would fit.
 
-    The budget is MEMORY_FRACTION of the memory available now (psutil) unless given.
+    The budget is MEMORY_FRACTION of the memory available now (``memory_available``: free RAM,
+    ``ulimit -v``, the cgroup's limit, whichever is smallest) unless given; ``source`` names the
+    limit that ``available_bytes`` came from.
     """
     e = estimate(params)
     if available_bytes is None:
-        import psutil
-        available_bytes = psutil.virtual_memory().available
+        available_bytes, source = memory_available()
     budget = MEMORY_FRACTION * available_bytes
     if e.bytes <= budget:
         return e
-    have = f"more than the {_gb(budget)} this machine can give it now ({MEMORY_FRACTION:.0%} of {_gb(available_bytes)} available)"
+    have = (f"more than the {_gb(budget)} this machine can give it now ({MEMORY_FRACTION:.0%} of "
+            f"{_gb(available_bytes)} available{f', set by {source}' if source else ''})")
     rows_room = (budget - e.bytes_dense) / BYTES_PER_ROW - 2.0
     if rows_room < 2 or e.bytes_dense > 0.5 * budget:   # the length itself is too much
         per_s = e.bytes_dense / e.duration_s + BYTES_PER_ROW / params.step_after_s
@@ -724,9 +784,12 @@ def _simulate(params: Params, progress, keep_dense, stiff, stiff_tolerances=None
     if keep_dense is None:
         keep_dense = duration <= KEEP_DENSE_MAX_S
     orbit_progress = attitude_progress = None
-    if progress is not None:  # the orbit takes about a fifth of a run's integration time
-        orbit_progress = lambda t, total: progress(0.2 * t, duration)
-        attitude_progress = lambda t, total: progress(0.2 * duration + 0.8 * t, duration)
+    if progress is not None:  # each stage its share of the estimated time (the rest: the output rows)
+        e = estimate(params)
+        w_orbit, w_att = e.orbit_steps * SECONDS_PER_ORBIT_STEP, e.attitude_steps * SECONDS_PER_ATTITUDE_STEP
+        f_orbit, f_att = w_orbit / e.seconds, w_att / e.seconds
+        orbit_progress = lambda t, total: progress(f_orbit * t, duration)
+        attitude_progress = lambda t, total: progress(f_orbit * duration + f_att * t, duration)
     prob = attitude_problem(params, orbit_progress)
     y0, t_out, p, arrays, segments = prob["y0"], prob["t_out"], prob["p"], prob["arrays"], prob["segments"]
     if stiff:   # the stiff closed loop of the solar mode: Rodas5P
