@@ -962,6 +962,12 @@ def test_ctrl_c_of_a_campaign_stops_the_workers_quietly(tmp_path):
             if line.startswith("[1/"):
                 break
         family = psutil.Process(p.pid).children(recursive=True)
+        workers = [q for q in family if "spawn_main" in " ".join(q.cmdline())]
+        # they ignore SIGINT (each printed a 30-line KeyboardInterrupt traceback, or not, as its
+        # race with the campaign's closing of the cluster went): read from the kernel
+        ignored = [int(next(ln for ln in Path(f"/proc/{q.pid}/status").read_text().splitlines()
+                            if ln.startswith("SigIgn:")).split()[1], 16) for q in workers]
+        assert len(workers) == 2 and all(mask >> (signal.SIGINT - 1) & 1 for mask in ignored), ignored
         os.killpg(p.pid, signal.SIGINT)            # as a terminal's Ctrl-C: the whole group
         _, err = p.communicate(timeout=120)
     finally:
