@@ -915,6 +915,10 @@ def _scheduler(port):
             proc.wait()
 
 
+def test_the_command_lines_worker_wait_is_the_campaigns():
+    assert campaign_cli.WORKER_WAIT_S == camp.WORKER_WAIT_S
+
+
 @pytest.mark.slow
 def test_a_scheduler_without_workers_is_waited_for_a_bounded_time(tmp_path):
     with _scheduler(_free_port()) as address:

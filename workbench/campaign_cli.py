@@ -10,10 +10,13 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.environment.timescales import EPOCH_MAX_UTC, EPOCH_MIN_UTC, parse_utc
-from workbench.study import campaign, merit
-from workbench.study.campaign import MODES, campaign_params, epoch_range, params_key, run_campaign
-from workbench.study.simulate import simulate
+# `campaign --help` answers without loading the models (numba, the geopotential: seconds); they load
+# when a campaign runs.  These equal simulate.MODES, merit.DEFAULT_H_CAPACITY_NMS and
+# orbit_family.FAMILIES (a test checks).
+MODES = ("solar", "orbital")
+DEFAULT_H_CAPACITY_NMS = 1000.0
+FAMILIES = ("station", "fixed")
+WORKER_WAIT_S = 120.0   # equals campaign.WORKER_WAIT_S (a test checks)
 
 _SCHEDULER = re.compile(r"^((tcp|tls|ucx|ws|wss)://)?(\[[0-9A-Fa-f:]+\]|[A-Za-z0-9_.\-]+):\d{1,5}$")
 
@@ -24,10 +27,12 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _date(text):
+    from workbench.environment.timescales import parse_utc
     try:
         return parse_utc(text)
     except ValueError as exc:
         if "outside" in str(exc):   # a date, but not one the models hold
+            from workbench.environment.timescales import EPOCH_MAX_UTC, EPOCH_MIN_UTC
             raise argparse.ArgumentTypeError(f"{text!r} is outside {EPOCH_MIN_UTC[:10]} … {EPOCH_MAX_UTC[:10]}, "
                                              "the models' range of validity") from None
         raise argparse.ArgumentTypeError(f"{text!r} is not a date (YYYY-MM-DD or an ISO date-time)") from None
@@ -41,18 +46,23 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--xi", type=float, nargs="+", default=None,
                    help="gain(s) ξ, 1/s, each with every mode (default: 0.2 solar, 0.005 orbital)")
     p.add_argument("--u", type=float, default=0.0, dest="u_deg",
-                   help="argument of latitude at each epoch, deg (default 0: the ascending node)")
+                   help="along-track phase at each epoch, deg after the ascending node (default 0: at the node)")
+    p.add_argument("--family", default="station", choices=list(FAMILIES),
+                   help="orbit family: station (the real ISS's mean height and node through 2004, default) "
+                        "or fixed (orbit I's 367 km all year)")
+    p.add_argument("--height-km", type=float, nargs="+", default=None, dest="height_km",
+                   help="mean height(s), km, each with every epoch (a campaign axis; default the family's own)")
     p.add_argument("--duration", type=float, default=None, help="run length, s (default one revolution + 2 days)")
     p.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
                    help="density model (default: gost)")
     p.add_argument("--space-weather", default="paper", choices=["paper", "observed"],
                    help="the paper's constant indices or the observed ones of each day (default: paper)")
-    p.add_argument("--capacity", type=float, default=merit.DEFAULT_H_CAPACITY_NMS,
-                   help=f"wheel capacity, N·m·s (default {merit.DEFAULT_H_CAPACITY_NMS:g})")
+    p.add_argument("--capacity", type=float, default=DEFAULT_H_CAPACITY_NMS,
+                   help=f"wheel capacity, N·m·s (default {DEFAULT_H_CAPACITY_NMS:g})")
     p.add_argument("--out", default="recordings/campaign", help="results folder (default recordings/campaign)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="an existing Dask scheduler (e.g. tcp://10.0.0.5:8786); default a local cluster")
-    p.add_argument("--worker-wait", type=float, default=campaign.WORKER_WAIT_S, metavar="S",
+    p.add_argument("--worker-wait", type=float, default=WORKER_WAIT_S, metavar="S",
                    help="with --scheduler: how long to wait for a worker to join, s (default %(default)g)")
     p.add_argument("--workers", type=int, default=None, help="local cluster: worker processes (default one per core)")
     p.add_argument("--serial", action="store_true", help="no Dask: a plain loop in this process")
@@ -79,6 +89,8 @@ def campaign_main(argv=None, prog="python -m workbench campaign") -> int:
 
 def run_from_args(args, prog="python -m workbench campaign") -> int:
     """The campaign of parsed arguments (also for a subparser built with ``add_arguments``)."""
+    from workbench.study import campaign
+    from workbench.study.campaign import campaign_params, epoch_range
     try:
         if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
             raise ValueError(f"--scheduler={args.scheduler!r} must be an address like tcp://HOST:PORT or HOST:PORT")
@@ -94,9 +106,17 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
             raise ValueError(f"--duration={args.duration} must be > 0 s")
         if not (np.isfinite(args.capacity) and args.capacity > 0):
             raise ValueError(f"--capacity={args.capacity} must be > 0 N·m·s")
+        from workbench.study import orbit_family
+        lo_km, hi_km = orbit_family.HEIGHT_RANGE_KM
+        for h in args.height_km or ():
+            if not (np.isfinite(h) and lo_km <= h <= hi_km):
+                raise ValueError(f"--height-km={h:g} must be within {lo_km:g}..{hi_km:g} km")
+        if not (np.isfinite(args.u_deg) and -360 <= args.u_deg <= 360):
+            raise ValueError(f"--u={args.u_deg:g} must be within -360..360 deg")
         _check_out(args.out)
         epochs = epoch_range(args.start, args.stop, args.every)
         plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
+                                heights_km=args.height_km or (None,), family=args.family,
                                 duration_s=args.duration, atmosphere=args.atmosphere,
                                 space_weather=args.space_weather)
         if not args.serial and args.scheduler is None:
@@ -144,9 +164,11 @@ def _check_out(out):
 
 def _run_locked(args, prog, epochs, plist) -> int:
     from workbench import warmup
+    from workbench.study.campaign import run_campaign
     warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
-    print(f"campaign: {len(epochs)} epochs × {len(args.mode)} modes × {len(args.xi or [None])} ξ "
-          f"= {len(plist)} runs → {args.out}", file=sys.stderr, flush=True)
+    print(f"campaign: {len(epochs)} epochs × {len(args.height_km or [None])} heights × {len(args.mode)} modes "
+          f"× {len(args.xi or [None])} ξ = {len(plist)} runs ({args.family} family) → {args.out}",
+          file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     table = run_campaign(plist, out=args.out, scheduler=args.scheduler, n_workers=args.workers,
                          serial=args.serial, retry_failed=args.retry_failed,
@@ -154,8 +176,8 @@ def _run_locked(args, prog, epochs, plist) -> int:
     n_failed = int((table["status"] != "ok").sum())
     print(f"campaign done in {time.perf_counter() - t0:.1f} s: {len(table)} runs, {n_failed} not ok; "
           f"table {Path(args.out) / 'campaign.parquet'}", file=sys.stderr)
-    for line in compliance_lines(table):
-        print(line, file=sys.stderr)
+    if n_failed < len(table):
+        print(summary_text(table))
     if n_failed < len(table):
         from workbench.output import recording
         rrd = recording.write_campaign_recording(Path(args.out) / "campaign.rrd", table)
@@ -170,18 +192,53 @@ def _pct_range(x):
     return f"{100 * x.min():.1f}–{100 * x.max():.1f} %" if len(x) > 1 else f"{100 * x.iloc[0]:.1f} %"
 
 
-def compliance_lines(table):
-    """Per mode one line: the ISS quasi-steady compliance under both criteria first (the share
-    of the compartment, and of the runs in which P complies), the magnitude-only share beside it."""
+UG_M_S2 = 9.80665e-6   # 1 µg (standard gravity, CGPM 1901)
+
+
+def summary_table(table):
+    """One row per mode (and ξ where a mode holds several) over its runs with status ok: max|b| at P
+    (the worst run) and its time-weighted median and 95th percentile (the runs' median, the worst
+    run) in µg, the share of time at or below 1 µg at P (the runs' mean), the ISS quasi-steady
+    compliance (both criteria: the compartment's share, min–max over the runs; the runs in which P
+    complies) and the days to the wheels' capacity (the fewest)."""
+    import pandas as pd
     ok = table[table["status"] == "ok"]
-    lines = []
-    for mode, g in ok.groupby("mode"):
-        if "vol_frac_iss" not in g:
-            continue
-        lines.append(f"  {mode}: compartment ISS-compliant (|b| <= 1 µg and perp <= 0.2 µg) "
-                     f"{_pct_range(g['vol_frac_iss'])} (|b| <= 1 µg alone {_pct_range(g['vol_frac_le_1ug'])}); "
-                     f"P compliant in {int((g['pt0_iss_compliant'] == 1).sum())} of {len(g)} runs")
-    return lines
+    keys = ["mode"] + (["xi_1_s"] if "xi_1_s" in ok and ok.groupby("mode")["xi_1_s"].nunique().max() > 1 else [])
+    rows = {}
+    for key, g in ok.groupby(keys, sort=False):
+        key = key if isinstance(key, tuple) else (key,)
+        name = key[0] + (f", ξ = {key[1]:g} 1/s" if len(key) > 1 else "")
+        row = {"runs": len(g), "epochs": f"{g['epoch_utc'].min()[:10]} to {g['epoch_utc'].max()[:10]}",
+               "max|b| at P, µg": g["pt0_b_max_m_s2"].max() / UG_M_S2}
+        if "pt0_b_median_m_s2" in g:
+            row["median |b| at P, µg"] = g["pt0_b_median_m_s2"].median() / UG_M_S2
+        if "pt0_b_p95_m_s2" in g:
+            row["95th pct |b| at P, µg"] = g["pt0_b_p95_m_s2"].max() / UG_M_S2
+        if "pt0_frac_le_1ug" in g:
+            row["time |b| ≤ 1 µg at P"] = f"{100 * g['pt0_frac_le_1ug'].mean():.1f} %"
+        if "vol_frac_iss" in g:
+            row["compartment ISS-compliant"] = _pct_range(g["vol_frac_iss"])
+        if "pt0_iss_compliant" in g:
+            row["P ISS-compliant"] = f"{int((g['pt0_iss_compliant'] == 1).sum())} of {len(g)} runs"
+        if "H_days_to_capacity" in g:
+            row["days to wheel capacity"] = g["H_days_to_capacity"].min()
+        rows[name] = row
+    out = pd.DataFrame(rows).T
+    out.index.name = "mode"
+    return out
+
+
+def summary_text(table) -> str:
+    """The summary table as the terminal shows it (like `reproduce`'s), with a line on the ISS criteria."""
+    df = summary_table(table)
+    cols = ["mode"] + list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for name, row in df.iterrows():
+        lines.append("| " + " | ".join([str(name)] + [format(v, ".4g") if isinstance(v, float) else str(v)
+                                                      for v in row]) + " |")
+    return ("\n## Campaign summary (after the first revolution of each run)\n\n" + "\n".join(lines)
+            + "\n\nISS-compliant: |b| ≤ 1 µg and the part perpendicular to each revolution's average "
+              "≤ 0.2 µg (docs/model.md §13).")
 
 
 def write_figures(table, plist, out_dir):
@@ -189,6 +246,8 @@ def write_figures(table, plist, out_dir):
     of the compartment that meets the ISS requirement (both criteria; ties broken by the share at
     or below 1 µg), that run simulated again here."""
     from workbench.output import campaign_figures
+    from workbench.study.campaign import params_key
+    from workbench.study.simulate import simulate
     by_key = {params_key(p): p for p in plist}
     ok = table[table["status"] == "ok"]
     runs = {}

@@ -48,13 +48,13 @@ import pandas as pd
 
 from workbench import atomic
 from workbench.study import merit, orbit_family
-from workbench.study.simulate import MODES, Params, estimate, simulate
+from workbench.study.simulate import MODES, Params, estimate, gost_f81_report, simulate
 from workbench.environment.timescales import parse_utc
 
 KEY_VERSION = 1          # bump when the meaning of a key's JSON changes
 MAX_RUNS = 200_000       # a campaign larger than this is almost certainly a typo in --every
 ID_COLUMNS = ["key", "status", "error", "epoch_utc", "mode", "xi_1_s", "orbit", "phi0_deg",
-              "duration_s", "wall_s", "params_json"]
+              "height_km", "duration_s", "wall_s", "params_json"]
 
 
 # ---------------------------------------------------------------------------
@@ -138,22 +138,26 @@ def check_size(axes: dict, examples=(), max_runs=None, cores=None) -> int:
     if examples:
         per_run_s = sum(estimate(p).seconds for p in examples) / len(examples)
         took = f"; they would take about {_duration_text(n * per_run_s / cores)} on {cores} cores"
-    raise ValueError(f"the campaign has {n} runs ({' × '.join(f'{v} {k}' for k, v in axes.items())}), more than "
+    shown = " × ".join(f"{v} {k}" for i, (k, v) in enumerate(axes.items()) if v != 1 or i == 0)
+    raise ValueError(f"the campaign has {n} runs ({shown}), more than "
                      f"{limit}{took}; use a coarser --every, a shorter --from/--to range or fewer values")
 
 
 def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None, u_deg=0.0,
-                    **changes) -> list[Params]:
-    """The product epochs × modes × ξ: one Params per combination, the orbit of each epoch from
-    the orbit family (``orbit_family.family_state``, at argument of latitude u_deg); ``changes``
-    go into every Params (e.g. duration_s, points_B_m).  ξ = None is the mode's default."""
+                    heights_km=(None,), family="station", **changes) -> list[Params]:
+    """The product epochs × mean heights × modes × ξ: one Params per combination, the orbit of
+    each epoch from the orbit family (``orbit_family.family_state``: ``family`` "station" — the
+    real ISS's mean height and node through 2004 — or "fixed", orbit I's mean orbit; a mean height
+    of ``heights_km`` in place of the family's own, None: the family's; u_deg along the track
+    after the node); ``changes`` go into every Params (e.g. duration_s, points_B_m).  ξ = None is
+    the mode's default."""
     base = base or Params()
     for m in modes:
         if m not in MODES:
             raise ValueError(f"mode={m!r} is not one of {MODES}")
-    check_size({"epochs": len(epochs), "modes": len(modes), "ξ": len(xis)},
+    check_size({"epochs": len(epochs), "heights": len(heights_km), "modes": len(modes), "ξ": len(xis)},
                [base.replace(mode=m, epoch_utc=None, **changes) for m in modes])
-    states = [orbit_family.family_state(e, u_deg) for e in epochs]
+    states = [orbit_family.family_state(e, u_deg, family=family, height_km=h) for e in epochs for h in heights_km]
     out = []
     for s in states:
         for m in modes:
@@ -166,10 +170,15 @@ def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None
 # one run (executed on a worker)
 # ---------------------------------------------------------------------------
 
+_HEIGHT_IN_NAME = re.compile(r"\bh=(-?\d+(?:\.\d*)?) km\b")
+
+
 def _describe(params: Params) -> dict:
     s = params.initial_state
+    h = _HEIGHT_IN_NAME.search(s.name)   # orbit_family.family_state names its mean height
     return {"epoch_utc": s.epoch_utc, "mode": params.mode, "xi_1_s": float(params.xi),
             "orbit": s.name, "phi0_deg": float(s.phi_deg),
+            "height_km": float(h.group(1)) if h else float("nan"),
             "duration_s": float("nan") if params.duration_s is None else float(params.duration_s)}
 
 
@@ -179,7 +188,7 @@ def run_one(params: Params, merit_kwargs: dict | None = None) -> dict:
     row = {"key": params_key(params), **_describe(params), "params_json": params_json(params)}
     try:
         m = merit.run_merit(simulate(params), **(merit_kwargs or {}))
-        row.update(status="ok", error="", **m)
+        row.update(status="ok", error="", **m, **gost_f81_report(params))
     except Exception as exc:  # the run's own failure: recorded, the campaign goes on
         last = traceback.extract_tb(exc.__traceback__)[-1:]
         where = f" ({Path(last[0].filename).name}:{last[0].lineno})" if last else ""
