@@ -1,9 +1,12 @@
-"""Shared by the benchmark scripts: best-of-N timing and a fresh interpreter for first-call
-(compile/cache) timings."""
+"""Shared by the benchmark scripts: best-of-N timing, a fresh interpreter for first-call
+(compile/cache) timings, and a temporary worktree of a baseline commit."""
+import contextlib
 import json
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 
 
@@ -27,3 +30,19 @@ def best_of(fn, n=5):
         out = fn()
         best = min(best, time.perf_counter() - t0)
     return best, out
+
+
+@contextlib.contextmanager
+def base_tree(commit):
+    """A temporary git worktree of ``commit`` (detached), removed afterwards: the baseline of a
+    benchmark measured in the same run as this tree."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    tmp = tempfile.mkdtemp(prefix="bench_base_")
+    tree = os.path.join(tmp, "tree")
+    subprocess.run(["git", "-C", root, "worktree", "add", "--detach", tree, commit], check=True,
+                   capture_output=True)
+    try:
+        yield tree
+    finally:
+        subprocess.run(["git", "-C", root, "worktree", "remove", "--force", tree], capture_output=True)
+        shutil.rmtree(tmp, ignore_errors=True)

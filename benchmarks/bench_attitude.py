@@ -90,9 +90,9 @@ def staged_simulate(params):
     gost_table = orbit.gost_table[None, :]
     atol = sim.attitude_atol(params.rtol, params.satellite.I1_kg_m2)
     t4 = time.perf_counter()
-    segments = tr.day_segments(p, duration, att.P_DOY, att.P_YEAR, att.P_SEC0) if params.aero else ()
+    segments = tr.day_segments(p, duration) if params.aero else ()
     status, t_reached, y, n_out, dense, nfev = integrator.solve(
-        integrator.MODEL_ATTITUDE, y0, t_out, p, (orbit.dense.rows, gost_table, sim._work_array(p, duration)),
+        y0, t_out, p, sim.attitude_arrays(orbit, gost_table, p, duration),
         t_end=duration, rtol=params.rtol, atol=atol, segments=segments)
     t5 = time.perf_counter()
     assert status == integrator.STATUS_OK, integrator.STATUS_TEXT[status]
@@ -144,14 +144,14 @@ def scipy_attitude(params, run, inputs):
     p = inputs["p"]
     rows = run.orbit.dense.rows
     gost_table = inputs["gost_table"]
-    # attitude_rhs_nb's work vector and Sun table (as simulate passes them); GOST's d stays
+    # attitude_rhs_nb's Sun table and work area (as simulate passes them); GOST's d stays
     # the epoch's here (simulate restarts at 0 h UTC with the next day's: a 0.3 % density step)
-    a3 = sim._work_array(p, inputs["duration"])
+    _, _, sun, work = sim.attitude_arrays(run.orbit, gost_table, p, inputs["duration"])
     rhs = att.attitude_rhs_nb
 
     def fun(t, y):
         out = np.empty(att.N_STATE)
-        rhs(t, y, p, rows, gost_table, a3, out)
+        rhs(t, y, p, rows, gost_table, sun, work, out)
         return out
 
     _SOLVERS.clear()

@@ -35,8 +35,8 @@ def cpu_best(fn, n=N_REP):
 
 
 def dop853(params, prob):
-    return integrator.solve(integrator.MODEL_ATTITUDE, prob["y0"], prob["t_out"], prob["p"],
-                            (prob["orbit"].dense.rows, prob["gost_table"], np.zeros((1, att.W_LEN))),
+    return integrator.solve(prob["y0"], prob["t_out"], prob["p"],
+                            (prob["orbit"].dense.rows, prob["gost_table"], att.NO_SUN_TABLE, att.new_work()),
                             t_end=prob["duration"], rtol=params.rtol,
                             atol=sim.attitude_atol(params.rtol, params.satellite.I1_kg_m2))
 
@@ -77,8 +77,8 @@ def main():
         prm = sim.preset(orbit, mode)
         prob = sim.attitude_problem(prm)
         ref = assemble(prm, prob, integrator.solve(
-            integrator.MODEL_ATTITUDE, prob["y0"], prob["t_out"], prob["p"],
-            (prob["orbit"].dense.rows, prob["gost_table"], np.zeros((1, att.W_LEN))),
+            prob["y0"], prob["t_out"], prob["p"],
+            (prob["orbit"].dense.rows, prob["gost_table"], att.NO_SUN_TABLE, att.new_work()),
             t_end=prob["duration"], rtol=1e-11, atol=sim.attitude_atol(1e-11, prm.satellite.I1_kg_m2)))
         sim.simulate(prm), sim.simulate_rodas5p(prm)                                   # warm-up
         t_whole = {"DOP853": cpu_best(lambda: sim.simulate(prm))[0],

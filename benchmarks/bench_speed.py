@@ -1,13 +1,13 @@
 """Speed and memory of the kernels and of whole runs, against a baseline commit, in one run.
 
-Run: python benchmarks/bench_speed.py [--base 6a61b7d] [--no-reproduce] [--year] [--compile]
+Run: python benchmarks/bench_speed.py [--base ad8aed6] [--no-reproduce] [--no-memory] [--year] [--compile]
 
 The baseline is checked out into a temporary git worktree and every measurement runs in a
 fresh interpreter with PYTHONPATH pointing at either tree (same machine, same minutes, the two
 alternating), so the ratios below are "this tree / baseline" under the same load.
 
 Measured (each best of several, CPU seconds unless said):
-* ns per right-hand side, in an njit loop over 20 000 states of a paper run: attitude (solar
+* ns per right-hand side (CPU time), in an njit loop over 20 000 states of a paper run: attitude (solar
   run, orbit I), orbit with drag and without (EGM96 16×16);
 * µs per output row of the output assembly (``simulate._assemble``, solar run, 11 000 rows);
 * one solar paper run (orbit I) and one orbital run (orbit II), CPU time, and the attitude's
@@ -28,11 +28,13 @@ import argparse
 import json
 import os
 import resource
-import shutil
 import subprocess
 import sys
 import tempfile
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _common import base_tree  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -40,9 +42,13 @@ MEASURE = r'''
 import json, math, sys, time
 import numpy as np
 import numba as nb
-from workbench.study import simulate as sim
-from workbench.dynamics import attitude as att, orbit as orb, integrator
-from workbench import simulate, preset
+try:                                   # the layered package
+    from workbench.study import simulate as sim
+    from workbench.dynamics import attitude as att, orbit as orb
+except ImportError:                    # the flat layout of the earlier commits
+    from workbench import simulate as sim, attitude as att, orbit as orb
+simulate, preset = sim.simulate, sim.preset
+NAMED = hasattr(att, "WORK")           # kernel inputs with names (p.field, a work record)
 
 def clear():
     getattr(sim, "_orbit_cache", {}).clear()   # no orbit shared between the timed runs
@@ -54,17 +60,17 @@ def cpu_best(fn, n):
         c = time.process_time(); out = fn(); best = min(best, time.process_time() - c)
     return best, out
 
-def wall_best(fn, n):
+def wall_best(fn, n):   # CPU time of single-threaded kernels: less disturbed by other jobs than wall time
     best = float("inf")
     for _ in range(n):
-        c = time.perf_counter(); fn(); best = min(best, time.perf_counter() - c)
+        c = time.process_time(); fn(); best = min(best, time.process_time() - c)
     return best
 
 @nb.njit
-def loop_att(ts, ys, p, a1, a2, a3, out):
+def loop_att(ts, ys, p, args, out):
     acc = 0.0
     for i in range(ts.size):
-        att.attitude_rhs_nb(ts[i], ys[i], p, a1, a2, a3, out)
+        att.attitude_rhs_nb(ts[i], ys[i], p, *args, out)
         acc += out[6]
     return acc
 
@@ -89,10 +95,13 @@ rng = np.random.default_rng(0)
 ts = np.sort(rng.uniform(0.0, rs.t_s[-1], 20000))
 ys = rs.dense(ts)
 p = sim._kernel_params(rs.params, rs.orbit, rs.omega0_rad_s)
-a3 = sim._work_array(p, rs.t_s[-1]) if hasattr(sim, "_work_array") else np.zeros((1, att.W_LEN))
 a2 = np.ascontiguousarray(rs.orbit.gost_table[None, :])
+if NAMED:
+    rhs_args = sim.attitude_arrays(rs.orbit, a2, p, rs.t_s[-1])
+else:
+    rhs_args = (rs.orbit.dense.rows, a2, sim._work_array(p, rs.t_s[-1]))
 out = np.empty(12)
-args = (ts, ys, p, rs.orbit.dense.rows, a2, a3, out)
+args = (ts, ys, p, rhs_args, out)
 loop_att(*args)
 res["rhs_attitude_ns"] = wall_best(lambda: loop_att(*args), 7) / ts.size * 1e9
 o = rs.orbit
@@ -103,7 +112,10 @@ C = gp.gravity_tables(o.gravity) if hasattr(gp, "gravity_tables") else o.gravity
 S = o.gravity.S.copy()
 out6 = np.empty(6)
 for drag in (1.0, 0.0):
-    po = o.params.copy(); po[orb.P_DRAG] = drag
+    if NAMED:
+        po = o.params.copy(); po.drag_on = drag
+    else:
+        po = o.params.copy(); po[orb.P_DRAG] = drag
     oargs = (ts, yo, po, C, S, a2, out6)
     loop_orb(*oargs)
     res["rhs_orbit_%s_ns" % ("drag" if drag else "nodrag")] = wall_best(lambda: loop_orb(*oargs), 7) / ts.size * 1e9
@@ -193,34 +205,37 @@ from workbench import cli
 with contextlib.redirect_stdout(io.StringIO()):
     cli.main(["reproduce", "--no-figures", "--no-sweep", "--out", out])
 per = {}
-for m in pkgutil.iter_modules(workbench.__path__):
-    if m.name == "__main__":
+for m in pkgutil.walk_packages(workbench.__path__, "workbench."):
+    if m.name.endswith("__main__"):
         continue
-    mod = importlib.import_module("workbench." + m.name)
+    mod = importlib.import_module(m.name)
     for name, obj in vars(mod).items():
         if isinstance(obj, CPUDispatcher) and obj.__module__ == mod.__name__ and obj.signatures:
-            per[f"{m.name}.{name}"] = len(obj.signatures)
+            per[f"{m.name[len('workbench.'):]}.{name}"] = len(obj.signatures)
 print(json.dumps({"total": sum(per.values()), "repeated": {k: v for k, v in per.items() if v > 1}}))
 '''
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--base", default="6a61b7d")
+    ap.add_argument("--base", default="ad8aed6")
     ap.add_argument("--no-reproduce", action="store_true")
+    ap.add_argument("--repeat", type=int, default=3, help="measurements per tree, alternating")
+    ap.add_argument("--no-memory", action="store_true", help="skip the peak-RSS runs (up to 20 days each)")
     ap.add_argument("--year", action="store_true")
     ap.add_argument("--compile", action="store_true")
     args = ap.parse_args()
-    tmp = tempfile.mkdtemp(prefix="bench_base_")
-    base = os.path.join(tmp, "tree")
-    subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", base, args.base], check=True,
-                   capture_output=True)
-    try:
+    with base_tree(args.base) as base:
         trees = {"this": ROOT, "base": base}
-        res = {k: run_py(t, MEASURE) for k, t in trees.items()}  # the first also warms the caches
-        res = {k: run_py(t, MEASURE) for k, t in trees.items()}
+        for t in trees.values():
+            run_py(t, MEASURE)                       # warms the caches
+        res = {}
+        for _ in range(args.repeat):                 # alternate the trees; best of each key
+            for k, t in trees.items():
+                r = run_py(t, MEASURE)
+                res[k] = {key: min(v, res.get(k, {}).get(key, v)) for key, v in r.items()}
         peaks = {}
-        for k, t in trees.items():
+        for k, t in trees.items() if not args.no_memory else ():
             for mode, orbit in (("solar", "I"), ("orbital", "II")):
                 for d1, d2 in ((1, 2.5), (12, 20)):
                     a = run_py(t, PEAK, mode, orbit, str(d1), "10")
@@ -241,7 +256,7 @@ def main():
         if "kept_MB_per_day_solar_no_dense" in res["this"]:
             print(f"{'Run keeps, MB per day (solar, keep_dense=False)':42s}"
                   f"{res['this']['kept_MB_per_day_solar_no_dense']:12.4g}")
-        for mode in ("solar", "orbital"):
+        for mode in ("solar", "orbital") if peaks else ():
             for d1, d2 in ((1, 2.5), (12, 20)):
                 a, b = peaks[("this", mode, d1)], peaks[("base", mode, d1)]
                 label = f"peak RSS growth, MB/day ({mode}, {d1:g}-{d2:g} d)"
@@ -266,9 +281,6 @@ def main():
                     c = run_py(t, SIGS, out, env_extra={"NUMBA_CACHE_DIR": cache})
                 print(f"compilations, cold reproduce --no-figures --no-sweep ({k}): {c['total']}, "
                       f"repeated: {c['repeated']}")
-    finally:
-        subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", base], capture_output=True)
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

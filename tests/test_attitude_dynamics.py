@@ -123,20 +123,21 @@ def test_microacceleration_is_gravity_minus_absolute_acceleration(orbit, mode):
     for t in (8.0, 15.0, 30.0, 100.0, 400.0, 1000.0, 1777.0, 2500.0):
         i = int(np.searchsorted(run.t_s, t))
         assert run.t_s[i] == t
-        w = np.empty(att.W_LEN)
+        work = att.new_work()
         att.attitude_terms_nb(t, run.dense(t), p, run.orbit.dense.rows,
-                              run.orbit.gost_table[None, :], w)
+                              run.orbit.gost_table[None, :], work)
+        w = work[0]
         rO = r_O_I(t)
         rP = rO + offset_I(t)
         vG = run.orbit.dense(t)[3:]
-        rho = w[att.W_RHO]
+        rho = w["rho_kg_m3"]
         assert rho > 0
         drag0_I = -c0 * rho * np.linalg.norm(vG) * (R_IG(t) @ vG)     # orbit's drag, c₀
         a_off = _second_difference(offset_I, t, 0.5)
         b_def_I = g(rP) - (g(rO) + drag0_I) - a_off
         b_def_B = dcm_IB(t).T @ b_def_I
-        v_B = w[att.W_VB:att.W_VB + 3]
-        c_minus_c0 = (w[att.W_SV] - c0 * rho * np.linalg.norm(v_B)) * v_B
+        v_B = w["v_m_s"]
+        c_minus_c0 = (w["sv_1_s"] - c0 * rho * np.linalg.norm(v_B)) * v_B
         err = np.linalg.norm(b_formula[i] - c_minus_c0 - b_def_B) / np.linalg.norm(b_formula[i])
         worst = max(worst, err)
         if t >= 100.0:
@@ -144,7 +145,7 @@ def test_microacceleration_is_gravity_minus_absolute_acceleration(orbit, mode):
             a_O = _second_difference(r_O_I, t, 20.0)
             assert np.linalg.norm(a_O - g(rO) - drag0_I) < 3e-8               # m/s²
             if np.linalg.norm(c_minus_c0) > 3e-7:
-                drag_c_I = dcm_IB(t) @ (-w[att.W_SV] * v_B)
+                drag_c_I = dcm_IB(t) @ (-w["sv_1_s"] * v_B)
                 assert np.linalg.norm(a_O - g(rO) - drag_c_I) > 1e-7
     print(f"{orbit}-{mode}: max |b_(1) − b_def| / |b| = {worst:.2e}")
     assert worst <= 1e-5

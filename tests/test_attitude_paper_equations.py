@@ -27,6 +27,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from workbench.dynamics import attitude as att
+from workbench.numerics.kernel_types import replaced
 from workbench.study.simulate import _kernel_params, preset, simulate
 from workbench.environment.sun import sun_unit_G
 
@@ -125,7 +126,6 @@ def _case(orbit, mode):
     params = preset(orbit, mode, duration_s=6000.0, step_first_rev_s=100.0, step_after_s=100.0)
     run = simulate(params)
     p = _kernel_params(params, run.orbit, run.omega0_rad_s)
-    p.setflags(write=False)
     return params, run, p
 
 
@@ -159,33 +159,32 @@ def orbital_axes_G(r, v, omegaE, signs=(1, 1)):
 def kernel_eval(run, p, t, y):
     out = np.empty(att.N_STATE)
     gost = run.orbit.gost_table[None, :]
-    # a3: a (1, W_LEN) work array (the kernel may use a3[0] as its scratch vector)
-    att.attitude_rhs_nb(t, y, p, run.orbit.dense.rows, gost, np.zeros((1, att.W_LEN)), out)
-    w = np.empty(att.W_LEN)
-    att.attitude_terms_nb(t, y, p, run.orbit.dense.rows, gost, w)
-    return out, w
+    att.attitude_rhs_nb(t, y, p, run.orbit.dense.rows, gost, att.NO_SUN_TABLE, att.new_work(), out)
+    work = att.new_work()
+    att.attitude_terms_nb(t, y, p, run.orbit.dense.rows, gost, work)
+    return out, work[0]
 
 
 def paper_of_kernel_state(run, p, t, y, signs=(1, 1)):
     """Paper-unit inputs of ``paper_rhs`` for our state y at time t."""
-    I = (p[att.P_I1], p[att.P_I2], p[att.P_I3])
+    I = (p.I1_kg_m2, p.I2_kg_m2, p.I3_kg_m2)
     lam, mu = I[0] / I[2], (I[1] - I[2]) / I[0]
     om, h = y[6:9] / W_U, y[9:12] / W_U
     k = om + np.array([h[0], lam * h[1] / (1 + lam * mu), lam * h[2]])
     rv = run.orbit.dense(t)
     r, v = rv[:3], rv[3:]
-    X = orbital_axes_G(r, v, p[att.P_OMEGA_E], signs)
+    X = orbital_axes_G(r, v, p.omega_E_rad_s, signs)
     S = sun_unit_G(run.params.initial_state.epoch_utc, t)
     return dict(bkh=np.r_[y[:6], k, h], r_G=r / L_U, v_G=v / V_U, S_G=S, X_G=X,
-                muE=p[att.P_MU] * T_U**2 / L_U**3, omegaE=p[att.P_OMEGA_E] * T_U,
-                xi=p[att.P_XI] * T_U, omega0=signs[1] * p[att.P_OMEGA0] * T_U,
-                mode="solar" if p[att.P_MODE] == att.MODE_SOLAR else "orbital",
-                I=I, geom=(p[att.P_R], p[att.P_L], p[att.P_SB], p[att.P_ZC], p[att.P_ZB]))
+                muE=p.mu_m3_s2 * T_U**2 / L_U**3, omegaE=p.omega_E_rad_s * T_U,
+                xi=p.xi_1_s * T_U, omega0=signs[1] * p.omega0_rad_s * T_U,
+                mode="solar" if p.mode == att.MODE_SOLAR else "orbital",
+                I=I, geom=(p.R_m, p.L_m, p.S_b_m2, p.z_c_m, p.z_b_m))
 
 
 def kernel_in_paper_units(out, p):
     """(db/dτ, dk/dτ, dh/dτ, dω/dτ) from our SI right-hand side."""
-    I1, I2, I3 = p[att.P_I1], p[att.P_I2], p[att.P_I3]
+    I1, I2, I3 = p.I1_kg_m2, p.I2_kg_m2, p.I3_kg_m2
     lam, mu = I1 / I3, (I2 - I3) / I1
     db = out[:6] * T_U
     dw = out[6:9] * T_U / W_U          # rad/s² → (0.001 1/s) per 1000 s
@@ -220,14 +219,13 @@ def _rel(a, b, scale):
 def test_kernel_matches_paper_equations(case, flags):
     params, run, p0 = case
     g, a, c = FLAGS[flags]
-    p = p0.copy()
-    p[att.P_GRAVITY], p[att.P_AERO], p[att.P_CONTROL] = g, a, c
+    p = replaced(p0, gravity_on=float(g), aero_on=float(a), control_on=float(c))
     rng = np.random.default_rng(1234 + len(flags))
     worst = dict(db=0.0, dk=0.0, dh=0.0, dw=0.0)
     ts = rng.uniform(0.0, 6000.0, N_STATES)
     for t, y in zip(ts, random_states(rng, N_STATES)):
         out, w = kernel_eval(run, p, t, y)
-        rho = w[att.W_RHO]
+        rho = w["rho_kg_m3"]
         if a:
             assert 1e-14 < rho < 1e-9, rho          # a real thermosphere at ~350 km
         args = paper_of_kernel_state(run, p, t, y)
@@ -261,12 +259,12 @@ def test_each_torque_really_enters(case):
     t = 1234.5
     args = paper_of_kernel_state(run, p0, t, y)
     _, w = kernel_eval(run, p0, t, y)
-    dk_g = paper_rhs(rho=w[att.W_RHO], gravity=True, aero=False, control=False, **args)[1]
-    dk_a = paper_rhs(rho=w[att.W_RHO], gravity=False, aero=True, control=False, **args)[1]
-    dk_0 = paper_rhs(rho=w[att.W_RHO], gravity=False, aero=False, control=False, **args)[1]
+    dk_g = paper_rhs(rho=w["rho_kg_m3"], gravity=True, aero=False, control=False, **args)[1]
+    dk_a = paper_rhs(rho=w["rho_kg_m3"], gravity=False, aero=True, control=False, **args)[1]
+    dk_0 = paper_rhs(rho=w["rho_kg_m3"], gravity=False, aero=False, control=False, **args)[1]
     assert np.linalg.norm(dk_g - dk_0) > 1e-6 * np.linalg.norm(dk_g)   # ν term present
     assert np.linalg.norm(dk_a - dk_0) > 1e-6 * np.linalg.norm(dk_a)   # p term present
-    assert np.linalg.norm(w[att.W_MG:att.W_MG + 3]) > 0 and np.linalg.norm(w[att.W_MA:att.W_MA + 3]) > 0
+    assert np.linalg.norm(w["M_g_Nm"]) > 0 and np.linalg.norm(w["M_a_Nm"]) > 0
 
 
 def test_scale_factor_E_is_consistent(case):
@@ -278,10 +276,10 @@ def test_scale_factor_E_is_consistent(case):
         args = paper_of_kernel_state(run, p0, t, y)
         I1 = args["I"][0]
         _, _, g1, g2, g3 = paper_constants(*args["I"], *args["geom"])
-        vb = w[att.W_VB:att.W_VB + 3] / V_U
-        p_paper = E_SCALE * w[att.W_RHO] * (g1 * abs(vb[0]) + g2 * abs(vb[1])
+        vb = w["v_m_s"] / V_U
+        p_paper = E_SCALE * w["rho_kg_m3"] * (g1 * abs(vb[0]) + g2 * abs(vb[1])
                                             + g3 * math.hypot(vb[1], vb[2]))
-        Ma = w[att.W_MA:att.W_MA + 3]
+        Ma = w["M_a_Nm"]
         # M_a = ρ v × (|v|P e1) = (0, p v3, −p v2) · I1 in SI
         assert Ma[0] == 0.0
         np.testing.assert_allclose(p_paper * vb[2], Ma[1] / I1 * T_U**2, rtol=1e-13)
@@ -303,16 +301,14 @@ def test_orbital_sign_variants_are_paper_law_for_flipped_axes(orbital_case, sign
     ω0 becomes s2 ω0 (``paper_of_kernel_state`` passes it so).
     """
     params, run, p0 = orbital_case
-    p = p0.copy()
-    p[att.P_SIGN1], p[att.P_SIGN2] = signs
-    p[att.P_GRAVITY] = p[att.P_AERO] = 0.0
+    p = replaced(p0, sign1=float(signs[0]), sign2=float(signs[1]), gravity_on=0.0, aero_on=0.0)
     rng = np.random.default_rng(5)
     worst = 0.0
     for t, y in zip(rng.uniform(0, 6000, 20), random_states(rng, 20)):
         _, w = kernel_eval(run, p, t, y)
         args = paper_of_kernel_state(run, p, t, y, signs=signs)
         m_p = paper_rhs(rho=0.0, gravity=False, aero=False, control=True, **args)[3]
-        m = w[att.W_MC:att.W_MC + 3] / p[att.P_I1] * T_U**2
+        m = w["M_c_Nm"] / p.I1_kg_m2 * T_U**2
         worst = max(worst, np.linalg.norm(m - m_p) / np.linalg.norm(m_p))
     assert worst <= REL_TOL, worst
 
@@ -324,13 +320,12 @@ def test_orbital_sign_variants_are_paper_law_for_flipped_axes(orbital_case, sign
 def test_solar_control_vanishes_at_rest_11(solar_case):
     """s = e2, n1 = 0, ω = 0 (both n3 = ±n3°): m = 0 for any h."""
     params, run, p0 = solar_case
-    p = p0.copy()
-    p[att.P_GRAVITY] = p[att.P_AERO] = 0.0
-    I1, xi = p[att.P_I1], p[att.P_XI]
+    p = replaced(p0, gravity_on=0.0, aero_on=0.0)
+    I1, xi = p.I1_kg_m2, p.xi_1_s
     rng = np.random.default_rng(11)
     for t in rng.uniform(0, 6000, 10):
         rv = run.orbit.dense(t)
-        N = orbital_axes_G(rv[:3], rv[3:], p[att.P_OMEGA_E])[1]
+        N = orbital_axes_G(rv[:3], rv[3:], p.omega_E_rad_s)[1]
         S = sun_unit_G(params.initial_state.epoch_utc, t)
         c = S @ N
         q = math.sqrt(1 - c * c)
@@ -344,17 +339,15 @@ def test_solar_control_vanishes_at_rest_11(solar_case):
             n = B.T @ N
             assert abs(n[0]) < 1e-15 and abs(n[2] - sgn * q) < 1e-14
             # 1e-10 of ξ²: the kernel's Sun may differ from sun_unit_G in the last bits
-            assert np.linalg.norm(w[att.W_MC:att.W_MC + 3]) <= 1e-10 * I1 * xi**2
+            assert np.linalg.norm(w["M_c_Nm"]) <= 1e-10 * I1 * xi**2
 
 
 @pytest.mark.parametrize("signs", SIGNS, ids=str)
 def test_orbital_control_vanishes_at_target_13_17(orbital_case, signs):
     """γ = β = 0, δ = π in the (flipped) orbital frame, ω = (0, s2 ω0, 0): m = 0."""
     params, run, p0 = orbital_case
-    p = p0.copy()
-    p[att.P_SIGN1], p[att.P_SIGN2] = signs
-    p[att.P_GRAVITY] = p[att.P_AERO] = 0.0
-    I1, xi, om0 = p[att.P_I1], p[att.P_XI], p[att.P_OMEGA0]
+    p = replaced(p0, sign1=float(signs[0]), sign2=float(signs[1]), gravity_on=0.0, aero_on=0.0)
+    I1, xi, om0 = p.I1_kg_m2, p.xi_1_s, p.omega0_rad_s
     g_, d_, b_ = 0.0, math.pi, 0.0
     A = np.array([   # the paper's a_ij(γ, δ, β)
         [-math.sin(d_) * math.cos(b_),
@@ -368,16 +361,16 @@ def test_orbital_control_vanishes_at_target_13_17(orbital_case, signs):
     rng = np.random.default_rng(13)
     for t in rng.uniform(0, 6000, 10):
         rv = run.orbit.dense(t)
-        X = orbital_axes_G(rv[:3], rv[3:], p[att.P_OMEGA_E], signs)   # rows X1', X2', X3'
+        X = orbital_axes_G(rv[:3], rv[3:], p.omega_E_rad_s, signs)   # rows X1', X2', X3'
         B = X.T @ A            # dcm_GB = dcm_GO' · dcm_O'B
         # Ox1 = s1·OX3, Ox2 = s2·OX2
         r_hat = rv[:3] / np.linalg.norm(rv[:3])
         assert np.allclose(B[:, 0], signs[0] * r_hat, atol=1e-15)
         y = np.r_[B[0], B[1], 0.0, signs[1] * om0, 0.0, rng.normal(size=3) * 0.05]
         _, w = kernel_eval(run, p, t, y)
-        assert np.linalg.norm(w[att.W_MC:att.W_MC + 3]) <= 1e-12 * I1 * xi**2
+        assert np.linalg.norm(w["M_c_Nm"]) <= 1e-12 * I1 * xi**2
         # and away from the target the law is not trivially zero
         y2 = y.copy()
         y2[7] += 1e-4
         _, w2 = kernel_eval(run, p, t, y2)
-        assert np.linalg.norm(w2[att.W_MC:att.W_MC + 3]) > 1e-3 * I1 * xi * 1e-4
+        assert np.linalg.norm(w2["M_c_Nm"]) > 1e-3 * I1 * xi * 1e-4

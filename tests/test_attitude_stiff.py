@@ -43,8 +43,7 @@ def _exact(A, G, w, y0, t):
 
 
 def _solve_linear(h, T, t_out, A, G, w, y0):
-    return st.solve(st.MODEL_LINEAR, y0, t_out, np.array([w]), (A, G, np.zeros((1, 1))),
-                    t_end=T, fixed_step=h)
+    return st.solve(y0, t_out, st.linear_params(w), (A, G), t_end=T, fixed_step=h)
 
 
 def test_order_five_and_dense_order_four_on_a_linear_problem():
@@ -86,8 +85,8 @@ def test_adaptive_run_meets_its_tolerance_on_the_linear_problem():
     A, G, w = _linear_problem()
     y0 = np.array([1.0, -0.5, 0.3, 0.2])
     t_out = np.linspace(0.0, 500.0, 51)
-    status, _, y, n_out, dense, _ = st.solve(st.MODEL_LINEAR, y0, t_out, np.array([w]),
-                                             (A, G, np.zeros((1, 1))), rtol=1e-9, atol=1e-11)
+    status, _, y, n_out, dense, _ = st.solve(y0, t_out, st.linear_params(w), (A, G), rtol=1e-9,
+                                             atol=1e-11)
     assert status == st.STATUS_OK and n_out == t_out.size
     err = np.max(np.abs(y - _exact(A, G, w, y0, t_out)))
     print(f"steps {dense.rows.shape[0]}, max error {err:.1e}")
@@ -97,16 +96,15 @@ def test_adaptive_run_meets_its_tolerance_on_the_linear_problem():
 
 def test_bad_arguments_are_refused_before_any_work():
     y0 = np.zeros(1)
-    args = (st.MODEL_LINEAR, y0, np.array([1.0]), np.array([0.0]),
-            (np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, 1))))
+    args = (y0, np.array([1.0]), st.linear_params(0.0), (np.zeros((1, 1)), np.zeros((1, 2))))
     with pytest.raises(ValueError, match="jacobian"):
         st.solve(*args, jacobian="numeric")
     with pytest.raises(ValueError, match="rtol"):
         st.solve(*args, rtol=0.0)
     with pytest.raises(ValueError, match="atol"):
         st.solve(*args, atol=-1.0)
-    with pytest.raises(ValueError, match="model"):
-        st.solve(7, *args[1:])
+    with pytest.raises(ValueError, match="p="):    # a flat vector is no model's parameters
+        st.solve(args[0], args[1], np.array([0.0]), args[3])
 
 
 # ---------------------------------------------------------------------------------------
@@ -121,14 +119,14 @@ def test_attitude_jacobian_matches_central_differences(orbit, mode, law):
     p = _kernel_params(run.params, run.orbit, run.omega0_rad_s)
     g = run.orbit.gost_table[None, :]
     rows = run.orbit.dense.rows
-    a3 = np.zeros((1, att.W_LEN))
+    sun, work = att.NO_SUN_TABLE, att.new_work()
     worst = 0.0
     for t in (50.0, 1200.0):
         y = run.dense(t).copy()
         y[6:9] += 2e-3                     # away from rest: the gyroscopic terms count too
         y[9:] += 0.05
         J = np.zeros((12, 12))
-        st.attitude_jacobian_nb(t, y, p, rows, g, np.zeros(att.W_LEN), J)
+        st.attitude_jacobian_nb(t, y, p, rows, g, att.new_work(), J)
         Jd = np.zeros((12, 12))
         fp, fm = np.zeros(12), np.zeros(12)
         for j in range(12):
@@ -136,8 +134,8 @@ def test_attitude_jacobian_matches_central_differences(orbit, mode, law):
             yp, ym = y.copy(), y.copy()
             yp[j] += d
             ym[j] -= d
-            att.attitude_rhs_nb(t, yp, p, rows, g, a3, fp)
-            att.attitude_rhs_nb(t, ym, p, rows, g, a3, fm)
+            att.attitude_rhs_nb(t, yp, p, rows, g, sun, work, fp)
+            att.attitude_rhs_nb(t, ym, p, rows, g, sun, work, fm)
             Jd[:, j] = (fp - fm) / (2 * d)
         rel = np.max(np.abs(J - Jd), axis=1) / np.max(np.abs(Jd), axis=1)
         worst = max(worst, rel.max())
@@ -237,7 +235,6 @@ def test_free_rigid_body_keeps_energy_and_momentum(mode):
 def test_call_convention_matches_the_dop853_integrator():
     # simulate.simulate can call either solve() with the same arguments (module docstring)
     from workbench.dynamics import integrator
-    assert st.MODEL_ATTITUDE == integrator.MODEL_ATTITUDE
     for code in (integrator.STATUS_OK, integrator.STATUS_STEP_TOO_SMALL, integrator.STATUS_NONFINITE,
                  integrator.STATUS_MAX_STEPS):
         assert st.STATUS_TEXT[code] == integrator.STATUS_TEXT[code]

@@ -50,9 +50,8 @@ def test_affine_b_equals_formula_1_term_by_term(runs):
     y = r.dense(r.t_s[i])
     w = att.attitude_terms_many_nb(r.t_s[i], y, p, r.orbit.dense.rows, r.orbit.gost_table[None, :])
     for k in range(len(d)):
-        direct = microaccel.microaccel_direct(d[k], w[:, att.W_DOMEGA:att.W_DOMEGA + 3], y[:, 6:9],
-                                              w[:, att.W_X:att.W_X + 3], p[att.P_MU], w[:, att.W_SV],
-                                              w[:, att.W_VB:att.W_VB + 3])
+        direct = microaccel.microaccel_direct(d[k], w["domega_rad_s2"], y[:, 6:9], w["x_m"],
+                                              p.mu_m3_s2, w["sv_1_s"], w["v_m_s"])
         assert np.allclose(r.b_at(d)[i, k], direct, rtol=0, atol=1e-18)
     mx, ext = r.field_stats(d)
     b = r.b_at(d)[r.t_s >= r.rev_s]

@@ -53,9 +53,9 @@ def _gost_along(sol, t):
     r = sol.state(t)[0]
     out = np.empty(len(t))
     for i, (ti, ri) in enumerate(zip(t, r)):
-        sec = p[_orb.P_SEC0] + ti
-        ra, dec = sun_ra_dec_nb(p[_orb.P_JD0], sec)
-        out[i] = gost.density_at_position_nb(ri, ra, dec, gast_rad(p[_orb.P_JD0], sec), p[_orb.P_DOY],
-                                             p[_orb.P_F107], p[_orb.P_F81], p[_orb.P_KP],
-                                             p[_orb.P_F0], sol.gost_table)
+        sec = p.sec0_s + ti
+        ra, dec = sun_ra_dec_nb(p.jd0, sec)
+        out[i] = gost.density_at_position_nb(ri, ra, dec, gast_rad(p.jd0, sec), p.doy,
+                                             p.F107, p.F81, p.Kp,
+                                             p.F0, sol.gost_table)
     return out

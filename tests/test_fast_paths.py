@@ -14,6 +14,7 @@ from workbench.study import simulate as sim
 from workbench.dynamics import orbit as orb
 from workbench.dynamics import trajectory as tr
 from workbench.environment.sun import sun_knots_nb
+from workbench.numerics.kernel_types import make, replaced
 from workbench.environment.timescales import day_of_year_nb, julian_date_split, parse_utc
 
 DAY = 86400.0
@@ -42,10 +43,10 @@ def test_day_segments_restart_at_each_midnight_with_the_next_day():
     epoch = "2004-12-30T20:00:00Z"
     p, _ = tr._kernel_params(epoch, tr.load_egm96(4), 0.01, tr.AtmosphereIndices(), True,
                              frames.OMEGA_E_RAD_S)
-    segs = tr.day_segments(p, 3 * DAY, orb.P_DOY, orb.P_YEAR, orb.P_SEC0)
+    segs = tr.day_segments(p, 3 * DAY)
     assert [t for t, _ in segs] == [4 * 3600.0, 4 * 3600.0 + DAY, 4 * 3600.0 + 2 * DAY]
-    assert [pb[orb.P_DOY] for _, pb in segs] == [366.0, 1.0, 2.0]  # 2004 is a leap year
-    assert p[orb.P_DOY] == 365.0
+    assert [pb.doy for _, pb in segs] == [366.0, 1.0, 2.0]  # 2004 is a leap year
+    assert p.doy == 365.0
 
 
 def test_density_follows_the_day_of_the_later_date():
@@ -66,29 +67,27 @@ def test_density_follows_the_day_of_the_later_date():
     assert sol.density_kg_m3()[k] == pytest.approx(expected, rel=1e-12)
     assert abs(expected / frozen - 1) > 1e-3  # the test can tell the two days apart
     # the right-hand side with the segment's parameters gives the same density
-    seg_p = dict(tr.day_segments(sol.params, 2.2 * DAY, orb.P_DOY, orb.P_YEAR, orb.P_SEC0))
+    seg_p = dict(tr.day_segments(sol.params, 2.2 * DAY))
     p2 = [pb for tb, pb in seg_p.items() if tb <= t][-1]
     y = np.r_[r, sol.v_G_m_s[k]]
     with_drag, without = np.empty(6), np.empty(6)
     arrays = (sol.gravity.C, sol.gravity.S, sol.gost_table[None, :])
     orb.orbit_rhs_nb(t, y, p2, *arrays, with_drag)
-    p0 = p2.copy()
-    p0[orb.P_DRAG] = 0.0
+    p0 = replaced(p2, drag_on=0.0)
     orb.orbit_rhs_nb(t, y, p0, *arrays, without)
     v = sol.v_G_m_s[k]
-    rho = -(with_drag[3:] - without[3:]) @ v / (p2[orb.P_C0] * np.linalg.norm(v) ** 3)
+    rho = -(with_drag[3:] - without[3:]) @ v / (p2.c0_m2_kg * np.linalg.norm(v) ** 3)
     assert rho == pytest.approx(expected, rel=1e-9)
 
 
 # --- the Sun's knot table ----------------------------------------------------------------------
 def test_sun_table_within_its_bound_of_the_exact_sun():
     jd0, sec0 = julian_date_split("2004-02-29T02:28:12Z")
-    p = np.zeros(att.P_LEN)
-    p[att.P_JD0], p[att.P_SEC0] = jd0, sec0
-    p[att.P_SUN_T0], p[att.P_SUN_DT] = -sim.SUN_KNOT_S, sim.SUN_KNOT_S
+    p = make(att.ATTITUDE_PARAMS, **dict.fromkeys(att.ATTITUDE_PARAMS.names, 0.0)
+             | dict(jd0=jd0, sec0_s=sec0, sun_t0_s=-sim.SUN_KNOT_S, sun_dt_s=sim.SUN_KNOT_S))
     span = 30 * DAY
     knots = np.zeros((int(span / sim.SUN_KNOT_S) + 4, 4))
-    sun_knots_nb(jd0, sec0, p[att.P_SUN_T0], p[att.P_SUN_DT], knots)
+    sun_knots_nb(jd0, sec0, p.sun_t0_s, p.sun_dt_s, knots)
     worst = 0.0
     for t in np.random.default_rng(5).uniform(0.0, span, 3000):
         a = np.array(att.sun_table_nb(p, knots, t))
@@ -103,13 +102,13 @@ def test_sun_table_within_its_bound_of_the_exact_sun():
 def test_rhs_with_sun_table_matches_the_exact_rhs(solar_short):
     run = solar_short
     p = sim._kernel_params(run.params, run.orbit, run.omega0_rad_s)
-    a3 = sim._work_array(p, run.t_s[-1])
+    sun = sim._sun_table(p, run.t_s[-1])
     gost_t = run.orbit.gost_table[None, :]
     for t in (0.0, 33.3, 1234.5, 5999.0):
         y = run.dense(t)
         fast, exact = np.empty(12), np.empty(12)
-        att.attitude_rhs_nb(t, y, p, run.orbit.dense.rows, gost_t, a3, fast)
-        att.attitude_rhs_nb(t, y, p, run.orbit.dense.rows, gost_t, np.zeros((1, att.W_LEN)), exact)
+        att.attitude_rhs_nb(t, y, p, run.orbit.dense.rows, gost_t, sun, att.new_work(), fast)
+        att.attitude_rhs_nb(t, y, p, run.orbit.dense.rows, gost_t, att.NO_SUN_TABLE, att.new_work(), exact)
         # the Sun moves by ≤ 2e-14 rad; the control torque turns that into ≤ ξ² (I2/I1) 2e-14
         # ≈ 6e-15 1/s² (ω̇, ḣ are differences of terms up to 1e-5: only absolute errors count)
         np.testing.assert_allclose(fast, exact, rtol=1e-11, atol=6e-15)
@@ -126,13 +125,13 @@ def test_assembly_kernel_equals_the_frame_formulas(solar_short):
     h = df[["H1_Nms", "H2_Nms", "H3_Nms"]].to_numpy() / run.params.satellite.I1_kg_m2
     y = np.ascontiguousarray(np.hstack([run.dcm_GB[:, 0, :], run.dcm_GB[:, 1, :], omega, h]))
     w = att.attitude_terms_many_nb(run.t_s, y, p, run.orbit.dense.rows, run.orbit.gost_table[None, :])
-    r_G, v_G, s_G = w[:, att.W_RG:att.W_RG + 3], w[:, att.W_RG + 3:att.W_RG + 6], w[:, att.W_RG + 6:att.W_RG + 9]
+    r_G, v_G, s_G = w["rv_G"][:, :3], w["rv_G"][:, 3:], w["s_G"]
     B = np.stack([y[:, :3], y[:, 3:6], np.cross(y[:, :3], y[:, 3:6])], axis=1)
     A = np.einsum("nki,nkj->nij", frames.dcm_GO(r_G, v_G), B)
     gamma, delta, beta = frames.angles_from_dcm(A)
     u = frames.argument_of_latitude(r_G, v_G)
-    G, b_drag = microaccel.affine_terms(w[:, att.W_DOMEGA:att.W_DOMEGA + 3], y[:, 6:9], w[:, att.W_X:att.W_X + 3],
-                                        p[att.P_MU], w[:, att.W_SV], w[:, att.W_VB:att.W_VB + 3])
+    G, b_drag = microaccel.affine_terms(w["domega_rad_s2"], y[:, 6:9], w["x_m"], p.mu_m3_s2, w["sv_1_s"],
+                                        w["v_m_s"])
     b = microaccel.microaccel(run.params.points_B_m[0], G, b_drag)
     df = run.df
     deg = 180 / math.pi
@@ -142,13 +141,13 @@ def test_assembly_kernel_equals_the_frame_formulas(solar_short):
     np.testing.assert_allclose(df["beta_deg"], beta * deg, rtol=0, atol=1e-9)
     np.testing.assert_allclose(df["u_deg"], u * deg, rtol=0, atol=1e-9)
     np.testing.assert_allclose(df["phi_deg"], frames.sun_orbit_angle(s_G, r_G, v_G) * deg, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(df["theta_deg"], np.degrees(np.arccos(w[:, att.W_S + 1])), rtol=0, atol=1e-7)
+    np.testing.assert_allclose(df["theta_deg"], np.degrees(np.arccos(w["s"][:, 1])), rtol=0, atol=1e-7)
     np.testing.assert_allclose(run.G, G, rtol=1e-12, atol=1e-22)
     np.testing.assert_allclose(run.b_drag, b_drag, rtol=1e-12, atol=0)
     np.testing.assert_allclose(df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy(), b, rtol=1e-14, atol=1e-20)
     np.testing.assert_allclose(df["H_norm_Nms"], np.linalg.norm(y[:, 9:] * run.params.satellite.I1_kg_m2, axis=1),
                                rtol=1e-14)
-    np.testing.assert_array_equal(df["rho_kg_m3"], w[:, att.W_RHO])
+    np.testing.assert_array_equal(df["rho_kg_m3"], w["rho_kg_m3"])
     # the float columns are one block: the table was built without copying it
     assert df.shape[1] == len(att.OUT_COLUMNS) + 1 and df.columns[0] == "utc"
 
@@ -158,7 +157,7 @@ def _attitude_inputs(run, duration):
     p = sim._kernel_params(run.params, run.orbit, run.omega0_rad_s)
     y0 = run.dense(0.0)
     t_out = np.arange(0.0, duration, 7.0)
-    arrays = (run.orbit.dense.rows, run.orbit.gost_table[None, :], sim._work_array(p, duration))
+    arrays = sim.attitude_arrays(run.orbit, run.orbit.gost_table[None, :], p, duration)
     return p, y0, t_out, arrays
 
 
@@ -166,10 +165,10 @@ def test_progress_chunks_change_nothing(solar_short, monkeypatch):
     run = solar_short
     p, y0, t_out, arrays = _attitude_inputs(run, 6000.0)
     kw = dict(t_end=6000.0, rtol=run.params.rtol, atol=sim.attitude_atol(run.params.rtol, 4500.0))
-    whole = integrator.solve(integrator.MODEL_ATTITUDE, y0, t_out, p, arrays, **kw)
+    whole = integrator.solve(y0, t_out, p, arrays, **kw)
     monkeypatch.setattr(integrator, "PROGRESS_EVERY_S", 1e-9)  # a pause every 64 steps
     calls = []
-    chunked = integrator.solve(integrator.MODEL_ATTITUDE, y0, t_out, p, arrays,
+    chunked = integrator.solve(y0, t_out, p, arrays,
                                progress=lambda t, total: calls.append((t, total)), **kw)
     assert len(calls) >= 5 and calls[-1] == (6000.0, 6000.0)
     assert all(a[0] <= b[0] for a, b in zip(calls, calls[1:]))
@@ -178,7 +177,7 @@ def test_progress_chunks_change_nothing(solar_short, monkeypatch):
     np.testing.assert_array_equal(whole[4].rows, chunked[4].rows)
     assert whole[5] == chunked[5]
     # without dense rows: the same outputs
-    lean = integrator.solve(integrator.MODEL_ATTITUDE, y0, t_out, p, arrays, keep_dense=False, **kw)
+    lean = integrator.solve(y0, t_out, p, arrays, keep_dense=False, **kw)
     assert lean[4] is None
     np.testing.assert_array_equal(whole[2], lean[2])
 

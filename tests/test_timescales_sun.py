@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from workbench.dynamics import frames
+from workbench.numerics.kernel_types import replaced
 from workbench.environment import sun, timescales as ts
 from workbench import ORBIT_I, ORBIT_II
 
@@ -222,8 +223,8 @@ def _density_from_sun_G(sol, t, r):
     s = sun.sun_unit_G(sol.epoch_utc, t)
     lon, lat = math.atan2(s[1], s[0]), math.asin(s[2])
     p = sol.params
-    return gost.density_at_position_nb(r, lon, lat, 0.0, p[orb.P_DOY], p[orb.P_F107], p[orb.P_F81],
-                                       p[orb.P_KP], p[orb.P_F0], sol.gost_table)
+    return gost.density_at_position_nb(r, lon, lat, 0.0, p.doy, p.F107, p.F81,
+                                       p.Kp, p.F0, sol.gost_table)
 
 
 def test_drag_kernel_and_sun_unit_G_use_the_same_sidereal_time():
@@ -236,15 +237,14 @@ def test_drag_kernel_and_sun_unit_G_use_the_same_sidereal_time():
     rho_sun = np.array([_density_from_sun_G(sol, t, r) for t, r in zip(sol.t_s, sol.r_G_m)])
     np.testing.assert_allclose(rho_sol, rho_sun, rtol=1e-12)
     # the right-hand side itself: the drag term −c0 ρ |v| v gives back ρ
-    p_nodrag = sol.params.copy()
-    p_nodrag[orb.P_DRAG] = 0.0
+    p_nodrag = replaced(sol.params, drag_on=0.0)
     arrays = (sol.gravity.C, sol.gravity.S, sol.gost_table[None, :])
     for t, r, v in zip(sol.t_s, sol.r_G_m, sol.v_G_m_s):
         y = np.concatenate([r, v])
         with_drag, without = np.empty(6), np.empty(6)
         orb.orbit_rhs_nb(t, y, sol.params, *arrays, with_drag)
         orb.orbit_rhs_nb(t, y, p_nodrag, *arrays, without)
-        rho_rhs = -(with_drag[3:] - without[3:]) @ v / (sol.params[orb.P_C0] * np.linalg.norm(v) ** 3)
+        rho_rhs = -(with_drag[3:] - without[3:]) @ v / (sol.params.c0_m2_kg * np.linalg.norm(v) ** 3)
         assert rho_rhs == pytest.approx(_density_from_sun_G(sol, t, r), rel=1e-9)
 
 

@@ -28,39 +28,89 @@ from workbench.dynamics.control import orbital_control_nb, solar_control_nb
 from numba import types as nt
 
 from workbench.numerics.dense import N_POLY, dense_eval_nb
-from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, RW2
+from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_array, record_type
 from workbench.environment.geodesy import height_one_step_m
 from workbench.environment.sun import sun_ra_dec_nb
 from workbench.environment.timescales import day_of_year_nb, gast_rad, gmst82_rad
 
-(P_I1, P_I2, P_I3, P_R, P_L, P_SB, P_ZC, P_ZB, P_MASS, P_MU, P_OMEGA_E, P_XI, P_MODE,
- P_OMEGA0, P_SIGN1, P_SIGN2, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0,
- P_GRAVITY, P_AERO, P_CONTROL, P_LAW8_N1N2, P_YEAR, P_COS_PHI1, P_SIN_PHI1,
- P_SUN_T0, P_SUN_DT, P_RHO_TABLE) = range(33)
-P_LEN = 33
-# P_RHO_TABLE = 1: the density along the orbit comes from a table of time (the gost_table argument
-# then holds density_table rows: NRLMSIS 2.1 or observed indices, docs/model.md §12.4).
-# P_YEAR: the epoch's year; P_DOY: GOST's d, the day of the instant (the driver restarts the
-# integration at each 0 h UTC with the next day's d: trajectory.day_segments);
-# P_COS_PHI1, P_SIN_PHI1: the GOST bulge lag φ1 of the column; P_SUN_T0, P_SUN_DT: the Sun
-# table's first knot and spacing (see ``attitude_rhs_nb``; P_SUN_DT = 0: no table).
+# The attitude kernels' parameters, one record of floats (flags 0/1; kernel_types.make;
+# built by simulate._kernel_params).
+ATTITUDE_PARAMS = param_dtype(
+    "I1_kg_m2",             # principal moments of inertia
+    "I2_kg_m2",
+    "I3_kg_m2",
+    "R_m",                  # cylinder radius and length, plates' area (paper §1)
+    "L_m",
+    "S_b_m2",
+    "z_c_m",                # centre of pressure offsets along x1 (cylinder, plates)
+    "z_b_m",
+    "mass_kg",
+    "mu_m3_s2",             # the orbit's gravitational parameter
+    "omega_E_rad_s",        # Earth's rotation rate
+    "xi_1_s",               # the control's ξ
+    "mode",                 # MODE_SOLAR or MODE_ORBITAL
+    "omega0_rad_s",         # the orbit's mean motion (orbital mode's law (14))
+    "sign1",                # ±1: the orbital target frame X3' = sign1 X3, X2' = sign2 X2
+    "sign2",
+    "jd0",                  # epoch: Julian date of its 0 h UTC, seconds after it
+    "sec0_s",
+    "doy",                  # GOST's d, the day of the instant (the driver restarts the
+                            # integration at each 0 h UTC with the next day's d: trajectory.day_segments)
+    "F107",                 # GOST's indices and its column's F0
+    "F81",
+    "Kp",
+    "F0",
+    "gravity_on",           # 1: the torque / term is on
+    "aero_on",
+    "control_on",
+    "law8_n1n2",            # the factor of n1 n2 in law (8): 1 (paperfix), 2 as printed
+    "year",                 # the epoch's year
+    "cos_phi1",             # the GOST bulge lag φ1 of the column
+    "sin_phi1",
+    "sun_t0_s",             # the Sun table's first knot and spacing (``sun_table_nb``; 0: no table)
+    "sun_dt_s",
+    "rho_table_on",         # 1: the density along the orbit comes from a table of time (the
+                            # gost_table argument then holds density_table rows: NRLMSIS 2.1 or
+                            # observed indices, docs/model.md §12.4)
+)
+ATTITUDE_PARAMS_T = record_type(ATTITUDE_PARAMS)
 MODE_SOLAR = 0
 MODE_ORBITAL = 1
 N_STATE = 12
 
-# Work-vector layout of ``attitude_terms_nb`` (all body axes unless named)
-(W_DOMEGA, W_DH, W_MC, W_MG, W_MA, W_X, W_VB, W_S, W_N) = (0, 3, 6, 9, 12, 15, 18, 21, 24)
-W_RHO = 27       # density, kg/m³
-W_SV = 28        # S_v/m |v| ... see below: c ρ |v| = ρ (π R²|v1| + S_b|v2| + 2RL√(v2²+v3²))/m
-W_A = 29         # dcm_OB of the target frame (row-major, 9)
-W_RG = 38        # r_G (3), v_G (3), s_G (3)
-W_FR = 47        # |r| and the orbital frame X1, X2, X3 in Greenwich axes (10)
-# The part of the work vector that depends on t only (the orbit, the Sun, the frame, ρ:
-# ``time_terms_nb``) is reused by ``attitude_rhs_nb`` at an unchanged t while w[W_TON] = 1
-# (set by attitude_stiff's integrator, whose last stages and next f share t + h).
-W_TKEY = 57      # the t of the time-only part in w
-W_TON = 58       # 1: reuse it when t == w[W_TKEY]; 0 (callers' zeroed work vectors): never
-W_LEN = 59
+# The work area of the right-hand side and ``attitude_terms_nb``: one record (all body axes
+# unless named).  The part that depends on t only (the orbit, the Sun, the frame, ρ:
+# ``time_terms_nb``) is reused by ``attitude_rhs_nb`` at an unchanged t while t_on = 1 (set by
+# attitude_stiff's integrator, whose last stages and next f share t + h).
+WORK = np.dtype([
+    ("domega_rad_s2", np.float64, (3,)),   # dω/dt
+    ("dH_Nm", np.float64, (3,)),           # dH/dt
+    ("M_c_Nm", np.float64, (3,)),          # control, gravity-gradient, aerodynamic torques
+    ("M_g_Nm", np.float64, (3,)),
+    ("M_a_Nm", np.float64, (3,)),
+    ("x_m", np.float64, (3,)),             # x = Bᵀ r
+    ("v_m_s", np.float64, (3,)),           # v = Bᵀ v_G (relative to the atmosphere)
+    ("s", np.float64, (3,)),               # the Sun's unit vector
+    ("n", np.float64, (3,)),               # the orbit normal X2
+    ("rho_kg_m3", np.float64),             # density
+    ("sv_1_s", np.float64),                # c ρ |v| = ρ (π R²|v1| + S_b|v2| + 2RL√(v2²+v3²))/m
+    ("A", np.float64, (3, 3)),             # dcm_OB of the target frame
+    ("rv_G", np.float64, (6,)),            # r_G (m), v_G (m/s), Greenwich axes
+    ("s_G", np.float64, (3,)),             # the Sun, Greenwich axes
+    ("r_m", np.float64),                   # |r|
+    ("X_G", np.float64, (3, 3)),           # rows: the orbital frame X1, X2, X3, Greenwich axes
+    ("t_key_s", np.float64),               # the t of the time-only part
+    ("t_on", np.float64),                  # 1: reuse it when t == t_key_s; 0 (new_work): never
+], align=True)
+WORK_T = record_array(WORK)
+
+
+def new_work(n=1):
+    """A zeroed work area: n records (the right-hand side uses the first)."""
+    return np.zeros(n, WORK)
+
+
+NO_SUN_TABLE = np.zeros((0, 4))   # the ``sun`` argument when the Sun is computed exactly
 
 
 @nb.njit(inline="always")
@@ -78,21 +128,21 @@ def orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE):
     return r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z
 
 
-@nb.njit(nt.UniTuple(F8, 5)(RO1, F8), cache=True)
+@nb.njit(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, F8), cache=True)
 def sun_exact_nb(p, t):
     """(u_x, u_y, u_z, cos GAST, sin GAST) at t: the Sun's unit vector in the true equator and
     equinox of date (Meeus, sun.py) and the Greenwich sidereal angle (timescales.py)."""
-    sec = p[P_SEC0] + t
-    ra, dec = sun_ra_dec_nb(p[P_JD0], sec)
-    gst = gast_rad(p[P_JD0], sec)
+    sec = p.sec0_s + t
+    ra, dec = sun_ra_dec_nb(p.jd0, sec)
+    gst = gast_rad(p.jd0, sec)
     cd = math.cos(dec)
     return cd * math.cos(ra), cd * math.sin(ra), math.sin(dec), math.cos(gst), math.sin(gst)
 
 
-@nb.njit(nt.UniTuple(F8, 5)(RO1, RO2, F8), cache=True)
+@nb.njit(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, RO2, F8), cache=True)
 def sun_table_nb(p, sun, t):
     """``sun_exact_nb`` from the knot table ``sun`` (rows [u_x, u_y, u_z, Δψ cos ε] every
-    P_SUN_DT s from P_SUN_T0, built by ``sun.sun_knots_nb``): cubic Lagrange interpolation of u
+    p.sun_dt_s s from p.sun_t0_s, built by ``sun.sun_knots_nb``): cubic Lagrange interpolation of u
     and of the equation of the equinoxes on the four knots around t, GMST exact.
 
     Bound (docs/model.md §3 numbers): u and Δψ cos ε change with periods ≥ 13.7 days, so with
@@ -100,8 +150,8 @@ def sun_table_nb(p, sun, t):
     (f⁽⁴⁾ ~ n_sun⁴) and ≤ 4e-15 rad for the equation of the equinoxes (0.23″ at 2 L_moon);
     tests/test_timescales_sun.py holds 2e-14 rad against the exact path.
     """
-    dt = p[P_SUN_DT]
-    x = (t - p[P_SUN_T0]) / dt
+    dt = p.sun_dt_s
+    x = (t - p.sun_t0_s) / dt
     i = int(math.floor(x))
     if i < 1:
         i = 1
@@ -121,43 +171,45 @@ def sun_table_nb(p, sun, t):
     uy = wa * ra_[1] + wb * rb[1] + wc * rc[1] + wd * rd[1]
     uz = wa * ra_[2] + wb * rb[2] + wc * rc[2] + wd * rd[2]
     ee = wa * ra_[3] + wb * rb[3] + wc * rc[3] + wd * rd[3]
-    gst = gmst82_rad(p[P_JD0], p[P_SEC0] + t) + ee
+    gst = gmst82_rad(p.jd0, p.sec0_s + t) + ee
     return ux, uy, uz, math.cos(gst), math.sin(gst)
 
 
 @nb.njit(cache=True)
-def time_terms_nb(t, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
+def time_terms_nb(t, p, doy, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
     """The part of ``terms_nb`` that depends on t alone: r_G, v_G, s_G, |r|, the orbital
-    frame and ρ into w (the costly part: dense output, geodetic height, GOST)."""
+    frame and ρ into the work record w (the costly part: dense output, geodetic height, GOST);
+    doy: GOST's d at t."""
     # orbit at t from its dense output: r_G, v_G
     # n = 6 from the row width (a literal 6 would compile dense_eval_nb a second time)
-    dense_eval_nb(orbit_rows, (orbit_rows.shape[1] - 2) // (N_POLY + 1), t, w[W_RG:W_RG + 6])
-    rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
-    vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
+    rv = w.rv_G
+    dense_eval_nb(orbit_rows, (orbit_rows.shape[1] - 2) // (N_POLY + 1), t, rv[:])
+    rx, ry, rz, vx, vy, vz = rv[0], rv[1], rv[2], rv[3], rv[4], rv[5]
     # Sun in Greenwich axes: u turned by the sidereal angle about ŷ3 (RA − GAST = longitude)
     sx, sy, sz = ux * cg + uy * sg, uy * cg - ux * sg, uz
-    w[W_RG + 6], w[W_RG + 7], w[W_RG + 8] = sx, sy, sz
+    w.s_G[0], w.s_G[1], w.s_G[2] = sx, sy, sz
     # orbital frame: X3 = r̂, X2 = (r × v_abs)/|…|, X1 = X2 × X3; v_abs = v + ω_E ŷ3 × r
-    wE = p[P_OMEGA_E]
+    wE = p.omega_E_rad_s
     r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z = orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE)
-    w[W_FR], w[W_FR + 1], w[W_FR + 2], w[W_FR + 3] = r, X1x, X1y, X1z
-    w[W_FR + 4], w[W_FR + 5], w[W_FR + 6] = X2x, X2y, X2z
-    w[W_FR + 7], w[W_FR + 8], w[W_FR + 9] = X3x, X3y, X3z
+    X = w.X_G
+    w.r_m = r
+    X[0, 0], X[0, 1], X[0, 2] = X1x, X1y, X1z
+    X[1, 0], X[1, 1], X[1, 2] = X2x, X2y, X2z
+    X[2, 0], X[2, 1], X[2, 2] = X3x, X3y, X3z
     # density (a function of the position, i.e. of t)
     rho = 0.0
-    if p[P_AERO] != 0.0 and p[P_RHO_TABLE] != 0.0:
+    if p.aero_on != 0.0 and p.rho_table_on != 0.0:
         rho = table_eval_nb(gost_table, t)
-    elif p[P_AERO] != 0.0:
+    elif p.aero_on != 0.0:
         table = gost_table[0]
         # cos φ of the bulge apex (atmosphere_gost.cos_phi_apex_nb): the Sun's Greenwich
         # direction turned east by φ1, dotted with r̂
-        c1, s1_ = p[P_COS_PHI1], p[P_SIN_PHI1]
+        c1, s1_ = p.cos_phi1, p.sin_phi1
         cphi = (rx * (sx * c1 - sy * s1_) + ry * (sy * c1 + sx * s1_) + rz * sz) / r
-        # p[P_DOY]: the day of the instant, updated by the driver at each 0 h UTC
-        rho = density_nb(height_one_step_m(rx, ry, rz) * 1e-3, cphi, p[P_DOY], p[P_F107],
-                         p[P_F81], p[P_KP], p[P_F0], table)
-    w[W_RHO] = rho
-    w[W_TKEY] = t   # whoever fills this part records its t (attitude_rhs_nb reuses it by that key)
+        rho = density_nb(height_one_step_m(rx, ry, rz) * 1e-3, cphi, doy, p.F107,
+                         p.F81, p.Kp, p.F0, table)
+    w.rho_kg_m3 = rho
+    w.t_key_s = t   # whoever fills this part records its t (attitude_rhs_nb reuses it by that key)
 
 
 @nb.njit(cache=True)
@@ -167,7 +219,7 @@ def state_terms_nb(y, p, w):
     Written with scalars only: this is the hot path (≈ 3e5 calls per paper run) and small
     temporary arrays would cost more than the arithmetic.
     """
-    I1, I2, I3 = p[P_I1], p[P_I2], p[P_I3]
+    I1, I2, I3 = p.I1_kg_m2, p.I2_kg_m2, p.I3_kg_m2
     lam = I1 / I3
     mu_ = (I2 - I3) / I1
     # rows of B: b1, b2 from the state, b3 = b1 × b2
@@ -177,12 +229,13 @@ def state_terms_nb(y, p, w):
     b33 = b11 * b22 - b12 * b21
     om1, om2, om3 = y[6], y[7], y[8]
     H1, H2, H3 = y[9] * I1, y[10] * I1, y[11] * I1
-    rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
-    vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
-    sx, sy, sz = w[W_RG + 6], w[W_RG + 7], w[W_RG + 8]
-    r, X1x, X1y, X1z = w[W_FR], w[W_FR + 1], w[W_FR + 2], w[W_FR + 3]
-    X2x, X2y, X2z = w[W_FR + 4], w[W_FR + 5], w[W_FR + 6]
-    X3x, X3y, X3z = w[W_FR + 7], w[W_FR + 8], w[W_FR + 9]
+    rv, sG, X = w.rv_G, w.s_G, w.X_G
+    rx, ry, rz, vx, vy, vz = rv[0], rv[1], rv[2], rv[3], rv[4], rv[5]
+    sx, sy, sz = sG[0], sG[1], sG[2]
+    r = w.r_m
+    X1x, X1y, X1z = X[0, 0], X[0, 1], X[0, 2]
+    X2x, X2y, X2z = X[1, 0], X[1, 1], X[1, 2]
+    X3x, X3y, X3z = X[2, 0], X[2, 1], X[2, 2]
     # body components (Bᵀ ·): x = Bᵀ r, v = Bᵀ v_G, s = Bᵀ s_G, n = Bᵀ X2
     x1 = b11 * rx + b21 * ry + b31 * rz
     x2 = b12 * rx + b22 * ry + b32 * rz
@@ -194,7 +247,7 @@ def state_terms_nb(y, p, w):
     s2 = b12 * sx + b22 * sy + b32 * sz
     s3 = b13 * sx + b23 * sy + b33 * sz
     # A = dcm_OB of the target frame X3' = ±X3, X2' = ±X2, X1' = X2' × X3' (a_ij = X'_i · x_j)
-    g1, g2 = p[P_SIGN1], p[P_SIGN2]
+    g1, g2 = p.sign1, p.sign2
     a11 = g1 * g2 * (X1x * b11 + X1y * b21 + X1z * b31)
     a12 = g1 * g2 * (X1x * b12 + X1y * b22 + X1z * b32)
     a13 = g1 * g2 * (X1x * b13 + X1y * b23 + X1z * b33)
@@ -207,8 +260,8 @@ def state_terms_nb(y, p, w):
     a33 = g1 * (X3x * b13 + X3y * b23 + X3z * b33)
     # gravity-gradient torque (3 μ/r⁵) x × I x
     Mg1 = Mg2 = Mg3 = 0.0
-    if p[P_GRAVITY] != 0.0:
-        k = 3.0 * p[P_MU] / r**5
+    if p.gravity_on != 0.0:
+        k = 3.0 * p.mu_m3_s2 / r**5
         Mg1 = k * (I3 - I2) * x2 * x3
         Mg2 = k * (I1 - I3) * x3 * x1
         Mg3 = k * (I2 - I1) * x1 * x2
@@ -216,77 +269,81 @@ def state_terms_nb(y, p, w):
     v1a = abs(v1)
     v2a = abs(v2)
     v23 = math.sqrt(v2 * v2 + v3 * v3)
-    R, L, Sb = p[P_R], p[P_L], p[P_SB]
-    rho = w[W_RHO]
+    R, L, Sb = p.R_m, p.L_m, p.S_b_m2
+    rho = w.rho_kg_m3
     Ma2 = Ma3 = 0.0
-    if p[P_AERO] != 0.0:
-        P1 = p[P_ZC] * (math.pi * R * R * v1a + 2.0 * R * L * v23) + p[P_ZB] * Sb * v2a
+    if p.aero_on != 0.0:
+        P1 = p.z_c_m * (math.pi * R * R * v1a + 2.0 * R * L * v23) + p.z_b_m * Sb * v2a
         Ma2 = rho * v3 * P1
         Ma3 = -rho * v2 * P1
-    w[W_SV] = rho * (math.pi * R * R * v1a + Sb * v2a + 2.0 * R * L * v23) / p[P_MASS]
+    w.sv_1_s = rho * (math.pi * R * R * v1a + Sb * v2a + 2.0 * R * L * v23) / p.mass_kg
     # control torque M_c = I1 m, laws (8) and (14) (see control.py)
     m1 = m2 = m3 = 0.0
-    if p[P_CONTROL] != 0.0:
-        xi = p[P_XI]
-        if p[P_MODE] == MODE_SOLAR:
+    if p.control_on != 0.0:
+        xi = p.xi_1_s
+        if p.mode == MODE_SOLAR:
             m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
-                                          p[P_LAW8_N1N2])
+                                          p.law8_n1n2)
         else:
             m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, a32, a33,
-                                            g2 * p[P_OMEGA0], xi, lam, mu_)
+                                            g2 * p.omega0_rad_s, xi, lam, mu_)
     Mc1, Mc2, Mc3 = I1 * m1, I1 * m2, I1 * m3
     # (7): I dω/dt = −ω × Iω + M_g + M_a + M_c;  (6): dH/dt = −ω × H − M_c
-    w[W_DOMEGA] = (-(I3 - I2) * om2 * om3 + Mg1 + Mc1) / I1
-    w[W_DOMEGA + 1] = (-(I1 - I3) * om3 * om1 + Mg2 + Ma2 + Mc2) / I2
-    w[W_DOMEGA + 2] = (-(I2 - I1) * om1 * om2 + Mg3 + Ma3 + Mc3) / I3
-    w[W_DH] = -(om2 * H3 - om3 * H2) - Mc1
-    w[W_DH + 1] = -(om3 * H1 - om1 * H3) - Mc2
-    w[W_DH + 2] = -(om1 * H2 - om2 * H1) - Mc3
-    w[W_MC], w[W_MC + 1], w[W_MC + 2] = Mc1, Mc2, Mc3
-    w[W_MG], w[W_MG + 1], w[W_MG + 2] = Mg1, Mg2, Mg3
-    w[W_MA], w[W_MA + 1], w[W_MA + 2] = 0.0, Ma2, Ma3
-    w[W_X], w[W_X + 1], w[W_X + 2] = x1, x2, x3
-    w[W_VB], w[W_VB + 1], w[W_VB + 2] = v1, v2, v3
-    w[W_S], w[W_S + 1], w[W_S + 2] = s1, s2, s3
-    w[W_N], w[W_N + 1], w[W_N + 2] = n1, n2, n3
-    w[W_A], w[W_A + 1], w[W_A + 2] = a11, a12, a13
-    w[W_A + 3], w[W_A + 4], w[W_A + 5] = a21, a22, a23
-    w[W_A + 6], w[W_A + 7], w[W_A + 8] = a31, a32, a33
+    dw, dH, A = w.domega_rad_s2, w.dH_Nm, w.A
+    dw[0] = (-(I3 - I2) * om2 * om3 + Mg1 + Mc1) / I1
+    dw[1] = (-(I1 - I3) * om3 * om1 + Mg2 + Ma2 + Mc2) / I2
+    dw[2] = (-(I2 - I1) * om1 * om2 + Mg3 + Ma3 + Mc3) / I3
+    dH[0] = -(om2 * H3 - om3 * H2) - Mc1
+    dH[1] = -(om3 * H1 - om1 * H3) - Mc2
+    dH[2] = -(om1 * H2 - om2 * H1) - Mc3
+    _put3(w.M_c_Nm, Mc1, Mc2, Mc3)
+    _put3(w.M_g_Nm, Mg1, Mg2, Mg3)
+    _put3(w.M_a_Nm, 0.0, Ma2, Ma3)
+    _put3(w.x_m, x1, x2, x3)
+    _put3(w.v_m_s, v1, v2, v3)
+    _put3(w.s, s1, s2, s3)
+    _put3(w.n, n1, n2, n3)
+    A[0, 0], A[0, 1], A[0, 2] = a11, a12, a13
+    A[1, 0], A[1, 1], A[1, 2] = a21, a22, a23
+    A[2, 0], A[2, 1], A[2, 2] = a31, a32, a33
+
+
+@nb.njit(inline="always")
+def _put3(a, x, y, z):
+    a[0], a[1], a[2] = x, y, z
 
 
 @nb.njit(cache=True)
-def terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg):
-    """``attitude_terms_nb`` given the Sun u (true of date) and cos/sin of the sidereal angle."""
-    time_terms_nb(t, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg)
+def terms_at_nb(t, y, p, doy, orbit_rows, gost_table, w):
+    """Fill the work record w with torques, rates and frame quantities at (t, y), the Sun and
+    sidereal time evaluated exactly at t; doy: GOST's d at t."""
+    ux, uy, uz, cg, sg = sun_exact_nb(p, t)
+    time_terms_nb(t, p, doy, orbit_rows, gost_table, w, ux, uy, uz, cg, sg)
     state_terms_nb(y, p, w)
 
 
-@nb.njit(nt.void(F8, RO1, RO1, RO2, RO2, RW1), cache=True)
-def attitude_terms_nb(t, y, p, orbit_rows, gost_table, w):
-    """Fill the work vector w (W_LEN) with torques, rates and frame quantities at (t, y),
+@nb.njit(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, WORK_T), cache=True)
+def attitude_terms_nb(t, y, p, orbit_rows, gost_table, work):
+    """Fill work[0] (a ``WORK`` record) with torques, rates and frame quantities at (t, y),
     the Sun and sidereal time evaluated exactly at t."""
-    ux, uy, uz, cg, sg = sun_exact_nb(p, t)
-    terms_nb(t, y, p, orbit_rows, gost_table, w, ux, uy, uz, cg, sg)
+    terms_at_nb(t, y, p, p.doy, orbit_rows, gost_table, work[0])
 
 
-@nb.njit(nt.void(F8, RO1, RO1, RO2, RO2, RW2, RW1), cache=True)
-def attitude_rhs_nb(t, y, p, a1, a2, a3, out):
-    """dy/dt for y = [b1, b2, ω, h = H/I1].  a1: orbit dense rows; a2[0]: packed GOST column;
-    a3[0]: a work vector of W_LEN floats; a3[1:], if p[P_SUN_DT] > 0: the Sun's knot table
-    (``sun_table_nb``; else the Sun is computed exactly at every call)."""
-    if a3.shape[1] < W_LEN:  # a caller with the wrong work layout: stop the run, don't write past it
-        for k in range(N_STATE):
-            out[k] = np.nan
-        return
-    w = a3[0]  # work vector supplied by the caller (no allocation per call)
-    if not (w[W_TON] == 1.0 and w[W_TKEY] == t):
-        if p[P_SUN_DT] > 0.0 and a3.shape[0] >= 5:
-            ux, uy, uz, cg, sg = sun_table_nb(p, a3[1:], t)
+@nb.njit(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, RO2, WORK_T, RW1), cache=True)
+def attitude_rhs_nb(t, y, p, orbit_rows, density, sun, work, out):
+    """dy/dt for y = [b1, b2, ω, h = H/I1].  orbit_rows: the orbit's dense rows; density[0]:
+    the packed GOST column (or density_table rows if p.rho_table_on); sun: the Sun's knot table
+    (``sun_table_nb``, if p.sun_dt_s > 0 and it has 4 rows at least; else the Sun is computed
+    exactly at every call); work[0]: the work record (no allocation per call)."""
+    w = work[0]
+    if not (w.t_on == 1.0 and w.t_key_s == t):
+        if p.sun_dt_s > 0.0 and sun.shape[0] >= 4:
+            ux, uy, uz, cg, sg = sun_table_nb(p, sun, t)
         else:
             ux, uy, uz, cg, sg = sun_exact_nb(p, t)
-        time_terms_nb(t, p, a1, a2, w, ux, uy, uz, cg, sg)
+        time_terms_nb(t, p, p.doy, orbit_rows, density, w, ux, uy, uz, cg, sg)
     state_terms_nb(y, p, w)
-    wE = p[P_OMEGA_E]
+    wE = p.omega_E_rad_s
     om = y[6:9]
     # Poisson (4): db1/dt = b1 × ω + ω_E b2, db2/dt = b2 × ω − ω_E b1
     out[0] = y[1] * om[2] - y[2] * om[1] + wE * y[3]
@@ -295,9 +352,10 @@ def attitude_rhs_nb(t, y, p, a1, a2, a3, out):
     out[3] = y[4] * om[2] - y[5] * om[1] - wE * y[0]
     out[4] = y[5] * om[0] - y[3] * om[2] - wE * y[1]
     out[5] = y[3] * om[1] - y[4] * om[0] - wE * y[2]
+    dw, dH = w.domega_rad_s2, w.dH_Nm
     for k in range(3):
-        out[6 + k] = w[W_DOMEGA + k]
-        out[9 + k] = w[W_DH + k] / p[P_I1]
+        out[6 + k] = dw[k]
+        out[9 + k] = dH[k] / p.I1_kg_m2
 
 
 # Columns of ``assemble_nb``'s output, in the order of the run's table (simulate.Run.df)
@@ -319,16 +377,16 @@ def assemble_nb(t, y, p, orbit_rows, gost_table, point, cols, G, b_drag, dcm_GB,
     """
     deg = 180.0 / math.pi
     two_pi = 2.0 * math.pi
-    pl = p.copy()
-    w = np.empty(W_LEN)
-    I1 = p[P_I1]
-    wE = p[P_OMEGA_E]
-    mu = p[P_MU]
+    work = new_work_nb()
+    w = work[0]
+    I1 = p.I1_kg_m2
+    wE = p.omega_E_rad_s
+    mu = p.mu_m3_s2
     d1, d2, d3 = point[0], point[1], point[2]
     for i in range(t.size):
         yi = y[i]
-        pl[P_DOY] = day_of_year_nb(p[P_YEAR], p[P_DOY], p[P_SEC0] + t[i])
-        attitude_terms_nb(t[i], yi, pl, orbit_rows, gost_table, w)
+        doy = day_of_year_nb(p.year, p.doy, p.sec0_s + t[i])
+        terms_at_nb(t[i], yi, p, doy, orbit_rows, gost_table, w)
         b11, b12, b13, b21, b22, b23 = yi[0], yi[1], yi[2], yi[3], yi[4], yi[5]
         b31 = b12 * b23 - b13 * b22
         b32 = b13 * b21 - b11 * b23
@@ -337,9 +395,9 @@ def assemble_nb(t, y, p, orbit_rows, gost_table, point, cols, G, b_drag, dcm_GB,
         B[0, 0], B[0, 1], B[0, 2] = b11, b12, b13
         B[1, 0], B[1, 1], B[1, 2] = b21, b22, b23
         B[2, 0], B[2, 1], B[2, 2] = b31, b32, b33
-        rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
-        vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
-        sx, sy, sz = w[W_RG + 6], w[W_RG + 7], w[W_RG + 8]
+        rv, sG = w.rv_G, w.s_G
+        rx, ry, rz, vx, vy, vz = rv[0], rv[1], rv[2], rv[3], rv[4], rv[5]
+        sx, sy, sz = sG[0], sG[1], sG[2]
         # orbital frame (frames.dcm_GO): X3 = r̂, X2 = (r × v_abs)^, X1 = X2 × X3
         r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z = orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE)
         A = dcm_OB[i]
@@ -358,16 +416,16 @@ def assemble_nb(t, y, p, orbit_rows, gost_table, point, cols, G, b_drag, dcm_GB,
         z1x, z1y, z1z = X2y * 0.0 - X2z * z3y, X2z * z3x - X2x * 0.0, X2x * z3y - X2y * z3x
         u = math.atan2(X3x * z1x + X3y * z1y + X3z * z1z, X3x * z3x + X3y * z3y) % two_pi
         delta_p = (delta + u + math.pi) % two_pi - math.pi
-        s1, s2, s3 = w[W_S], w[W_S + 1], w[W_S + 2]
+        s1, s2, s3 = w.s[0], w.s[1], w.s[2]
         s_B[i, 0], s_B[i, 1], s_B[i, 2] = s1, s2, s3
         theta = math.acos(min(1.0, max(-1.0, s2)))
         phi = math.asin(min(1.0, max(-1.0, sx * X2x + sy * X2y + sz * X2z)))
         om1, om2, om3 = yi[6], yi[7], yi[8]
         H1, H2, H3 = yi[9] * I1, yi[10] * I1, yi[11] * I1
-        Hd1, Hd2, Hd3 = w[W_DH], w[W_DH + 1], w[W_DH + 2]
+        Hd1, Hd2, Hd3 = w.dH_Nm[0], w.dH_Nm[1], w.dH_Nm[2]
         # b(d) = G d + b_drag (microaccel.affine_terms)
-        wx, wy, wz = w[W_DOMEGA], w[W_DOMEGA + 1], w[W_DOMEGA + 2]
-        x1, x2, x3 = w[W_X], w[W_X + 1], w[W_X + 2]
+        wx, wy, wz = w.domega_rad_s2[0], w.domega_rad_s2[1], w.domega_rad_s2[2]
+        x1, x2, x3 = w.x_m[0], w.x_m[1], w.x_m[2]
         rb = math.sqrt(x1 * x1 + x2 * x2 + x3 * x3)
         xh1, xh2, xh3 = x1 / rb, x2 / rb, x3 / rb
         k = mu / rb ** 3
@@ -382,8 +440,8 @@ def assemble_nb(t, y, p, orbit_rows, gost_table, point, cols, G, b_drag, dcm_GB,
         g[2, 0] = wy - om3 * om1 + 3.0 * k * xh3 * xh1
         g[2, 1] = -wx - om3 * om2 + 3.0 * k * xh3 * xh2
         g[2, 2] = diag - om3 * om3 + 3.0 * k * xh3 * xh3
-        sv = w[W_SV]
-        bd1, bd2, bd3 = sv * w[W_VB], sv * w[W_VB + 1], sv * w[W_VB + 2]
+        sv, vb = w.sv_1_s, w.v_m_s
+        bd1, bd2, bd3 = sv * vb[0], sv * vb[1], sv * vb[2]
         b_drag[i, 0], b_drag[i, 1], b_drag[i, 2] = bd1, bd2, bd3
         bb1 = g[0, 0] * d1 + g[0, 1] * d2 + g[0, 2] * d3 + bd1
         bb2 = g[1, 0] * d1 + g[1, 1] * d2 + g[1, 2] * d3 + bd2
@@ -398,18 +456,23 @@ def assemble_nb(t, y, p, orbit_rows, gost_table, point, cols, G, b_drag, dcm_GB,
         c[17] = math.sqrt(Hd1 * Hd1 + Hd2 * Hd2 + Hd3 * Hd3)
         c[18], c[19], c[20] = bb1, bb2, bb3
         c[21] = math.sqrt(bb1 * bb1 + bb2 * bb2 + bb3 * bb3)
-        c[22] = w[W_RHO]
+        c[22] = w.rho_kg_m3
 
 
-@nb.njit(RW2(RO1, RO2, RO1, RO2, RO2), cache=True)
+@nb.njit(cache=True)
+def new_work_nb(n=1):
+    """``new_work`` inside kernels."""
+    return np.zeros(n, WORK)
+
+
+@nb.njit(WORK_T(RO1, RO2, ATTITUDE_PARAMS_T, RO2, RO2), cache=True)
 def attitude_terms_many_nb(t, y, p, orbit_rows, gost_table):
-    """attitude_terms_nb at every output row: (N, W_LEN); p is the epoch's (GOST's d is set
-    to the day of each instant, as in the run)."""
-    out = np.empty((t.size, W_LEN))
-    pl = p.copy()
+    """attitude_terms_nb at every output row: N ``WORK`` records (out["x_m"]: (N, 3), ...); p
+    is the epoch's (GOST's d is set to the day of each instant, as in the run)."""
+    out = new_work_nb(t.size)
     for i in range(t.size):
-        pl[P_DOY] = day_of_year_nb(p[P_YEAR], p[P_DOY], p[P_SEC0] + t[i])
-        attitude_terms_nb(t[i], y[i], pl, orbit_rows, gost_table, out[i])
+        doy = day_of_year_nb(p.year, p.doy, p.sec0_s + t[i])
+        terms_at_nb(t[i], y[i], p, doy, orbit_rows, gost_table, out[i])
     return out
 
 

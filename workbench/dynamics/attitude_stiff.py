@@ -39,16 +39,14 @@ import math
 from dataclasses import dataclass
 
 import numba as nb
+from numba.extending import overload
 import numpy as np
 
 from workbench.dynamics import attitude as att
 from workbench.dynamics import integrator
-from workbench.dynamics.attitude import (attitude_atol, MODE_SOLAR, P_AERO, P_CONTROL, P_GRAVITY, P_I1, P_I2, P_I3, P_L,
-                       P_LAW8_N1N2, P_MODE, P_MU, P_OMEGA_E, P_R, P_SB, P_SIGN1, P_SIGN2, P_XI,
-                       P_ZB, P_ZC, W_RG, W_RHO, attitude_rhs_nb, attitude_terms_nb)
-
-MODEL_ATTITUDE = 1       # the id integrator.py uses for the same right-hand side
-MODEL_LINEAR = 2         # y' = A y + g_c cos(w t) + g_s sin(w t): a test problem with an exact solution
+from workbench.dynamics.attitude import (ATTITUDE_PARAMS, ATTITUDE_PARAMS_T, MODE_SOLAR, attitude_atol,
+                                         attitude_rhs_nb, attitude_terms_nb)
+from workbench.numerics.kernel_types import make, param_dtype, record_type
 
 JAC_ANALYTIC = 0
 JAC_FD = 1
@@ -116,31 +114,50 @@ DT_FD = 0.01             # s, central difference for ∂f/∂t (error (DT ω0)²
 
 
 # ---------------------------------------------------------------------------------------
-# Right-hand sides and Jacobians (selected by model id: numba caches no function arguments)
+# Right-hand sides and Jacobians, chosen by the type of the parameters p (numba caches no
+# function arguments): ATTITUDE_PARAMS with args = (orbit rows, density, Sun table, work);
+# LINEAR_PARAMS with args = (A, G)
 # ---------------------------------------------------------------------------------------
 
+# y' = A y + g_c cos(ω t) + g_s sin(ω t): a test problem with an exact solution (args = (A, G),
+# G's columns g_c, g_s)
+LINEAR_PARAMS = param_dtype("omega_rad_s")
+LINEAR_PARAMS_T = record_type(LINEAR_PARAMS)
+
+
+def linear_params(omega_rad_s):
+    """The parameters of the linear test problem."""
+    return make(LINEAR_PARAMS, omega_rad_s=omega_rad_s)
+
+
 @nb.njit(cache=True)
-def _linear_rhs(t, y, p, a1, a2, out):
-    w = p[0]
+def _linear_rhs(t, y, p, A, G, out):
+    w = p.omega_rad_s
     c, s = math.cos(w * t), math.sin(w * t)
     n = y.size
     for i in range(n):
-        acc = a2[i, 0] * c + a2[i, 1] * s
+        acc = G[i, 0] * c + G[i, 1] * s
         for j in range(n):
-            acc += a1[i, j] * y[j]
+            acc += A[i, j] * y[j]
         out[i] = acc
 
 
-@nb.njit(cache=True)
-def _rhs(model, t, y, p, a1, a2, a3, out):
-    if model == MODEL_ATTITUDE:
-        attitude_rhs_nb(t, y, p, a1, a2, a3, out)
-    else:
-        _linear_rhs(t, y, p, a1, a2, out)
+def _rhs(t, y, p, args, out):
+    """The model's right-hand side (compiled by type: see the overload below)."""
+    raise NotImplementedError("called from compiled code only")
+
+
+@overload(_rhs, jit_options=dict(cache=True))
+def _rhs_typed(t, y, p, args, out):
+    if p == ATTITUDE_PARAMS_T:
+        return lambda t, y, p, args, out: attitude_rhs_nb(t, y, p, args[0], args[1], args[2], args[3], out)
+    if p == LINEAR_PARAMS_T:
+        return lambda t, y, p, args, out: _linear_rhs(t, y, p, args[0], args[1], out)
+    return None
 
 
 @nb.njit(cache=True)
-def _jac_fd(model, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp):
+def _jac_fd(t, y, f0, p, args, J, ytmp, ftmp):
     """Forward differences, step √ε·max(|y_j|, 1e-3)."""
     n = y.size
     for j in range(n):
@@ -149,35 +166,49 @@ def _jac_fd(model, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp):
         d = 1.4901161193847656e-08 * max(abs(y[j]), 1e-3)
         ytmp[j] = y[j] + d
         d = ytmp[j] - y[j]
-        _rhs(model, t, ytmp, p, a1, a2, a3, ftmp)
+        _rhs(t, ytmp, p, args, ftmp)
         for i in range(n):
             J[i, j] = (ftmp[i] - f0[i]) / d
         ytmp[j] = y[j]
 
 
 @nb.njit(cache=True)
-def _dfdt(model, t, y, p, a1, a2, a3, ft, f1, f2, t_lo, t_hi):
+def _dfdt(t, y, p, args, ft, f1, f2, t_lo, t_hi):
     """Central difference (one-sided at the ends of the orbit's span)."""
     lo = max(t - DT_FD, t_lo)
     hi = min(t + DT_FD, t_hi)
-    _rhs(model, lo, y, p, a1, a2, a3, f1)
-    _rhs(model, hi, y, p, a1, a2, a3, f2)
+    _rhs(lo, y, p, args, f1)
+    _rhs(hi, y, p, args, f2)
     for i in range(y.size):
         ft[i] = (f2[i] - f1[i]) / (hi - lo)
 
 
 @nb.njit(cache=True)
-def _jacobian(model, jac_kind, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp, S):
-    if model == MODEL_LINEAR:
-        n = y.size
-        for i in range(n):
-            for j in range(n):
-                J[i, j] = a1[i, j]
-    elif jac_kind == JAC_ANALYTIC:
-        # a3[0] holds attitude_terms_nb(t, y): the caller's last right-hand side was f(t, y)
-        attitude_jacobian_from_terms_nb(y, p, a3[0], J, S)
-    else:
-        _jac_fd(model, t, y, f0, p, a1, a2, a3, J, ytmp, ftmp)
+def _linear_jacobian(A, J):
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            J[i, j] = A[i, j]
+
+
+def _jacobian(jac_kind, t, y, f0, p, args, J, ytmp, ftmp, S):
+    """J = ∂f/∂y of the model (compiled by type: see the overload below)."""
+    raise NotImplementedError("called from compiled code only")
+
+
+@overload(_jacobian, jit_options=dict(cache=True))
+def _jacobian_typed(jac_kind, t, y, f0, p, args, J, ytmp, ftmp, S):
+    if p == LINEAR_PARAMS_T:
+        return lambda jac_kind, t, y, f0, p, args, J, ytmp, ftmp, S: _linear_jacobian(args[0], J)
+    if p == ATTITUDE_PARAMS_T:
+        def impl(jac_kind, t, y, f0, p, args, J, ytmp, ftmp, S):
+            if jac_kind == JAC_ANALYTIC:
+                # args[3][0] holds attitude_terms_nb(t, y): the caller's last right-hand side was f(t, y)
+                attitude_jacobian_from_terms_nb(y, p, args[3][0], J, S)
+            else:
+                _jac_fd(t, y, f0, p, args, J, ytmp, ftmp)
+        return impl
+    return None
 
 
 # ---------------------------------------------------------------------------------------
@@ -201,15 +232,15 @@ def _dbody(U1, U2, U3, y, D):
 
 @nb.njit(cache=True)
 def attitude_jacobian_from_terms_nb(y, p, w, J, S):
-    """J = ∂f/∂y (12×12) of ``attitude.attitude_rhs_nb`` at (t, y), given w = the work vector
+    """J = ∂f/∂y (12×12) of ``attitude.attitude_rhs_nb`` at (t, y), given w = the work record
     that ``attitude_terms_nb(t, y, ...)`` filled (r_G, v_G, s_G, ρ).  Term by term: Poisson (4),
     Euler (7) with M_g, M_a and M_c (laws (8), (14)), the gyro equation (6).  The density, the
     orbit and the Sun do not depend on y; sign(v1), sign(v2) of M_a are taken at y (the kinks
     of |v1|, |v2| have no derivative).  S: scratch (7, 3, 9), so that a step allocates nothing."""
-    I1, I2, I3 = p[P_I1], p[P_I2], p[P_I3]
+    I1, I2, I3 = p.I1_kg_m2, p.I2_kg_m2, p.I3_kg_m2
     lam = I1 / I3
     mu_ = (I2 - I3) / I1
-    wE = p[P_OMEGA_E]
+    wE = p.omega_E_rad_s
     om1, om2, om3 = y[6], y[7], y[8]
     h1, h2, h3 = y[9], y[10], y[11]
     for i in range(12):
@@ -223,9 +254,9 @@ def attitude_jacobian_from_terms_nb(y, p, w, J, S):
     J[4, 5], J[4, 3], J[4, 1], J[4, 6], J[4, 8] = om1, -om3, -wE, y[5], -y[3]
     J[5, 3], J[5, 4], J[5, 2], J[5, 7], J[5, 6] = om2, -om1, -wE, y[3], -y[4]
     # Greenwich vectors: r, v, s and the orbital frame X1, X2, X3 (as in attitude_terms_nb)
-    rx, ry, rz = w[W_RG], w[W_RG + 1], w[W_RG + 2]
-    vx, vy, vz = w[W_RG + 3], w[W_RG + 4], w[W_RG + 5]
-    sx, sy, sz = w[W_RG + 6], w[W_RG + 7], w[W_RG + 8]
+    rv, sG = w.rv_G, w.s_G
+    rx, ry, rz, vx, vy, vz = rv[0], rv[1], rv[2], rv[3], rv[4], rv[5]
+    sx, sy, sz = sG[0], sG[1], sG[2]
     r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z = att.orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE)
     b = y
     b31 = b[1] * b[5] - b[2] * b[4]
@@ -249,35 +280,35 @@ def attitude_jacobian_from_terms_nb(y, p, w, J, S):
     # external torques M_g + M_a (N m) by b1, b2
     dMe = S[5, :, :6]
     dMe[:, :] = 0.0
-    if p[P_GRAVITY] != 0.0:
-        k = 3.0 * p[P_MU] / r**5
+    if p.gravity_on != 0.0:
+        k = 3.0 * p.mu_m3_s2 / r**5
         for c in range(6):
             dMe[0, c] = k * (I3 - I2) * (x3 * Dx[1, c] + x2 * Dx[2, c])
             dMe[1, c] = k * (I1 - I3) * (x1 * Dx[2, c] + x3 * Dx[0, c])
             dMe[2, c] = k * (I2 - I1) * (x2 * Dx[0, c] + x1 * Dx[1, c])
-    if p[P_AERO] != 0.0:
-        rho = w[W_RHO]
-        R, L, Sb = p[P_R], p[P_L], p[P_SB]
+    if p.aero_on != 0.0:
+        rho = w.rho_kg_m3
+        R, L, Sb = p.R_m, p.L_m, p.S_b_m2
         v23 = math.sqrt(v2 * v2 + v3 * v3)
-        P1 = p[P_ZC] * (math.pi * R * R * abs(v1) + 2.0 * R * L * v23) + p[P_ZB] * Sb * abs(v2)
+        P1 = p.z_c_m * (math.pi * R * R * abs(v1) + 2.0 * R * L * v23) + p.z_b_m * Sb * abs(v2)
         sg1 = 1.0 if v1 > 0 else (-1.0 if v1 < 0 else 0.0)
         sg2 = 1.0 if v2 > 0 else (-1.0 if v2 < 0 else 0.0)
         for c in range(6):
             dv23 = (v2 * Dv[1, c] + v3 * Dv[2, c]) / v23 if v23 > 0.0 else 0.0
-            dP1 = (p[P_ZC] * (math.pi * R * R * sg1 * Dv[0, c] + 2.0 * R * L * dv23)
-                   + p[P_ZB] * Sb * sg2 * Dv[1, c])
+            dP1 = (p.z_c_m * (math.pi * R * R * sg1 * Dv[0, c] + 2.0 * R * L * dv23)
+                   + p.z_b_m * Sb * sg2 * Dv[1, c])
             dMe[1, c] += rho * (P1 * Dv[2, c] + v3 * dP1)
             dMe[2, c] -= rho * (P1 * Dv[1, c] + v2 * dP1)
     # control m = M_c / I1 (1/s²) by (b1, b2, ω)
     dm = S[6]
     dm[:, :] = 0.0
-    if p[P_CONTROL] != 0.0:
-        xi = p[P_XI]
+    if p.control_on != 0.0:
+        xi = p.xi_1_s
         xi2 = xi * xi
         c2 = (1.0 + lam * mu_) / lam
         c3 = 1.0 / lam
-        if p[P_MODE] == MODE_SOLAR:
-            kn = p[P_LAW8_N1N2]
+        if p.mode == MODE_SOLAR:
+            kn = p.law8_n1n2
             for c in range(6):
                 dm[0, c] = xi2 * Ds[2, c]
                 dm[1, c] = c2 * xi2 * (n3 * Dn[0, c] + n1 * Dn[2, c])
@@ -286,7 +317,7 @@ def attitude_jacobian_from_terms_nb(y, p, w, J, S):
             dm[1, 7] = -c2 * 2.0 * xi
             dm[2, 8] = -c3 * 2.0 * xi
         else:
-            g1, g2 = p[P_SIGN1], p[P_SIGN2]
+            g1, g2 = p.sign1, p.sign2
             for c in range(6):
                 dm[0, c] = xi2 * g2 * Dn[2, c]                       # a23 = g2 n3
                 dm[1, c] = -c2 * xi2 * g1 * D3[2, c]                 # a33 = g1 X3·x3
@@ -323,10 +354,10 @@ def attitude_jacobian_from_terms_nb(y, p, w, J, S):
 
 
 @nb.njit(cache=True)
-def attitude_jacobian_nb(t, y, p, orbit_rows, gost_table, w, J):
-    """J = ∂f/∂y (12×12) of ``attitude.attitude_rhs_nb`` at (t, y); w: a work vector (W_LEN)."""
-    attitude_terms_nb(t, y, p, orbit_rows, gost_table, w)
-    attitude_jacobian_from_terms_nb(y, p, w, J, np.empty((7, 3, 9)))
+def attitude_jacobian_nb(t, y, p, orbit_rows, gost_table, work, J):
+    """J = ∂f/∂y (12×12) of ``attitude.attitude_rhs_nb`` at (t, y); work: a work area (attitude.new_work)."""
+    attitude_terms_nb(t, y, p, orbit_rows, gost_table, work)
+    attitude_jacobian_from_terms_nb(y, p, work[0], J, np.empty((7, 3, 9)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -466,11 +497,12 @@ def _err_norm(k_err, y, y_new, rtol, atol):
 
 
 @nb.njit(cache=True, nogil=True)
-def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol, atol,
-                  max_step, first_step, fixed_step, t_out, p, a1, a2, a3, max_steps, t_lo, t_hi):
+def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol, atol,
+                  max_step, first_step, fixed_step, t_out, p, args, max_steps, t_lo, t_hi, attitude):
     """Integrate from t0 to t_bound; returns (status, t_reached, y_out, n_out, rows, n_rows,
     nfev, njev).  ``fixed_step`` > 0: constant steps, no error control (order tests).
-    t_lo, t_hi: the span where the right-hand side may be evaluated (∂f/∂t difference)."""
+    t_lo, t_hi: the span where the right-hand side may be evaluated (∂f/∂t difference).
+    attitude: 1 for the attitude state (block-triangular iteration matrix, B kept orthonormal)."""
     n = y0.size
     s_n = A.shape[0]
     width = 2 + 5 * n
@@ -492,8 +524,8 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
     M = np.empty((n, n))
     piv = np.empty(n, np.int64)
     # the attitude's iteration matrix is block lower triangular (see _lu); others: full
-    n1 = 9 if (model == MODEL_ATTITUDE and n == 12) else n
-    _rhs(model, t0, y, p, a1, a2, a3, f)
+    n1 = 9 if (attitude and n == 12) else n
+    _rhs(t0, y, p, args, f)
     nfev = 1
     njev = 0
     t = t0
@@ -527,10 +559,10 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
             status = STATUS_MAX_STEPS
             break
         # Jacobian and ∂f/∂t at the start of the step (kept through rejections)
-        _jacobian(model, jac_kind, t, y, f, p, a1, a2, a3, J, ftmp, ftmp2, S)
-        if model == MODEL_ATTITUDE and jac_kind == JAC_FD:
+        _jacobian(jac_kind, t, y, f, p, args, J, ftmp, ftmp2, S)
+        if attitude and jac_kind == JAC_FD:
             nfev += n
-        _dfdt(model, t, y, p, a1, a2, a3, ft, ftmp, ftmp2, t_lo, t_hi)
+        _dfdt(t, y, p, args, ft, ftmp, ftmp2, t_lo, t_hi)
         nfev += 2
         njev += 1
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
@@ -563,7 +595,7 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
                         for q in range(st):
                             acc += A[st, q] * K[q, j]
                         u[j] = acc
-                    _rhs(model, t + CT[st] * h, u, p, a1, a2, a3, rhs)
+                    _rhs(t + CT[st] * h, u, p, args, rhs)
                     nfev += 1
                 hd = h * D[st]
                 for q in range(st):
@@ -577,7 +609,7 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
             for j in range(n):
                 y_new[j] = u[j] + K[s_n - 1, j]
             err = _err_norm(K[s_n - 1], y, y_new, rtol, atol)
-            if model == MODEL_ATTITUDE:
+            if attitude:
                 _orthonormalise(y_new)
             if not math.isfinite(err):
                 status = STATUS_NONFINITE
@@ -613,13 +645,13 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
         n_rows += 1
         while k_out < t_out.size and t_out[k_out] <= t_new:
             dense_eval_row_nb(row, n, t_out[k_out], y_out[k_out])
-            if model == MODEL_ATTITUDE:
+            if attitude:
                 _orthonormalise(y_out[k_out])
             k_out += 1
         t = t_new
         for j in range(n):
             y[j] = y_new[j]
-        _rhs(model, t, y, p, a1, a2, a3, f)
+        _rhs(t, y, p, args, f)
         nfev += 1
         if not _finite(f):
             status = STATUS_NONFINITE
@@ -639,17 +671,19 @@ class RosenbrockDense(integrator.DenseSolution):
         dense_many_nb(self.rows, self.n, t_arr, out, self.orthonormalise)
 
 
-def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,
+def solve(y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,
           max_step=np.inf, first_step=0.0, max_steps=10_000_000, jacobian="analytic",
           fixed_step=0.0):
     """Run Rodas5P; returns (status, t_reached, y_out, n_out, RosenbrockDense, nfev) like
-    ``integrator.solve`` (same model id, arrays and status codes 0–3; 4: singular matrix).  nfev counts right-hand sides (stages, ∂f/∂t differences, and
-    the forward-difference Jacobian's columns when ``jacobian="fd"``)."""
+    ``integrator.solve`` (p: attitude.ATTITUDE_PARAMS with its arrays (orbit rows, density,
+    Sun table, work), or LINEAR_PARAMS with (A, G); status codes 0–3 as there, 4: singular matrix).  nfev
+    counts right-hand sides (stages, ∂f/∂t differences, and the forward-difference Jacobian's
+    columns when ``jacobian="fd"``)."""
     if jacobian not in ("analytic", "fd"):
         raise ValueError(f"jacobian={jacobian!r} must be 'analytic' or 'fd'")
-    if model not in (MODEL_ATTITUDE, MODEL_LINEAR):
-        raise ValueError(f"model={model!r} must be MODEL_ATTITUDE ({MODEL_ATTITUDE}) or "
-                         f"MODEL_LINEAR ({MODEL_LINEAR})")
+    kind = getattr(p, "dtype", None)
+    if not (isinstance(p, np.void) and kind in (ATTITUDE_PARAMS, LINEAR_PARAMS)):
+        raise ValueError(f"p={p!r} must be a record of attitude.ATTITUDE_PARAMS or attitude_stiff.LINEAR_PARAMS")
     if not (np.isfinite(rtol) and 0 < rtol < 1):
         raise ValueError(f"rtol={rtol} must be within (0, 1)")
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
@@ -659,29 +693,29 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e
     atol_v = np.broadcast_to(np.asarray(atol, dtype=np.float64), y0.shape).copy()
     if not np.all(atol_v > 0):
         raise ValueError(f"atol={atol!r} must be > 0")
-    a1, a2, a3 = (np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
-    if model == MODEL_ATTITUDE:
+    args = integrator.kernel_args(arrays)
+    attitude = kind == ATTITUDE_PARAMS
+    if attitude:
         # ∂f/∂t differences stay inside the orbit's dense output
-        t_lo, t_hi = float(a1[0, 0]), float(a1[-1, 0] + a1[-1, 1])
-    else:
-        t_lo, t_hi = -np.inf, np.inf
-    jk = JAC_ANALYTIC if jacobian == "analytic" else JAC_FD
-    cache = model == MODEL_ATTITUDE and a3.ndim == 2 and a3.shape[1] >= att.W_LEN
-    if cache:
+        rows_o = args[0]
+        t_lo, t_hi = float(rows_o[0, 0]), float(rows_o[-1, 0] + rows_o[-1, 1])
         # four stages and the next step's f share t + h: the right-hand side keeps its
         # time-only part (orbit, Sun, frame, ρ) there; the key is cleared because p (GOST's d)
         # changes between calls at the same t
-        a3[0, att.W_TON], a3[0, att.W_TKEY] = 1.0, np.nan
+        work = args[3]
+        work["t_on"][0], work["t_key_s"][0] = 1.0, np.nan
+    else:
+        t_lo, t_hi = -np.inf, np.inf
+    jk = JAC_ANALYTIC if jacobian == "analytic" else JAC_FD
     try:
         status, t_reached, y_out, n_out, rows, n_rows, nfev, njev = rosenbrock_nb(
-            int(model), jk, R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, 5, float(t0), y0,
+            jk, R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, 5, float(t0), y0,
             float(t_end), float(rtol), atol_v, float(max_step), float(first_step),
-            float(fixed_step), t_out, np.ascontiguousarray(p, dtype=np.float64), a1, a2, a3,
-            int(max_steps), t_lo, t_hi)
+            float(fixed_step), t_out, p, args, int(max_steps), t_lo, t_hi, attitude)
     finally:
-        if cache:
-            a3[0, att.W_TON] = 0.0
-    dense = RosenbrockDense(rows, y0.size, model == MODEL_ATTITUDE, int(njev)) if n_rows else None
+        if attitude:
+            work["t_on"][0] = 0.0
+    dense = RosenbrockDense(rows, y0.size, attitude, int(njev)) if n_rows else None
     return int(status), float(t_reached), y_out, int(n_out), dense, int(nfev)
 
 

@@ -19,10 +19,11 @@ chunks for progress reports, grows the row buffer (once, to the size the run ext
 and trims it in place at the end, and restarts it at known discontinuities of the right-hand
 side (``segments``: GOST's day of the year changes at 0 h UTC).
 
-Right-hand sides are selected by an integer model id (numba cannot cache a compiled
-function that takes another compiled function as an argument); each has the signature
-``rhs(t, y, p, a1, a2, a3, out)`` with ``p`` a float64 vector and ``a1..a3`` 2-D float64
-arrays whose meaning the model defines.
+Right-hand sides are selected by the type of the parameters ``p`` (numba cannot cache a
+compiled function that takes another compiled function as an argument): a record of
+``orbit.ORBIT_PARAMS`` with ``args`` = (gravity tables, S, GOST column), of
+``attitude.ATTITUDE_PARAMS`` with (orbit rows, density, Sun table, work area); the step loop is
+compiled once for each.
 """
 from __future__ import annotations
 
@@ -31,15 +32,13 @@ import time
 from dataclasses import dataclass
 
 import numba as nb
+from numba.extending import overload
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dc
 
-from workbench.dynamics.attitude import attitude_rhs_nb
+from workbench.dynamics.attitude import ATTITUDE_PARAMS_T, attitude_rhs_nb
 from workbench.numerics.dense import N_POLY, dense_eval_row_nb as _dense_eval, dense_many_nb
-from workbench.dynamics.orbit import orbit_rhs_nb
-
-MODEL_ORBIT = 0
-MODEL_ATTITUDE = 1
+from workbench.dynamics.orbit import ORBIT_PARAMS_T, orbit_rhs_nb
 
 assert N_POLY == _dc.INTERPOLATOR_POWER
 N_STAGES = _dc.N_STAGES          # 12
@@ -70,12 +69,18 @@ STATUS_TEXT = {
 }
 
 
-@nb.njit(cache=True)
-def _rhs(model, t, y, p, a1, a2, a3, out):
-    if model == MODEL_ORBIT:
-        orbit_rhs_nb(t, y, p, a1, a2, a3, out)
-    else:
-        attitude_rhs_nb(t, y, p, a1, a2, a3, out)
+def _rhs(t, y, p, args, out):
+    """The model's right-hand side (compiled by the type of p: see the overload below)."""
+    raise NotImplementedError("called from compiled code only")
+
+
+@overload(_rhs, jit_options=dict(cache=True))
+def _rhs_typed(t, y, p, args, out):
+    if p == ORBIT_PARAMS_T:
+        return lambda t, y, p, args, out: orbit_rhs_nb(t, y, p, args[0], args[1], args[2], out)
+    if p == ATTITUDE_PARAMS_T:
+        return lambda t, y, p, args, out: attitude_rhs_nb(t, y, p, args[0], args[1], args[2], args[3], out)
+    return None
 
 
 @nb.njit(cache=True)
@@ -87,7 +92,7 @@ def _rms(x):
 
 
 @nb.njit(cache=True)
-def _initial_step(model, t0, y0, f0, t_bound, max_step, rtol, atol, p, a1, a2, a3):
+def _initial_step(t0, y0, f0, t_bound, max_step, rtol, atol, p, args):
     # SciPy common.select_initial_step, order 7
     n = y0.size
     scale = atol + np.abs(y0) * rtol
@@ -97,7 +102,7 @@ def _initial_step(model, t0, y0, f0, t_bound, max_step, rtol, atol, p, a1, a2, a
     h0 = min(h0, abs(t_bound - t0))
     y1 = y0 + h0 * f0
     f1 = np.empty(n)
-    _rhs(model, t0 + h0, y1, p, a1, a2, a3, f1)
+    _rhs(t0 + h0, y1, p, args, f1)
     d2 = _rms((f1 - f0) / scale) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
@@ -107,7 +112,7 @@ def _initial_step(model, t0, y0, f0, t_bound, max_step, rtol, atol, p, a1, a2, a
 
 
 @nb.njit(cache=True)
-def _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3):
+def _stage(s, t, h, y, K, ytmp, p, args):
     """Runge–Kutta stage s: K[s] = f(t + c_s h, y + h Σ_q a_sq K[q])."""
     # q outer, j inner: contiguous rows of K; each ytmp[j] still sums q = 0, 1, … in order
     n = y.size
@@ -120,12 +125,12 @@ def _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3):
             ytmp[j] += a * Kq[j]
     for j in range(n):
         ytmp[j] = y[j] + h * ytmp[j]
-    _rhs(model, t + C[s] * h, ytmp, p, a1, a2, a3, K[s])
+    _rhs(t + C[s] * h, ytmp, p, args, K[s])
 
 
 @nb.njit(cache=True, nogil=True)  # nogil: other threads (figures, I/O, other runs) run meanwhile
-def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, k_out, y_out,
-                   p, a1, a2, a3, rows, n_rows, store_rows, max_new_steps):
+def dop853_core_nb(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, k_out, y_out,
+                   p, args, rows, n_rows, store_rows, max_new_steps):
     """Advance (t, y) towards t_bound by at most ``max_new_steps`` accepted steps; resumable.
 
     y (the state) and f = rhs(t, y) are updated in place; h_abs is the proposed next step.
@@ -172,7 +177,7 @@ def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, 
             h_abs = abs(h)
             K[0] = f
             for s in range(1, N_STAGES):
-                _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3)
+                _stage(s, t, h, y, K, ytmp, p, args)
             for j in range(n):
                 y_new[j] = 0.0
             for q in range(N_STAGES):
@@ -182,7 +187,7 @@ def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, 
                     y_new[j] += bq * Kq[j]
             for j in range(n):
                 y_new[j] = y[j] + h * y_new[j]
-            _rhs(model, t + h, y_new, p, a1, a2, a3, K[N_STAGES])
+            _rhs(t + h, y_new, p, args, K[N_STAGES])
             nfev += N_STAGES
             for j in range(n):
                 s5[j] = 0.0
@@ -222,7 +227,7 @@ def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, 
             break
         # dense output: three extra stages, then SciPy's F coefficients
         for s in range(N_STAGES + 1, N_EXT):
-            _stage(model, s, t, h, y, K, ytmp, p, a1, a2, a3)
+            _stage(s, t, h, y, K, ytmp, p, args)
         nfev += N_EXT - N_STAGES - 1
         row = rows[n_rows if store_rows != 0 else 0]
         row[0] = t
@@ -264,9 +269,9 @@ def dop853_core_nb(model, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, 
 
 
 @nb.njit(cache=True)
-def rhs_nb(model, t, y, p, a1, a2, a3, out):
+def rhs_nb(t, y, p, args, out):
     """The model's right-hand side (for the driver's first evaluation of each segment)."""
-    _rhs(model, t, y, p, a1, a2, a3, out)
+    _rhs(t, y, p, args, out)
 
 
 @dataclass(frozen=True)
@@ -310,13 +315,27 @@ def _writable(a):
     return a if a.flags.writeable else a.copy()
 
 
+def kernel_args(arrays):
+    """A model's arrays as the step loops take them: float arrays as ``_writable``, work
+    areas (structured records, written by the right-hand side) as they are."""
+    out = []
+    for a in arrays:
+        if isinstance(a, np.ndarray) and a.dtype.names is not None:
+            if not (a.flags.c_contiguous and a.flags.writeable and a.ndim == 1):
+                raise ValueError("a work area must be a writable one-dimensional C array of records")
+            out.append(a)
+        else:
+            out.append(_writable(a))
+    return tuple(out)
+
+
 PROGRESS_EVERY_S = 0.3  # wall time between progress calls
 
 
-def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1e-9,
+def solve(y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1e-9,
           max_step=np.inf, first_step=0.0, max_steps=10_000_000, segments=(), progress=None,
           keep_dense=True):
-    """Run DOP853 for one model; returns (status, t_reached, y_out, n_out, DenseSolution, nfev).
+    """Run DOP853 for one model (p's type: see the module's docstring); returns (status, t_reached, y_out, n_out, DenseSolution, nfev).
 
     ``segments``: [(t_b, p_b), ...] with t0 < t_b < t_end increasing: from t_b on the model's
     parameters are p_b (a right-hand side that changes at known instants, e.g. GOST's day of
@@ -334,14 +353,14 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1
     t0, t_end = float(t0), float(t_end)
     n = y.size
     atol_v = np.broadcast_to(np.asarray(atol, dtype=np.float64), y.shape).copy()
-    a1, a2, a3 = (_writable(a) for a in arrays)
+    args = kernel_args(arrays)
     bounds = [float(tb) for tb, _ in segments] + [t_end]
-    ps = [_writable(p)] + [_writable(pb) for _, pb in segments]
+    ps = [p] + [pb for _, pb in segments]
     width = 2 + n + N_POLY * n
     rows = np.empty((1024 if keep_dense else 1, width))
     y_out = np.full((t_out.size, n), np.nan)
     f = np.empty(n)
-    rhs_nb(model, t0, y, ps[0], a1, a2, a3, f)
+    rhs_nb(t0, y, ps[0], args, f)
     nfev = 1
     t, k_out, n_rows, steps_done = t0, 0, 0, 0
     status = STATUS_OK
@@ -353,8 +372,8 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1
     elif first_step > 0.0:
         h_abs = float(first_step)
     else:
-        h_abs = float(_initial_step(model, t0, y, f, t_end, float(max_step), float(rtol), atol_v,
-                                    ps[0], a1, a2, a3))
+        h_abs = float(_initial_step(t0, y, f, t_end, float(max_step), float(rtol), atol_v,
+                                    ps[0], args))
         nfev += 1
     chunk = 256 if progress is not None else max_steps
     last_report = time.perf_counter()
@@ -363,7 +382,7 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1
             break
         pj = ps[j]
         if j > 0:
-            rhs_nb(model, t, y, pj, a1, a2, a3, f)
+            rhs_nb(t, y, pj, args, f)
             nfev += 1
             if not np.all(np.isfinite(f)):
                 status = STATUS_NONFINITE
@@ -375,8 +394,8 @@ def solve(model, y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1
                 break
             w0 = time.perf_counter()
             status, t, h_abs, k_out, n_rows, n_steps, ne = dop853_core_nb(
-                model, t, y, f, h_abs, bounds[j], float(rtol), atol_v, float(max_step), t_out, k_out,
-                y_out, pj, a1, a2, a3, rows, n_rows, 1 if keep_dense else 0, todo)
+                t, y, f, h_abs, bounds[j], float(rtol), atol_v, float(max_step), t_out, k_out,
+                y_out, pj, args, rows, n_rows, 1 if keep_dense else 0, todo)
             nfev += ne
             steps_done += n_steps
             if status == STATUS_FULL:

@@ -25,7 +25,7 @@ import numpy as np
 from workbench.environment import atmosphere_gost as gost
 from workbench.environment.atmosphere_gost import density_nb, cos_phi_apex_nb
 from workbench.environment.density_table import table_eval_nb
-from workbench.numerics.kernel_types import F8, RO1, RO2, RW1
+from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_type
 from workbench.dynamics.frames import OMEGA_E_RAD_S
 from workbench.environment.geodesy import WGS84_A_M, WGS84_B_M, geodetic_height_m
 from workbench.environment.geopotential import accel_tables_nb, accel_xyz_nb, potential_nb
@@ -34,13 +34,29 @@ from workbench.environment.timescales import gast_rad, parse_utc
 
 MU_NOMINAL_M3_S2 = 3.986004415e14  # EGM96 earth_gravity_constant (Lemoine et al. 1998; geopotential.py reads it)
 
-# Parameter-vector layout of the kernel (p).  P_DOY: GOST's day of the year d, constant within
-# one UTC day (the driver updates it at each 0 h UTC); P_YEAR: the epoch's year.
-(P_MU, P_RADIUS, P_NMAX, P_OMEGA_E, P_C0, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0, P_DRAG,
- P_YEAR, P_RHO_TABLE) = range(15)
-P_LEN = 15
-# P_RHO_TABLE = 1: the density is a function of time tabulated along the previous iterate of this
-# orbit (a3 holds density_table rows; docs/model.md §12.4) instead of GOST at the position.
+# The orbit kernel's parameters, one record of floats (flags 0/1; kernel_types.make; built by
+# trajectory._kernel_params).
+ORBIT_PARAMS = param_dtype(
+    "mu_m3_s2",             # gravitational parameter of the geopotential model
+    "radius_m",             # its reference radius
+    "n_max",                # degree and order of the expansion
+    "omega_E_rad_s",        # Earth's rotation rate
+    "c0_m2_kg",             # ballistic coefficient S/m
+    "jd0",                  # epoch: Julian date of its 0 h UTC (timescales.julian_date_split)
+    "sec0_s",               # epoch: seconds after that 0 h UTC
+    "doy",                  # GOST's day of the year d, constant within one UTC day (the driver
+                            # restarts the integration at each 0 h UTC: trajectory.day_segments)
+    "F107",                 # GOST indices: F10.7, F81 (sfu), Kp
+    "F81",
+    "Kp",
+    "F0",                   # the GOST column's F0
+    "drag_on",              # 1: drag on
+    "year",                 # the epoch's year
+    "rho_table_on",         # 1: the density is a function of time tabulated along the previous
+                            # iterate of this orbit (a3 holds density_table rows; docs/model.md
+                            # §12.4) instead of GOST at the position
+)
+ORBIT_PARAMS_T = record_type(ORBIT_PARAMS)
 
 
 @dataclass(frozen=True)
@@ -119,7 +135,7 @@ ORBIT_II = InitialState("II", "2004-02-29T02:28:12Z",
 ORBITS = {"I": ORBIT_I, "II": ORBIT_II}
 
 
-@nb.njit(nt.void(F8, RO1, RO1, RO2, RO2, RO2, RW1), cache=True)
+@nb.njit(nt.void(F8, RO1, ORBIT_PARAMS_T, RO2, RO2, RO2, RW1), cache=True)
 def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
     """d(r, v)/dt.  a1 = C_nm, a2 = S_nm (fully normalised), a3[0] = packed GOST column; or
     a1 = ``geopotential.gravity_tables`` of the model (not square; a2 unused): the
@@ -127,28 +143,28 @@ def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
     r = y[0:3]
     vx, vy, vz = y[3], y[4], y[5]
     if a1.shape[0] != a1.shape[1]:
-        gx, gy, gz = accel_tables_nb(y[0], y[1], y[2], p[P_MU], p[P_RADIUS], a1, int(p[P_NMAX]))
+        gx, gy, gz = accel_tables_nb(y[0], y[1], y[2], p.mu_m3_s2, p.radius_m, a1, int(p.n_max))
     else:
-        gx, gy, gz = accel_xyz_nb(y[0], y[1], y[2], p[P_MU], p[P_RADIUS], a1, a2, int(p[P_NMAX]))
-    w = p[P_OMEGA_E]
+        gx, gy, gz = accel_xyz_nb(y[0], y[1], y[2], p.mu_m3_s2, p.radius_m, a1, a2, int(p.n_max))
+    w = p.omega_E_rad_s
     # Coriolis −2 ω×v and centrifugal −ω×(ω×r) with ω = w ŷ3
     ax = gx + 2.0 * w * vy + w * w * y[0]
     ay = gy - 2.0 * w * vx + w * w * y[1]
     az = gz
-    if p[P_DRAG] != 0.0:
-        if p[P_RHO_TABLE] != 0.0:
+    if p.drag_on != 0.0:
+        if p.rho_table_on != 0.0:
             rho = table_eval_nb(a3, t)
         else:
-            sec = p[P_SEC0] + t
-            ra, dec = sun_ra_dec_nb(p[P_JD0], sec)
-            gst = gast_rad(p[P_JD0], sec)
+            sec = p.sec0_s + t
+            ra, dec = sun_ra_dec_nb(p.jd0, sec)
+            gst = gast_rad(p.jd0, sec)
             table = a3[0]
             cphi = cos_phi_apex_nb(r, ra, dec, gst, table[gost.OFF_PHI1])
-            # p[P_DOY]: GOST's d of the instant; constant within a day, the driver restarts the
+            # p.doy: GOST's d of the instant; constant within a day, the driver restarts the
             # integration at each 0 h UTC with the next day's d (trajectory.day_segments)
-            rho = density_nb(geodetic_height_m(r) * 1e-3, cphi, p[P_DOY], p[P_F107], p[P_F81],
-                             p[P_KP], p[P_F0], table)  # NaN outside 120..1500 km stops the run
-        k = p[P_C0] * rho * np.sqrt(vx * vx + vy * vy + vz * vz)
+            rho = density_nb(geodetic_height_m(r) * 1e-3, cphi, p.doy, p.F107, p.F81,
+                             p.Kp, p.F0, table)  # NaN outside 120..1500 km stops the run
+        k = p.c0_m2_kg * rho * np.sqrt(vx * vx + vy * vy + vz * vz)
         ax -= k * vx
         ay -= k * vy
         az -= k * vz

@@ -17,8 +17,9 @@ from workbench.dynamics import integrator
 from workbench.dynamics.frames import OMEGA_E_RAD_S, sun_orbit_angle
 from workbench.environment.geodesy import geodetic_height_m
 from workbench.environment.geopotential import GravityModel, gravity_tables, load_egm96
-from workbench.dynamics.orbit import ORBITS, P_LEN, InitialState
+from workbench.dynamics.orbit import ORBITS, InitialState
 from workbench.dynamics import orbit as _orb
+from workbench.numerics.kernel_types import make, replaced
 from workbench.environment.sun import sun_ra_dec_nb, sun_unit_G
 from workbench.environment.timescales import (SECONDS_PER_DAY, datetime64_ns, day_of_year, day_of_year_nb, gast_rad,
                          julian_date_split, parse_utc)
@@ -80,7 +81,7 @@ class OrbitSolution:
     v_G_m_s: np.ndarray      # (N, 3), Earth-relative
     dense: integrator.DenseSolution
     gravity: GravityModel
-    params: np.ndarray = field(repr=False)  # kernel parameter vector
+    params: np.record = field(repr=False)  # the kernel's parameters (orbit.ORBIT_PARAMS)
     gost_table: np.ndarray = field(repr=False)
     nfev: int = 0
     rho_table: np.ndarray | None = field(default=None, repr=False)  # density_table rows, if tabulated
@@ -102,21 +103,20 @@ class OrbitSolution:
 
     def phi_rad(self) -> np.ndarray:
         """Sun–orbit-plane angle φ at the output times (inertial orbit plane)."""
-        return sun_orbit_angle(self.sun_G(), self.r_G_m, self.v_G_m_s, self.params[_orb.P_OMEGA_E])
+        return sun_orbit_angle(self.sun_G(), self.r_G_m, self.v_G_m_s, self.params.omega_E_rad_s)
 
     def density_kg_m3(self) -> np.ndarray:
         """The density the drag used at the output times, kg/m³."""
         if self.rho_table is not None:
             return density_table.evaluate(self.rho_table, self.t_s)
         p = self.params
-        jd0, sec0 = p[_orb.P_JD0], p[_orb.P_SEC0]
+        jd0, sec0 = p.jd0, p.sec0_s
         out = np.empty(len(self.t_s))
         for i, (t, r) in enumerate(zip(self.t_s, self.r_G_m)):
             ra, dec = sun_ra_dec_nb(jd0, sec0 + t)
-            doy = day_of_year_nb(p[_orb.P_YEAR], p[_orb.P_DOY], sec0 + t)
+            doy = day_of_year_nb(p.year, p.doy, sec0 + t)
             out[i] = gost.density_at_position_nb(r, ra, dec, gast_rad(jd0, sec0 + t), doy,
-                                                 p[_orb.P_F107], p[_orb.P_F81], p[_orb.P_KP],
-                                                 p[_orb.P_F0], self.gost_table)
+                                                 p.F107, p.F81, p.Kp, p.F0, self.gost_table)
         return out
 
     def ascending_nodes_s(self) -> np.ndarray:
@@ -133,38 +133,27 @@ def _kernel_params(epoch_utc, gravity, c0, indices, drag, omega_E):
     jd0, sec0 = julian_date_split(epoch_utc)
     col = gost.select_column(indices.F81)
     table = gost.column_table(col)
-    p = np.zeros(P_LEN)
-    p[_orb.P_MU] = gravity.mu_m3_s2
-    p[_orb.P_RADIUS] = gravity.radius_m
-    p[_orb.P_NMAX] = gravity.n_max
-    p[_orb.P_OMEGA_E] = omega_E
-    p[_orb.P_C0] = c0
-    p[_orb.P_JD0] = jd0
-    p[_orb.P_SEC0] = sec0
-    p[_orb.P_DOY] = day_of_year(epoch_utc)
-    p[_orb.P_YEAR] = parse_utc(epoch_utc).year
-    p[_orb.P_F107] = indices.F107
-    p[_orb.P_F81] = indices.F81
-    p[_orb.P_KP] = gost.kp_from_ap(indices.Ap)
-    p[_orb.P_F0] = table[gost.OFF_F0]
-    p[_orb.P_DRAG] = 1.0 if drag else 0.0
+    p = make(_orb.ORBIT_PARAMS, mu_m3_s2=gravity.mu_m3_s2, radius_m=gravity.radius_m,
+             n_max=gravity.n_max, omega_E_rad_s=omega_E, c0_m2_kg=c0, jd0=jd0, sec0_s=sec0,
+             doy=day_of_year(epoch_utc), F107=indices.F107, F81=indices.F81,
+             Kp=gost.kp_from_ap(indices.Ap), F0=table[gost.OFF_F0], drag_on=bool(drag),
+             year=parse_utc(epoch_utc).year, rho_table_on=0.0)
     return p, table
 
 
-def day_segments(p, duration_s, i_doy, i_year, i_sec0):
+def day_segments(p, duration_s):
     """[(t_b, p_b), ...] for ``integrator.solve``: at each 0 h UTC inside the run (t_b s after
-    the epoch) GOST's day of the year d (p[i_doy]) steps to the new day's number (Jan 1 = 1,
-    year ends handled).  d is an integer in GOST R 25645.166-2004, so the density jumps there;
-    restarting the integration at the jump keeps every step smooth."""
-    sec0 = float(p[i_sec0])
+    the epoch) GOST's day of the year d (p.doy; p: the orbit's or the attitude's parameters)
+    steps to the new day's number (Jan 1 = 1, year ends handled).  d is an integer in GOST R
+    25645.166-2004, so the density jumps there; restarting the integration at the jump keeps
+    every step smooth."""
+    sec0 = p.sec0_s
     out = []
     k = 1
     while k * SECONDS_PER_DAY - sec0 < duration_s:
         t_b = k * SECONDS_PER_DAY - sec0
         if t_b > 0.0:
-            pb = p.copy()
-            pb[i_doy] = day_of_year_nb(p[i_year], p[i_doy], k * SECONDS_PER_DAY)
-            out.append((t_b, pb))
+            out.append((t_b, replaced(p, doy=day_of_year_nb(p.year, p.doy, k * SECONDS_PER_DAY))))
         k += 1
     return out
 
@@ -210,11 +199,11 @@ def propagate(initial="I", duration_s=2 * 86400.0, step_s=10.0, *, t_out=None, n
     y0 = np.concatenate([initial.r_G_m, initial.v_G_m_s])
     a3 = table[None, :]
     if rho_table is not None:
-        p[_orb.P_RHO_TABLE] = 1.0
+        p = replaced(p, rho_table_on=1.0)
         a3 = np.ascontiguousarray(rho_table, dtype=np.float64)
-    segments = day_segments(p, duration_s, _orb.P_DOY, _orb.P_YEAR, _orb.P_SEC0) if drag else ()
+    segments = day_segments(p, duration_s) if drag else ()
     status, t_reached, y, n_out, dense, nfev = integrator.solve(
-        integrator.MODEL_ORBIT, y0, t_out, p, (gravity_tables(gravity), gravity.S, a3),
+        y0, t_out, p, (gravity_tables(gravity), gravity.S, a3),
         t_end=duration_s, rtol=rtol, atol=np.asarray(atol), segments=segments, progress=progress)
     sol = OrbitSolution(initial.epoch_utc, t_out[:n_out], y[:n_out, :3], y[:n_out, 3:], dense,
                         gravity, p, table, nfev, rho_table)
@@ -257,7 +246,7 @@ def density_table_along(orbit: OrbitSolution, duration_s, atmosphere="gost", spa
     """
     from workbench.environment import atmosphere_compare
     from workbench.environment import spaceweather as sw
-    sec0 = float(orbit.params[_orb.P_SEC0])
+    sec0 = orbit.params.sec0_s
     breaks = np.arange(1, int(np.ceil((sec0 + duration_s) / SECONDS_PER_DAY)) + 1) * SECONDS_PER_DAY - sec0
     knots = [density_table.piece_knots(a, b) for a, b in density_table.pieces(duration_s, breaks)]
     t_eval = np.concatenate([np.r_[k[:-1], k[-1] - (BREAK_LEFT_S if k[-1] < duration_s else 0.0)]

@@ -253,14 +253,17 @@ _ISQ = np.zeros(_N_SQ)
 _ISQ[1:] = 1.0 / _SQ[1:]
 
 
+@njit(inline="always")
+def _scaled(x, y, z, R):
+    """(r², x0, y0, z0, ρ) of the Cunningham recursions: R r / r² and R² / r²."""
+    r2 = x * x + y * y + z * z
+    return r2, R * x / r2, R * y / r2, R * z / r2, R * R / r2
+
+
 @njit(cache=True)
 def _vw(x, y, z, R, nv):
     """Fully normalised Cunningham functions Vbar, Wbar for 0 <= m <= n <= nv (for the potential)."""
-    r2 = x * x + y * y + z * z
-    x0 = R * x / r2
-    y0 = R * y / r2
-    z0 = R * z / r2
-    rho = R * R / r2
+    r2, x0, y0, z0, rho = _scaled(x, y, z, R)
     # every recursion factor below is a product of the sqrt(k), 1/sqrt(k) tables
     sq = _SQ
     isq = _ISQ
@@ -316,11 +319,7 @@ def accel_xyz_nb(x, y, z, mu, R, C, S, n_max):
     sq = _SQ
     isq = _ISQ
     nv = n_max + 1
-    r2 = x * x + y * y + z * z
-    x0 = R * x / r2
-    y0 = R * y / r2
-    z0 = R * z / r2
-    rho = R * R / r2
+    r2, x0, y0, z0, rho = _scaled(x, y, z, R)
     ax = 0.0
     ay = 0.0
     az = 0.0
@@ -458,11 +457,7 @@ def accel_tables_nb(x, y, z, mu, R, T, n_max):
     each V/W value entering ax, ay, az through two products (rounding-level differences)."""
     nv = n_max + 1
     k = nv + 1
-    r2 = x * x + y * y + z * z
-    x0 = R * x / r2
-    y0 = R * y / r2
-    z0 = R * z / r2
-    rho = R * R / r2
+    r2, x0, y0, z0, rho = _scaled(x, y, z, R)
     ax = 0.0
     ay = 0.0
     az = 0.0

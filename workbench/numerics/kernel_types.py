@@ -5,7 +5,16 @@ declared with explicit signatures: inputs as read-only C arrays (a writable arra
 that type, a read-only one is accepted as it is), outputs writable.  Every caller then shares
 one compiled version, and the test suite and the main job one cache (a read-only argument would
 otherwise be another numba type and another compilation).
+
+Inputs with names are numpy structured records (``numba.from_dtype``), read by field name in
+a kernel (``p.xi_1_s``: a load at a fixed offset, as fast as the flat index vectors they
+replaced; a named tuple of 33 floats, passed by value down every call, measured 8 % slower in
+the attitude right-hand side).  Parameters: one ``np.record`` of float64 fields (``make``,
+``replaced``: the kernels only read it); work areas: a one-dimensional array of records that
+the kernel writes (``record_array`` for the signature).
 """
+import numba as nb
+import numpy as np
 from numba import types as nt
 
 F8 = nt.float64
@@ -14,3 +23,41 @@ RO1 = nt.Array(F8, 1, "C", readonly=True)
 RO2 = nt.Array(F8, 2, "C", readonly=True)
 RW1 = nt.Array(F8, 1, "C")
 RW2 = nt.Array(F8, 2, "C")
+
+
+def param_dtype(*names):
+    """The record of a kernel's parameters: one float64 field per name."""
+    return np.dtype([(n, np.float64) for n in names], align=True)
+
+
+def record_type(dtype):
+    """numba type of one record of ``dtype`` (for explicit signatures)."""
+    return nb.from_dtype(dtype)
+
+
+def make(dtype, **fields):
+    """A parameter record (``np.record``: ``p.name`` reads a field) with every field of ``dtype``."""
+    missing = [n for n in dtype.names if n not in fields]
+    extra = [n for n in fields if n not in dtype.names]
+    if missing or extra:
+        raise TypeError(f"parameter record: missing fields {missing}, unknown fields {extra}")
+    rec = np.zeros(1, dtype).view(np.recarray)[0].copy()
+    for k, v in fields.items():
+        rec[k] = v
+    return rec
+
+
+def replaced(rec, **changes):
+    """A copy of the parameter record ``rec`` with some fields changed."""
+    unknown = [n for n in changes if n not in rec.dtype.names]
+    if unknown:
+        raise TypeError(f"parameter record: unknown fields {unknown}")
+    out = rec.copy()
+    for k, v in changes.items():
+        out[k] = v
+    return out
+
+
+def record_array(dtype):
+    """numba type of a one-dimensional C array of ``dtype`` records (a work area)."""
+    return nt.Array(nb.from_dtype(dtype), 1, "C")

@@ -28,10 +28,10 @@ from workbench.dynamics import attitude as att
 from workbench.dynamics import attitude_stiff
 from workbench.dynamics.attitude import attitude_atol
 from workbench.dynamics import frames, integrator, microaccel
-from workbench.dynamics import orbit as _o
 from workbench.dynamics import trajectory as tr
 from workbench.dynamics.orbit import MU_NOMINAL_M3_S2, ORBITS, InitialState
 from workbench.environment.sun import sun_knots_nb, sun_unit_G
+from workbench.numerics.kernel_types import make
 from workbench.environment.timescales import EPOCH_MAX_UTC, parse_utc
 
 DEG = math.pi / 180.0
@@ -426,47 +426,40 @@ def output_times(rev_s, duration_s, step_first_s, step_after_s):
     return np.append(t, duration_s)
 
 
-def _kernel_params(params: Params, orbit: tr.OrbitSolution, omega0):
+def _kernel_params(params: Params, orbit: tr.OrbitSolution, omega0) -> np.record:
+    """The attitude kernels' parameters (attitude.ATTITUDE_PARAMS) of a run."""
     sat = params.satellite
     op = orbit.params
-    p = np.zeros(att.P_LEN)
-    p[att.P_I1], p[att.P_I2], p[att.P_I3] = sat.inertia
-    p[att.P_R], p[att.P_L], p[att.P_SB] = sat.R_m, sat.L_m, sat.S_b_m2
-    p[att.P_ZC], p[att.P_ZB], p[att.P_MASS] = sat.z_c_m, sat.z_b_m, sat.mass_kg
-    p[att.P_MU] = op[_o.P_MU]
-    p[att.P_OMEGA_E] = op[_o.P_OMEGA_E]
-    p[att.P_XI] = params.xi
-    p[att.P_MODE] = att.MODE_SOLAR if params.mode == "solar" else att.MODE_ORBITAL
-    p[att.P_OMEGA0] = omega0
-    p[att.P_SIGN1], p[att.P_SIGN2] = params.orbital_signs
-    for a, o in ((att.P_JD0, _o.P_JD0), (att.P_SEC0, _o.P_SEC0), (att.P_DOY, _o.P_DOY),
-                 (att.P_F107, _o.P_F107), (att.P_F81, _o.P_F81), (att.P_KP, _o.P_KP),
-                 (att.P_F0, _o.P_F0)):
-        p[a] = op[o]
-    p[att.P_GRAVITY] = float(params.gravity_gradient)
-    p[att.P_AERO] = float(params.aero)
-    p[att.P_CONTROL] = float(params.control)
-    p[att.P_LAW8_N1N2] = 2.0 if params.printed_law_8 else 1.0  # paperfix (8), see control.py
-    p[att.P_YEAR] = op[_o.P_YEAR]
+    I1, I2, I3 = sat.inertia
     phi1 = orbit.gost_table[gost.OFF_PHI1]
-    p[att.P_COS_PHI1], p[att.P_SIN_PHI1] = math.cos(phi1), math.sin(phi1)
-    p[att.P_SUN_T0], p[att.P_SUN_DT] = -SUN_KNOT_S, SUN_KNOT_S
-    p[att.P_RHO_TABLE] = float(params.tabulated_density)
-    return p
+    return make(
+        att.ATTITUDE_PARAMS, I1_kg_m2=I1, I2_kg_m2=I2, I3_kg_m2=I3, R_m=sat.R_m, L_m=sat.L_m,
+        S_b_m2=sat.S_b_m2, z_c_m=sat.z_c_m, z_b_m=sat.z_b_m, mass_kg=sat.mass_kg,
+        mu_m3_s2=op.mu_m3_s2, omega_E_rad_s=op.omega_E_rad_s, xi_1_s=params.xi,
+        mode=att.MODE_SOLAR if params.mode == "solar" else att.MODE_ORBITAL, omega0_rad_s=omega0,
+        sign1=params.orbital_signs[0], sign2=params.orbital_signs[1], jd0=op.jd0, sec0_s=op.sec0_s,
+        doy=op.doy, F107=op.F107, F81=op.F81, Kp=op.Kp, F0=op.F0,
+        gravity_on=params.gravity_gradient, aero_on=params.aero, control_on=params.control,
+        law8_n1n2=2.0 if params.printed_law_8 else 1.0,  # paperfix (8), see control.py
+        year=op.year, cos_phi1=math.cos(phi1), sin_phi1=math.sin(phi1),
+        sun_t0_s=-SUN_KNOT_S, sun_dt_s=SUN_KNOT_S, rho_table_on=params.tabulated_density)
 
 
 SUN_KNOT_S = 3600.0  # spacing of the Sun table's knots (bound: attitude.sun_table_nb)
 
 
-def _work_array(p, duration_s):
-    """a3 of the attitude right-hand side: row 0 its work vector, rows 1.. the Sun's knots
-    from t = −Δ to past the end (4 knots at least around any t of the run)."""
+def _sun_table(p, duration_s):
+    """The Sun's knots of the attitude right-hand side (attitude.sun_table_nb) from t = −Δ to
+    past the end (4 knots at least around any t of the run)."""
     n = int(math.ceil(duration_s / SUN_KNOT_S)) + 4
-    a3 = np.zeros((1 + n, att.W_LEN))
     knots = np.zeros((n, 4))
-    sun_knots_nb(p[att.P_JD0], p[att.P_SEC0], p[att.P_SUN_T0], p[att.P_SUN_DT], knots)
-    a3[1:, :4] = knots
-    return a3
+    sun_knots_nb(p.jd0, p.sec0_s, p.sun_t0_s, p.sun_dt_s, knots)
+    return knots
+
+
+def attitude_arrays(orbit, density, p, duration_s):
+    """The attitude right-hand side's arrays: (orbit rows, density, Sun table, a new work area)."""
+    return (orbit.dense.rows, density, _sun_table(p, duration_s), att.new_work())
 
 
 # --- what a run costs, estimated before it starts ----------------------------------------------
@@ -682,7 +675,7 @@ def attitude_problem(params: Params, orbit_progress=None) -> dict:
     """``simulate``'s set-up of the attitude integration (also what attitude_stiff's method
     comparisons integrate): dict(orbit, t_out, y0, p, gost_table, arrays, segments, duration,
     omega0, rev_s, c0).  ``arrays``: the right-hand side's (orbit rows, density column or table,
-    work vector with the Sun's knots); ``segments``: the restarts at 0 h UTC (GOST's day)."""
+    the Sun's knots, a work area: ``attitude_arrays``); ``segments``: the restarts at 0 h UTC (GOST's day)."""
     init = params.initial_state
     omega0, rev_s, duration = _timing(params)
     c0, orbit, rho_table = _orbit_for(params, init, rev_s, duration, orbit_progress)
@@ -693,11 +686,10 @@ def attitude_problem(params: Params, orbit_progress=None) -> dict:
                         params.orbital_signs)
     y0 = np.r_[B0[0], B0[1], np.asarray(params.omega0_deg_s) * DEG, np.zeros(3)]
     p = _kernel_params(params, orbit, omega0)
-    # GOST's column, or the density tabulated along the orbit (p[P_RHO_TABLE] says which)
+    # GOST's column, or the density tabulated along the orbit (p.rho_table_on says which)
     gost_table = orbit.gost_table[None, :] if rho_table is None else rho_table
-    segments = (tr.day_segments(p, duration, att.P_DOY, att.P_YEAR, att.P_SEC0)
-                if params.aero else ())
-    arrays = (orbit.dense.rows, gost_table, _work_array(p, duration))
+    segments = tr.day_segments(p, duration) if params.aero else ()
+    arrays = attitude_arrays(orbit, gost_table, p, duration)
     return dict(orbit=orbit, t_out=t_out, y0=y0, p=p, gost_table=gost_table, arrays=arrays,
                 segments=segments, duration=duration, omega0=omega0, rev_s=rev_s, c0=c0)
 
@@ -735,7 +727,7 @@ def _simulate(params: Params, progress, keep_dense, stiff, stiff_tolerances=None
             stiff_tolerances)
     else:
         status, t_reached, y, n_out, dense, nfev = integrator.solve(
-            integrator.MODEL_ATTITUDE, y0, t_out, p, arrays, t_end=duration, rtol=params.rtol,
+            y0, t_out, p, arrays, t_end=duration, rtol=params.rtol,
             atol=attitude_atol(params.rtol, params.satellite.I1_kg_m2), segments=segments,
             progress=attitude_progress, keep_dense=keep_dense)
     if status != integrator.STATUS_OK:
@@ -765,7 +757,7 @@ def _solve_stiff(params, y0, t_out, p, arrays, duration, segments, progress, kee
         t0, t1 = bounds[j], bounds[j + 1]
         take = np.nonzero((t_out > t0) & (t_out <= t1) | ((j == 0) & (t_out == t0)))[0]
         status, t_reached, yj, nj, dj, fj = attitude_stiff.solve(
-            integrator.MODEL_ATTITUDE, y_start, t_out[take], pj, arrays, t0=t0, t_end=t1,
+            y_start, t_out[take], pj, arrays, t0=t0, t_end=t1,
             rtol=rtol, atol=atol)
         nfev += fj
         y_out[take[:nj]] = yj[:nj]
@@ -808,7 +800,7 @@ def solve_rodas5p_problem(params, prob, *, jacobian="analytic", rtol=None, atol=
     """Rodas5P on ``attitude_problem(params)`` in one piece (GOST's day of the epoch
     throughout, no restart at 0 h UTC): (status, t_reached, y, n_out, dense, nfev)."""
     r_def, a_def = attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict)
-    return attitude_stiff.solve(attitude_stiff.MODEL_ATTITUDE, prob["y0"], prob["t_out"], prob["p"],
+    return attitude_stiff.solve(prob["y0"], prob["t_out"], prob["p"],
                                 prob["arrays"], t_end=prob["duration"], rtol=r_def if rtol is None else rtol,
                                 atol=a_def if atol is None else atol, jacobian=jacobian)
 
