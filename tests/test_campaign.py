@@ -164,6 +164,19 @@ def test_epoch_range_and_product():
     assert len(pl) == 12 and len({c.params_key(p) for p in pl}) == 12
 
 
+def test_height_axis_and_family_in_the_product():
+    from workbench.dynamics.orbit import two_body_elements
+    pl = c.campaign_params(["2004-07-01"], modes=("orbital",), heights_km=(350.0, 365.0, 380.0))
+    assert [c._describe(p)["height_km"] for p in pl] == [350.0, 365.0, 380.0]
+    # the osculating a at the node moves with the mean height, 15 km a step (to the node's J2 term)
+    a = [two_body_elements(p.initial_state.r_G_m, p.initial_state.v_G_m_s)[0] for p in pl]
+    np.testing.assert_allclose(np.diff(a), 15e3, rtol=3e-3)
+    station, fixed = (c.campaign_params(["2004-12-31T00:28:01Z"], modes=("solar",), family=fam)[0]
+                      for fam in ("station", "fixed"))
+    assert c._describe(station)["height_km"] == pytest.approx(352.68, abs=0.01)   # the 31 Dec set
+    assert c._describe(fixed)["height_km"] == pytest.approx(366.97, abs=0.01)     # orbit I's
+
+
 @pytest.mark.parametrize("argv, text", [
     (["--from", "2004-02-01", "--to", "2004-01-01"], "--to=2004-01-01 00:00:00 is before --from"),
     (["--from", "2004-01-01", "--to", "2004-02-01", "--every", "0d"], "--every='0d' must be > 0"),
@@ -175,6 +188,9 @@ def test_epoch_range_and_product():
     (["--from", "2004-01-01", "--to", "2004-01-02", "--workers", "0"], "--workers=0 must be >= 1"),
     (["--to", "2004-01-01"], "the following arguments are required: --from"),
     (["--from", "2004-01-01", "--to", "2004-01-02", "--scheduler", "my cluster"], "--scheduler='my cluster' must be"),
+    (["--from", "2004-01-01", "--to", "2004-01-02", "--height-km", "350", "90"], "--height-km=90 must be within 200..1000 km"),
+    (["--from", "2004-01-01", "--to", "2004-01-02", "--family", "real"], "invalid choice: 'real'"),
+    (["--from", "2004-01-01", "--to", "2004-01-02", "--u", "400"], "--u=400 must be within -360..360 deg"),
 ])
 def test_cli_errors_are_one_line_exit_2(argv, text, capsys, tmp_path):
     assert campaign_cli.campaign_main(argv + ["--out", str(tmp_path / "x")]) == 2
@@ -249,3 +265,28 @@ def test_the_campaign_subcommand_is_wired_into_the_cli(capsys):
     assert cli.main(["campaign", "--from", "2004-05-01", "--to", "2004-01-01", "--mode", "solar"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--to" in err[0] and "before" in err[0]
+
+
+def test_campaign_help_loads_no_model():
+    """`campaign --help` answers at once: the parser's defaults are the study's, and building it
+    imports neither numba nor the models nor Dask."""
+    import subprocess
+    import sys
+    from workbench import campaign_cli
+    from workbench.study import merit as m
+    from workbench.study.simulate import MODES
+    from workbench.study import orbit_family
+    assert campaign_cli.MODES == MODES and campaign_cli.DEFAULT_H_CAPACITY_NMS == m.DEFAULT_H_CAPACITY_NMS
+    assert campaign_cli.FAMILIES == orbit_family.FAMILIES
+    code = ("import sys; from workbench import campaign_cli; campaign_cli.build_parser().format_help(); "
+            "heavy = [m for m in ('numba', 'dask', 'workbench.study.simulate', 'scipy') if m in sys.modules]; "
+            "assert not heavy, heavy")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_orbits_help_has_a_description(capsys):
+    from workbench import cli
+    with pytest.raises(SystemExit):
+        cli.main(["orbits", "--help"])
+    out = capsys.readouterr().out
+    assert "nodal period" in out and "density" in out

@@ -28,6 +28,8 @@ from workbench.dynamics import attitude as att
 from workbench.dynamics import attitude_stiff
 from workbench.dynamics.attitude import attitude_atol
 from workbench.dynamics import frames, integrator, microaccel
+from workbench.dynamics.frames import nominal_dcm_GB  # noqa: F401  (the nominal attitude; re-exported)
+from workbench.study import momentum_law
 from workbench.dynamics import trajectory as tr
 from workbench.dynamics.orbit import MU_NOMINAL_M3_S2, ORBITS, InitialState
 from workbench.environment.sun import sun_knots_nb, sun_unit_G
@@ -36,6 +38,7 @@ from workbench.environment.timescales import EPOCH_MAX_UTC, parse_utc
 
 DEG = math.pi / 180.0
 MODES = ("solar", "orbital")
+MOMENTUM_MODES = momentum_law.MOMENTUM_MODES
 XI_DEFAULT_1_S = {"solar": 0.2, "orbital": 0.005}   # paper §2, §3
 POINT_P_B_M = (-2.5, 0.7, 0.7)                       # paper §1
 DAY_S = 86400.0
@@ -181,6 +184,10 @@ class Params:
     rtol: float = 1e-9                           # attitude integrator (orbit: trajectory.ORBIT_RTOL)
     atmosphere: str = "gost"                     # "gost" (GOST R 25645.166-2004) | "nrlmsis2.1"
     space_weather: str = "paper"                 # "paper": `indices`, constant | "observed": SW-All.csv
+    momentum: str = "none"                       # "none": the paper | "limit": momentum management (§14)
+    momentum_tau_s: float | None = None          # limit: the feedback's time constant (None: 1 day)
+    momentum_angle_max_deg: float | None = None  # limit: |ψ| or |bias| bound (None: 30° solar, 5° orbital)
+    capacity_Nms: float = 1000.0                 # the wheels' capacity (an assumption; the paper gives none)
 
     def __post_init__(self):
         set_ = lambda name, v: object.__setattr__(self, name, v)  # normalised copies (frozen)
@@ -264,11 +271,30 @@ class Params:
                 raise TypeError(f"{name}={v!r} must be one of {allowed}, not {type(v).__name__}")
             if v not in allowed:
                 raise ValueError(f"{name}={v!r} is not one of {allowed}")
+        if not isinstance(self.momentum, str):
+            raise TypeError(f"momentum={self.momentum!r} must be one of {MOMENTUM_MODES}, "
+                            f"not {type(self.momentum).__name__}")
+        if self.momentum not in MOMENTUM_MODES:
+            raise ValueError(f"momentum={self.momentum!r} is not one of {MOMENTUM_MODES}")
+        for name in ("momentum_tau_s", "momentum_angle_max_deg"):
+            v = _real(name, getattr(self, name), none_ok=True)
+            if v is not None:
+                set_(name, v)
+        cap = _real("capacity_Nms", self.capacity_Nms)
+        if not (np.isfinite(cap) and cap > 0):
+            raise ValueError(f"capacity_Nms={self.capacity_Nms} must be a finite number > 0 N·m·s")
+        set_("capacity_Nms", cap)
+        momentum_law.check_momentum(self)
         if self.space_weather == "observed":   # the record must cover the run: say which date not
             from workbench.environment import spaceweather as sw  # before any work is done
             ends = sw.utc_from_epoch(self.initial_state.epoch_utc, np.array([0.0, total]))
             try:
-                sw.gost_indices(ends) if self.atmosphere == "gost" else sw.msis_indices(ends)
+                if self.atmosphere == "gost":  # every day the run reads, in GOST's range
+                    brk = sw.gost_breaks_s(self.initial_state.epoch_utc, total)
+                    sw.gost_indices(sw.utc_from_epoch(self.initial_state.epoch_utc,
+                                                      np.r_[0.0, brk, brk - 1e-3, total]))
+                else:
+                    sw.msis_indices(ends)
             except ValueError as exc:
                 raise ValueError(f"space_weather='observed': {exc}") from None
         off = ~self.satellite.on_board(self.points_B_m)
@@ -384,20 +410,6 @@ def _mean_motion(mu, r_G, v_G, omega_E):
     v_abs = frames.absolute_velocity_G(r_G, v_G, omega_E)
     a = 1.0 / (2.0 / np.linalg.norm(r_G) - v_abs @ v_abs / mu)  # vis-viva
     return math.sqrt(mu / a**3)
-
-
-def nominal_dcm_GB(mode, r_G, v_G, s_G, signs=(1, 1), omega_E=frames.OMEGA_E_RAD_S):
-    """Body axes (columns) of the ideal attitude: solar rest (11) with n3 = +n3°, or orbital (13)."""
-    N = frames.orbit_normal_G(r_G, v_G, omega_E)
-    if mode == "solar":
-        c = np.einsum("...i,...i", s_G, N)[..., None]
-        q = np.sqrt(1.0 - c**2)
-        x1, x2, x3 = np.cross(s_G, N) / q, np.broadcast_to(s_G, N.shape), (N - c * s_G) / q
-    else:
-        x1 = signs[0] * frames.unit(np.asarray(r_G, float))
-        x2 = signs[1] * N
-        x3 = np.cross(x1, x2)
-    return np.stack([x1, x2, x3], axis=-1)
 
 
 def _sv_over_m(sat, v_B):
@@ -643,7 +655,9 @@ def _orbit_with_tabulated_density(params: Params, init, duration, c0, progress):
     if params.space_weather == "observed":
         from workbench.environment import spaceweather as sw
         g = sw.gost_indices(sw.utc_from_epoch(init.epoch_utc, np.array([0.0])))
-        start = tr.AtmosphereIndices(F107=float(g.F107[0]), F81=float(g.F81[0]), Ap=float(g.Ap[0]))
+        # the kernels take Ap; the Ap whose table Kp is the day's mean Kp (KP_SUM/80)
+        start = tr.AtmosphereIndices(F107=float(g.F107[0]), F81=float(g.F81[0]),
+                                     Ap=float(gost.ap_from_kp(g.Kp[0])))
     t_ends = np.array([0.0, duration])
     orbit = tr.propagate(init, duration, t_out=t_ends, n_max=params.n_max, c0_m2_kg=c0, indices=start,
                          progress=progress)
@@ -692,6 +706,52 @@ def attitude_problem(params: Params, orbit_progress=None) -> dict:
     arrays = attitude_arrays(orbit, gost_table, p, duration)
     return dict(orbit=orbit, t_out=t_out, y0=y0, p=p, gost_table=gost_table, arrays=arrays,
                 segments=segments, duration=duration, omega0=omega0, rev_s=rev_s, c0=c0)
+
+
+GOST_BOUNDARY_WARN_SFU = 2.0  # F81 this close to a GOST column boundary: the density jumps 6–14 % there
+
+
+def gost_f81_report(params: Params) -> dict:
+    """Where the run's GOST F81 lies against the standard's column boundaries (the mid-points
+    87.5, 112.5, …, 225 sfu between its F0 levels, docs/model.md §9.1): ``gost_f81_min_sfu``,
+    ``gost_f81_max_sfu`` over the run's UTC days, ``gost_f81_boundary_sfu`` (the boundary nearest
+    to any of them), ``gost_f81_margin_sfu`` (F81 − that boundary, signed) and
+    ``gost_near_boundary`` (1.0 when |margin| <= 2 sfu: a small error in F81 moves the column
+    and the density by 6–14 %).  NaN for NRLMSIS 2.1, which has no columns."""
+    nan = float("nan")
+    keys = ("gost_f81_min_sfu", "gost_f81_max_sfu", "gost_f81_boundary_sfu", "gost_f81_margin_sfu",
+            "gost_near_boundary")
+    if params.atmosphere != "gost":
+        return dict.fromkeys(keys, nan)
+    from workbench.environment import spaceweather as sw
+    if params.space_weather == "observed":
+        t0 = sw.as_utc(params.initial_state.epoch_utc)
+        days = np.arange(t0.astype("datetime64[D]"),
+                         (t0 + np.timedelta64(int(params.run_duration_s * 1e9), "ns")).astype("datetime64[D]")
+                         + np.timedelta64(1, "D"))
+        f81 = np.atleast_1d(sw.gost_f81(sw.load_space_weather(), days))
+    else:
+        f81 = np.array([float(params.indices.F81)])
+    b, d = sw.f81_boundary(f81)
+    k = int(np.argmin(np.abs(d)))
+    return {"gost_f81_min_sfu": float(f81.min()), "gost_f81_max_sfu": float(f81.max()),
+            "gost_f81_boundary_sfu": float(b[k]), "gost_f81_margin_sfu": float(d[k]),
+            "gost_near_boundary": float(abs(d[k]) <= GOST_BOUNDARY_WARN_SFU)}
+
+
+def gost_f81_text(params: Params) -> str:
+    """One line for a run's parameters: its F81 against the nearest GOST column boundary."""
+    r = gost_f81_report(params)
+    if not np.isfinite(r["gost_f81_margin_sfu"]):
+        return "— (NRLMSIS 2.1 has no F81 columns)"
+    span = (f"{r['gost_f81_min_sfu']:.2f}" if r["gost_f81_min_sfu"] == r["gost_f81_max_sfu"]
+            else f"{r['gost_f81_min_sfu']:.2f}…{r['gost_f81_max_sfu']:.2f}")
+    m = r["gost_f81_margin_sfu"]
+    where = f"{abs(m):.2f} sfu {'above' if m >= 0 else 'below'} the {r['gost_f81_boundary_sfu']:g}-sfu boundary"
+    if r["gost_near_boundary"]:
+        return (f"F81 {span} sfu: WITHIN {GOST_BOUNDARY_WARN_SFU:g} sfu of a column boundary ({where}); "
+                "the density jumps 6–14 % across it")
+    return f"F81 {span} sfu ({where})"
 
 
 def simulate(params: Params, *, progress=None, keep_dense=None) -> Run:
