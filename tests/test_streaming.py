@@ -118,7 +118,8 @@ def test_a_streamed_run_that_would_not_fit_on_disk_is_refused_with_a_step_that_f
 def test_the_csv_written_a_piece_at_a_time_is_pandas_own(tmp_path, stream):
     # a fractional end time: pandas prints sub-second datetimes only in the chunks that have them
     run = simulate(preset("I", "solar", duration_s=40000.5), stream=stream)
-    path = cli.write_run_csv(tmp_path / "run.csv", run)
+    path = tmp_path / "run.csv"
+    cli.write_csv(path, run, "run.csv")
     assert path.read_text() == run.df.to_csv()
 
 
