@@ -1,6 +1,6 @@
 """Peak memory of long runs, this tree against a base commit, in one run (issue 22.2).
 
-    .venv/bin/python benchmarks/bench_memory.py [--base ad8aed6] [--no-cli] [--no-year]
+    .venv/bin/python benchmarks/bench_memory.py [--base ad8aed6] [--no-cli] [--no-year] [--cli-year]
 
 Each measurement is a fresh interpreter (PYTHONPATH = this tree or a temporary git worktree of
 the base, alternating), its peak resident set size from the kernel (``ru_maxrss`` of the child),
@@ -10,8 +10,9 @@ any run.  Measured:
 * ``simulate`` of a 30-day solar run (orbit I, default output steps: 1 s through the first
   revolution, 10 s after: 264 000 rows) and of a year-long orbital run (orbit II, 10 s:
   3.2 million rows), after a short warm-up run (kernels loaded); wall time beside it;
-* the command line ``run`` of the same with ``--csv`` (the table), and with ``--out`` (the
-  Rerun recording), the claims' summary included: what a user doing it waits for and needs;
+* the command line ``run`` of the 30-day run (and with ``--cli-year`` of the year: the base
+  takes tens of minutes) with ``--csv`` (the table), and with ``--out`` (the Rerun recording),
+  the claims' summary included: what a user doing it waits for and needs;
 * that the two trees' tables are the same numbers (the largest difference over every column of
   the two CSV files, relative to the column's largest magnitude).
 
@@ -91,6 +92,7 @@ def main():
     ap.add_argument("--base", default="ad8aed6")
     ap.add_argument("--no-cli", action="store_true", help="simulate only")
     ap.add_argument("--no-year", action="store_true", help="the 30-day solar run only")
+    ap.add_argument("--cli-year", action="store_true", help="also the command line of the year-long run")
     a = ap.parse_args()
     tmp = tempfile.mkdtemp(prefix="bench_memory_")
     base = os.path.join(tmp, "tree")
@@ -111,7 +113,7 @@ def main():
                 m = measured(t, ["-c", SIMULATE, mode, orbit, str(days)])
                 res[k] = (m["peak_MB"], json.loads(m["last"])["wall_s"])
             rows.append((f"simulate, {label}", res))
-            if a.no_cli:
+            if a.no_cli or (days > 30 and not a.cli_year):
                 continue
             outs = {}
             for what, flag in (("--csv", "csv"), ("--out", "rrd")):
