@@ -265,3 +265,38 @@ def test_the_campaign_subcommand_is_wired_into_the_cli(capsys):
     assert cli.main(["campaign", "--from", "2004-05-01", "--to", "2004-01-01", "--mode", "solar"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--to" in err[0] and "before" in err[0]
+
+
+def test_steps_that_alias_the_beta_cycle_are_named():
+    # φ's cycle: 360°/(|dΩ/dt| + 360°/year) = 59.3 days (docs/model.md §13.1)
+    assert c.beta_cycle_days() == pytest.approx(59.3, abs=0.1)
+    w = c.beta_aliasing_warning(30 * 86400.0, 13)
+    assert w.count("\n") == 0 and "--every 30d" in w and "--every 9d or finer" in w
+    assert c.beta_aliasing_warning(12 * 86400.0, 31) is not None
+    assert c.beta_aliasing_warning(9 * 86400.0, 41) is None
+    assert c.beta_aliasing_warning(86400.0, 366) is None
+    assert c.beta_aliasing_warning(30 * 86400.0, 1) is None        # one epoch: nothing to alias
+    # what the warning is about, from the family itself: 30-day steps through 2004 see
+    # −26.5…+22.9° (the fixed family; the reference's numbers), the step it names nearly all of ±74°
+    import datetime as dt
+    from workbench import orbit_family
+
+    def seen(step, family):
+        ph = [orbit_family.phi_deg(dt.datetime(2004, 1, 1) + dt.timedelta(days=step * k), family)
+              for k in range(int(365 / step) + 1)]
+        return min(ph), max(ph)
+    lo, hi = seen(30, "fixed")
+    assert lo == pytest.approx(-26.5, abs=0.1) and hi == pytest.approx(22.9, abs=0.1)
+    full = [orbit_family.phi_deg(dt.datetime(2004, 1, 1) + dt.timedelta(hours=6 * k)) for k in range(4 * 366)]
+    lo, hi = seen(9, "station")
+    assert lo < min(full) + 5 and hi > max(full) - 5
+
+
+def test_cli_warns_in_one_line_of_an_aliasing_step(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(campaign_cli, "run_campaign", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    rc = campaign_cli.campaign_main(["--from", "2004-01-01", "--to", "2004-03-01", "--every", "30d", "--serial",
+                                     "--out", str(tmp_path / "x")])
+    assert rc == 130
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if "aliasing" in ln]
+    assert len(lines) == 1 and "--every 9d or finer" in lines[0]

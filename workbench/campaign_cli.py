@@ -109,6 +109,10 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     from workbench import warmup
+    from workbench.study.campaign import beta_aliasing_warning, parse_every
+    alias = beta_aliasing_warning(parse_every(args.every), len(epochs))
+    if alias:
+        print(f"campaign: {alias}", file=sys.stderr, flush=True)
     warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
     print(f"campaign: {len(epochs)} epochs × {len(args.height_km or [None])} heights × {len(args.mode)} modes "
           f"× {len(args.xi or [None])} ξ = {len(plist)} runs ({args.family} family) → {args.out}",

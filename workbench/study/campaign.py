@@ -113,6 +113,32 @@ def epoch_range(start, stop, every) -> list[str]:
     return [(t0 + _dt.timedelta(seconds=k * step)).strftime("%Y-%m-%dT%H:%M:%SZ") for k in range(n)]
 
 
+BETA_SAMPLES_PER_CYCLE = 6   # epochs per cycle of φ that see its extremes (within ~5° of ±74°)
+
+
+def beta_cycle_days() -> float:
+    """The period of the Sun–orbit-plane angle φ (NASA's β): Ω − α_Sun turns at |dΩ/dt| + 360°
+    per tropical year (365.2422 d): 360/(5.083 + 0.986) = 59.3 days for the ISS orbit."""
+    rate_deg_day = abs(orbit_family.mean_orbit()["raan_rate_rad_s"]) * 86400.0 * 180.0 / math.pi
+    return 360.0 / (rate_deg_day + 360.0 / 365.2422)
+
+
+def beta_aliasing_warning(step_s: float, n_epochs: int) -> str | None:
+    """One line when an epoch step is too coarse to sample φ's ~59-day cycle (fewer than
+    BETA_SAMPLES_PER_CYCLE epochs a cycle: the runs then see part of its range, e.g. 30-day steps
+    through 2004 saw −26.5…+22.9° of ±74°), naming the whole-day step that would; None if fine."""
+    if n_epochs < 2:
+        return None
+    period_d = beta_cycle_days()
+    per_cycle = period_d * 86400.0 / float(step_s)
+    if per_cycle >= BETA_SAMPLES_PER_CYCLE:
+        return None
+    fine_d = int(math.floor(period_d / BETA_SAMPLES_PER_CYCLE))
+    return (f"warning: --every {step_s / 86400.0:g}d samples the {period_d:.1f}-day cycle of φ (the "
+            f"Sun–orbit-plane angle) {per_cycle:.1f} times a cycle, so the runs see only part of its "
+            f"range (aliasing); --every {fine_d}d or finer samples it (>= {BETA_SAMPLES_PER_CYCLE} a cycle)")
+
+
 def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None, u_deg=0.0,
                     heights_km=(None,), family="station", **changes) -> list[Params]:
     """The product epochs × mean heights × modes × ξ: one Params per combination, the orbit of
