@@ -124,3 +124,32 @@ def test_stored_frames_agree_with_frames_module(runs):
     assert np.allclose(r.dcm_OB[i], A, atol=1e-12)
     s_O = np.einsum("nki,nk->ni", frames.dcm_GO(rG, vG), sun_unit_G(r.params.initial_state.epoch_utc, r.t_s[i]))
     assert np.allclose(np.einsum("nij,nj->ni", r.dcm_OB[i], r.s_B[i]), s_O, atol=1e-12)
+
+
+# --- issue 18.6: the orbital mode's sign variant ----------------------------------------------
+
+def test_ox2_auto_faces_the_sun_and_the_orbit_I_claim_is_judged_on_the_papers_variant(runs, report):
+    from workbench import ORBIT_I, ORBIT_II, orbit_family
+    from workbench.study.simulate import ox2_facing_sun, resolve_ox2
+    # the side that faces the Sun is the sign of φ (the paper's φ: −64.14° on orbit I)
+    assert ox2_facing_sun(ORBIT_I) == -1 and resolve_ox2("auto", ORBIT_I) == -1
+    for day in ("2004-01-20", "2004-03-20", "2004-05-01", "2004-07-15", "2004-10-01"):
+        s = orbit_family.family_state(day)
+        if abs(s.phi_deg) > 1:
+            assert ox2_facing_sun(s) == (1 if s.phi_deg > 0 else -1), (day, s.phi_deg)
+    assert resolve_ox2("+1", ORBIT_II) == 1 and resolve_ox2("-1", ORBIT_II) == -1
+    with pytest.raises(ValueError, match="ox2='up'"):
+        resolve_ox2("up", ORBIT_II)
+    # the paper (§3): on orbit I the light-sensitive side is ~30° from s, power "rather substantial":
+    # ϑ = 90° − |φ| = 25.9° at the epoch for the Sun-facing variant (the preset)
+    run = runs[("I", "orbital")]
+    assert run.params.orbital_signs == (1, -1)
+    row = report[(report.run == "orbit I, orbital") & report.claim.str.startswith("ϑ ≈ 30°")]
+    assert len(row) == 1 and row.holds.iloc[0], row.measured.iloc[0]
+    theta0 = float(run.df["theta_deg"].iloc[0])
+    assert theta0 == pytest.approx(90 - abs(ORBIT_I.phi_deg), abs=1.0)
+    # the other variant (+OX2) turns the arrays' back to the Sun: reported as not the paper's
+    plus = simulate(preset("I", "orbital", orbital_signs=(1, 1), duration_s=12000.0))
+    rep = claims.claims_report({("I", "orbital"): plus})
+    row = rep[rep.claim.str.startswith("ϑ ≈ 150°")]
+    assert len(row) == 1 and "not the paper's variant" in row.claim.iloc[0]

@@ -75,7 +75,8 @@ def test_reproduce_writes_everything(reproduced):
     assert len(claims) > 20 and set(claims.holds) <= {True, False}
     # each recording holds its two orbits side by side
     for name, prefixes in (("solar_orientation.rrd", ["/orbit_I/solar", "/orbit_II/solar"]),
-                           ("orbital_orientation.rrd", ["/orbit_II/orbital", "/orbit_I/orbital"])):
+                           # orbit I's orbital run is the paper's variant for it, Ox2 = −OX2 (issue 18.6)
+                           ("orbital_orientation.rrd", ["/orbit_II/orbital", "/orbit_I/orbital/x1_plusX3_x2_minusX2"])):
         for prefix in prefixes:
             t, v = recording.read_scalars(out / name, f"{prefix}/series")
             assert len(t) > 20000 and (v[t > 5600e9, 10] <= 10.0).all()   # |b| in µm/s² after the first revolution

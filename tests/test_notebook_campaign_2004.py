@@ -23,9 +23,10 @@ def test_campaign_notebook(tmp_path, pytestconfig):
         if r["mode"] == "solar":  # Ox2 on the Sun (paper (11)): full power except in shadow
             assert r["array_cos_mean"] > 0.999
             assert abs(r["array_power_frac"] - (1 - r["shadow_frac"])) < 2e-3
-        else:  # Ox2 on the orbit normal: cos = sin φ, φ moving by at most ~6°/day over the 2 days
-            lo = max(math.sin(math.radians(r["phi0_deg"] - 13)), 0.0) - 0.01
-            hi = max(math.sin(math.radians(r["phi0_deg"] + 13)), 0.0) + 0.01
+        else:  # Ox2 = ±OX2 facing the Sun at the epoch (--ox2 auto): cos = |sin φ| there, φ moving
+            #    by at most ~6°/day over the 2 days
+            lo = max(math.sin(math.radians(abs(r["phi0_deg"]) - 13)), 0.0) - 0.01
+            hi = math.sin(math.radians(min(abs(r["phi0_deg"]) + 13, 90))) + 0.01
             assert lo <= r["array_cos_mean"] <= hi, r
     # at orbit I's epoch the family is orbit I: the paper run's figures of merit
     for k, v in c["paper_I"].items():

@@ -59,14 +59,14 @@ def check_fig1_fig2(c):
 
 
 def check_fig3(c):
-    for key in ("II", "I", "I_x2_minus"):
+    for key in ("II", "I", "I_x2_plus"):
         m = c[key]
         assert m["max_b_m_s2"] <= 1e-5
         assert abs(m["f_b_over_f_orb"] - 1) <= 0.03              # the orbital frequency
         assert m["b_region_m_s2"] < 0.2 * m["max_b_m_s2"]         # b ≈ const
     assert abs(c["II"]["theta_mean_deg"] - 90) <= 5               # little power on orbit II
-    assert abs(c["I"]["theta_mean_deg"] - 150) <= 5               # orbit I, Ox2 = +OX2
-    assert abs(c["I_x2_minus"]["theta_mean_deg"] - 30) <= 5       # the Ox2 = −OX2 variant
+    assert abs(c["I"]["theta_mean_deg"] - 30) <= 5                # orbit I, Ox2 = −OX2 facing the Sun (the paper's)
+    assert abs(c["I_x2_plus"]["theta_mean_deg"] - 150) <= 5       # the Ox2 = +OX2 variant, back to the Sun
 
 
 def check_gain_sweep(c):
@@ -96,7 +96,7 @@ NOTEBOOK_CHECKS = {
     "fig3_orbital_orientation.ipynb": (
         '{"II": __import__("workbench.study.claims", fromlist=["x"]).metrics(runs[("II", "orbital")]),'
         ' "I": __import__("workbench.study.claims", fromlist=["x"]).metrics(runs[("I", "orbital")]),'
-        ' "I_x2_minus": __import__("workbench.study.claims", fromlist=["x"]).metrics(run_x2_minus)}',
+        ' "I_x2_plus": __import__("workbench.study.claims", fromlist=["x"]).metrics(run_x2_plus)}',
         check_fig3),
     "gain_sweep.ipynb": (
         '{"solar": solar_sweep.to_dict(orient="index"), "orbital": orbital_sweep.to_dict(orient="index"),'

@@ -44,6 +44,8 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         "or fixed (orbit I's 367 km all year)")
     p.add_argument("--height-km", type=float, nargs="+", default=None, dest="height_km",
                    help="mean height(s), km, each with every epoch (a campaign axis; default the family's own)")
+    p.add_argument("--ox2", default="auto", choices=["auto", "+1", "-1"],
+                   help="orbital mode: Ox2 = ±OX2; auto (default) the side facing the Sun at each epoch")
     p.add_argument("--duration", type=float, default=None, help="run length, s (default one revolution + 2 days)")
     p.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
                    help="density model (default: gost)")
@@ -100,7 +102,7 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
             raise ValueError(f"--u={args.u_deg:g} must be within -360..360 deg")
         epochs = epoch_range(args.start, args.stop, args.every)
         plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
-                                heights_km=args.height_km or (None,), family=args.family,
+                                heights_km=args.height_km or (None,), family=args.family, ox2=args.ox2,
                                 duration_s=args.duration, atmosphere=args.atmosphere,
                                 space_weather=args.space_weather)
     except ValueError as exc:

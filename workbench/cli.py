@@ -432,6 +432,9 @@ def run_one(args) -> int:
               space_weather=args.space_weather)
     if points:
         kw["points_B_m"] = points
+    if getattr(args, "ox2", None) is not None:
+        from workbench.study.simulate import resolve_ox2
+        kw["orbital_signs"] = (kw["orbital_signs"][0], resolve_ox2(args.ox2, Params(orbit=args.orbit).initial_state))
     params = Params(**kw)
     import psutil
     check_fits(params, available_bytes=CLI_MEMORY_SHARE * psutil.virtual_memory().available)
@@ -497,6 +500,8 @@ def build_parser():
     ru.add_argument("--c0", type=float, default=None, help="orbit ballistic coefficient, m²/kg (default: S_v/m of the nominal attitude)")
     ru.add_argument("--signs", type=_signed, nargs=2, default=[1, 1], metavar=("S1", "S2"),
                     help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2 (default: 1 1)")
+    ru.add_argument("--ox2", default=None, choices=["auto", "+1", "-1"],
+                    help="orbital mode: Ox2 = ±OX2, overriding S2; auto: the side facing the Sun at the epoch")
     ru.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
                     help="density model (default: %(default)s, GOST R 25645.166-2004)")
     ru.add_argument("--space-weather", default="paper", choices=["paper", "observed"],

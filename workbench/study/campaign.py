@@ -140,13 +140,18 @@ def beta_aliasing_warning(step_s: float, n_epochs: int) -> str | None:
 
 
 def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None, u_deg=0.0,
-                    heights_km=(None,), family="station", **changes) -> list[Params]:
+                    heights_km=(None,), family="station", ox2="auto", **changes) -> list[Params]:
     """The product epochs × mean heights × modes × ξ: one Params per combination, the orbit of
     each epoch from the orbit family (``orbit_family.family_state``: ``family`` "station" — the
     real ISS's mean height and node through 2004 — or "fixed", orbit I's mean orbit; a mean height
     of ``heights_km`` in place of the family's own, None: the family's; u_deg along the track
     after the node); ``changes`` go into every Params (e.g. duration_s, points_B_m).  ξ = None is
-    the mode's default."""
+    the mode's default.  ``ox2``: the orbital mode's Ox2 = ±OX2 — "auto" (the default: the side
+    that faces the Sun at each epoch, ``simulate.ox2_facing_sun``; with +OX2 fixed the arrays get
+    no light whenever φ < 0, half the year), "+1" or "-1"."""
+    from workbench.study.simulate import OX2_CHOICES, resolve_ox2
+    if ox2 not in OX2_CHOICES:
+        raise ValueError(f"ox2={ox2!r} is not one of {OX2_CHOICES}")
     base = base or Params()
     for m in modes:
         if m not in MODES:
@@ -155,8 +160,9 @@ def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None
     out = []
     for s in states:
         for m in modes:
+            signs = ({"orbital_signs": (base.orbital_signs[0], resolve_ox2(ox2, s))} if m == "orbital" else {})
             for xi in xis:
-                out.append(base.replace(orbit=s, mode=m, xi_1_s=xi, epoch_utc=None, **changes))
+                out.append(base.replace(orbit=s, mode=m, xi_1_s=xi, epoch_utc=None, **signs, **changes))
     return out
 
 

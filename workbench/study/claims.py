@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from workbench.study import analysis, merit
-from workbench.study.simulate import Params, Run, simulate
+from workbench.study.simulate import Params, Run, ox2_facing_sun, simulate
 
 B_LIMIT_M_S2 = 1e-5          # paper, abstract and §§2–3
 FREQ_TOL = 0.03              # relative, on the dominant frequency of b
@@ -152,13 +152,34 @@ def claims_report(runs: dict, sweeps: dict | None = None, metrics_by_run: dict |
             rows.append(_row("transient shorter than a revolution", name,
                              f"{x['transient_s']:.0f} s = {x['transient_rev']:.3f} rev", "< 1 rev",
                              x["transient_rev"] < 1))
-            target = 90.0 if orbit == "II" else 150.0
-            sign = runs[(orbit, mode)].params.orbital_signs[1]
-            if sign < 0:
-                target = 180.0 - target
-            rows.append(_row(f"ϑ ≈ {target:g}° in orbital mode", name,
-                             f"mean ϑ = {x['theta_mean_deg']:.2f}° (max {x['theta_max_deg']:.2f}°)",
-                             f"{target:g}° ± 5°", abs(x["theta_mean_deg"] - target) <= 5.0))
+            run = runs[(orbit, mode)]
+            sign = run.params.orbital_signs[1]
+            if orbit == "II":
+                target = 90.0
+                rows.append(_row(f"ϑ ≈ {target:g}° in orbital mode", name,
+                                 f"mean ϑ = {x['theta_mean_deg']:.2f}° (max {x['theta_max_deg']:.2f}°)",
+                                 f"{target:g}° ± 5°", abs(x["theta_mean_deg"] - target) <= 5.0))
+            else:
+                # The paper (§3): on orbit I "the normal to the light-sensitive side of the arrays
+                # makes an angle of about 30° with s", power "rather substantial": the variant
+                # whose Ox2 faces the Sun (Ox2 = −OX2 at φ = −64°).  Judged on that variant; a run
+                # of the other one (the back to the Sun, ϑ ≈ 150°) is reported as such.
+                st = run.df[run.df.index >= run.rev_s]
+                cos_p = float(np.clip(np.cos(np.radians(st["theta_deg"].to_numpy())), 0, None).mean())
+                faces = sign == ox2_facing_sun(run.params.initial_state)
+                if faces:
+                    rows.append(_row("ϑ ≈ 30° in orbital mode (light-sensitive side to the Sun, "
+                                     "substantial power)", name,
+                                     f"mean ϑ = {x['theta_mean_deg']:.2f}° (max {x['theta_max_deg']:.2f}°), "
+                                     f"mean cos⁺ϑ = {cos_p:.2f} (Ox2 = {sign:+d}·OX2)",
+                                     "30° ± 5° and mean cos⁺ϑ ≥ 0.5",
+                                     abs(x["theta_mean_deg"] - 30.0) <= 5.0 and cos_p >= 0.5))
+                else:
+                    rows.append(_row("ϑ ≈ 150° in orbital mode (the arrays' back to the Sun: not the "
+                                     "paper's variant, which is Ox2 facing the Sun, --ox2 auto)", name,
+                                     f"mean ϑ = {x['theta_mean_deg']:.2f}° (max {x['theta_max_deg']:.2f}°), "
+                                     f"Ox2 = {sign:+d}·OX2", "150° ± 5°",
+                                     abs(x["theta_mean_deg"] - 150.0) <= 5.0))
     for mode in ("solar", "orbital"):
         if ("I", mode) in m and ("II", mode) in m and mode == "solar":
             a, b = m[("I", mode)], m[("II", mode)]

@@ -357,8 +357,39 @@ class Params:
             return dataclasses.replace(self, **changes)
 
 
+OX2_CHOICES = ("auto", "+1", "-1")
+
+
+def ox2_facing_sun(state: InitialState) -> int:
+    """The sign of Ox2 = ±OX2 (orbital mode) whose side faces the Sun at the state's epoch: +1 when
+    the Sun lies on the orbit normal's side of the plane (φ > 0), −1 when on the other (φ < 0; +1
+    at φ = 0).  The light-sensitive side of the arrays (normal Ox2) then sees the Sun at
+    ϑ = 90° − |φ| instead of 90° + |φ|."""
+    r, v = np.array(state.r_G_m), np.array(state.v_G_m_s)
+    s = sun_unit_G(state.epoch_utc)
+    return 1 if float(np.dot(frames.orbit_normal_G(r, v), np.ravel(s))) >= 0.0 else -1
+
+
+def resolve_ox2(ox2, state: InitialState) -> int:
+    """``ox2`` ("auto": ``ox2_facing_sun``; "+1", "-1", +1, -1) as the sign of Ox2 = ±OX2."""
+    if ox2 in ("auto",):
+        return ox2_facing_sun(state)
+    if ox2 in ("+1", "1", 1):
+        return 1
+    if ox2 in ("-1", -1):
+        return -1
+    raise ValueError(f"ox2={ox2!r} is not one of {OX2_CHOICES}")
+
+
 def preset(orbit: str, mode: str, **changes) -> Params:
-    """The paper's runs: ('I', 'solar'), ('II', 'solar'), ('II', 'orbital'), ('I', 'orbital')."""
+    """The paper's runs: ('I', 'solar'), ('II', 'solar'), ('II', 'orbital'), ('I', 'orbital').
+
+    Orbit I's orbital run is the variant the paper describes for it — "the normal to the
+    light-sensitive side of the arrays makes about 30° with s" (§3) — i.e. Ox2 on the side of the
+    orbit plane that faces the Sun (φ = −64°: Ox2 = −OX2, ``ox2_facing_sun``; issue 18.6).  Orbit
+    II keeps Ox2 = +OX2 (Fig. 3; ϑ ≈ 90° in either variant)."""
+    if mode == "orbital" and orbit == "I" and "orbital_signs" not in changes:
+        changes["orbital_signs"] = (1, ox2_facing_sun(ORBITS["I"]))
     return Params(orbit=orbit, mode=mode, **changes)
 
 
