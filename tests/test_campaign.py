@@ -293,10 +293,85 @@ def test_steps_that_alias_the_beta_cycle_are_named():
 
 
 def test_cli_warns_in_one_line_of_an_aliasing_step(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(campaign_cli, "run_campaign", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    from workbench.study import campaign as study_campaign
+    monkeypatch.setattr(study_campaign, "run_campaign", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
     rc = campaign_cli.campaign_main(["--from", "2004-01-01", "--to", "2004-03-01", "--every", "30d", "--serial",
                                      "--out", str(tmp_path / "x")])
     assert rc == 130
     err = capsys.readouterr().err
     lines = [ln for ln in err.splitlines() if "aliasing" in ln]
     assert len(lines) == 1 and "--every 9d or finer" in lines[0]
+
+@pytest.mark.slow
+def test_a_cluster_of_separate_processes_gives_the_serial_table(plist, serial_table, tmp_path):
+    """`dask scheduler` and two `dask worker` processes, started as a user would on several
+    machines (here all on 127.0.0.1), run the campaign to the serial loop's table."""
+    import socket
+    import time
+    from pathlib import Path
+
+    from dask.distributed import Client
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    tree = str(Path(c.__file__).resolve().parents[2])          # the workers import this workbench
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")]))
+    run = [sys.executable, "-m"]      # `dask scheduler`, `dask worker` of this interpreter
+    procs = [subprocess.Popen(run + ["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                     "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        t = time.monotonic()
+        while True:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            assert time.monotonic() - t < 60, "the scheduler did not start listening in 60 s"
+            time.sleep(0.1)
+        for _ in range(2):
+            procs.append(subprocess.Popen(run + ["distributed.cli.dask_worker", address, "--nthreads", "1",
+                                                 "--nworkers", "1", "--host", "127.0.0.1", "--no-dashboard"],
+                                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with Client(address, set_as_default=False, timeout=30) as client:
+            client.wait_for_workers(2, timeout=120)
+            workers = client.run(os.getpid)
+        assert len(workers) == 2 and not set(workers.values()) & {os.getpid()}
+        out = tmp_path / "camp"
+        table = c.run_campaign(plist, out=out, scheduler=address, progress=None)
+    finally:
+        for p in reversed(procs):                                  # the processes this test started
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    same(table, serial_table)
+    same(pd.read_parquet(out / "campaign.parquet"), serial_table)
+
+
+def test_campaign_help_loads_no_model():
+    """`campaign --help` answers at once: the parser's defaults are the study's, and building it
+    imports neither numba nor the models nor Dask."""
+    import subprocess
+    import sys
+    from workbench import campaign_cli
+    from workbench.study import merit as m
+    from workbench.study.simulate import MODES
+    from workbench.study import orbit_family
+    assert campaign_cli.MODES == MODES and campaign_cli.DEFAULT_H_CAPACITY_NMS == m.DEFAULT_H_CAPACITY_NMS
+    assert campaign_cli.FAMILIES == orbit_family.FAMILIES
+    code = ("import sys; from workbench import campaign_cli; campaign_cli.build_parser().format_help(); "
+            "heavy = [m for m in ('numba', 'dask', 'workbench.study.simulate', 'scipy') if m in sys.modules]; "
+            "assert not heavy, heavy")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_orbits_help_has_a_description(capsys):
+    from workbench import cli
+    with pytest.raises(SystemExit):
+        cli.main(["orbits", "--help"])
+    out = capsys.readouterr().out
+    assert "nodal period" in out and "density" in out
