@@ -27,21 +27,23 @@ t0 = time.perf_counter()
 with ev.install_recorder("numba:compile") as rec:
     rc = cli.main(sys.argv[1:])
 wall = time.perf_counter() - t0
-depth, n, busy, start, names = 0, 0, 0.0, 0.0, {}
+depth, n, busy, start, names, outer, top = 0, 0, 0.0, 0.0, {}, None, {}
 for ts, e in rec.buffer:
+    d = e.data["dispatcher"]
+    key = f"{d.py_func.__module__.rpartition('.')[2]}.{d.py_func.__qualname__}"
     if e.is_start:
         if depth == 0:
-            start = ts
+            start, outer = ts, key
         depth += 1
         n += 1
-        key = str(e.data["dispatcher"].py_func.__qualname__)
         names[key] = names.get(key, 0) + 1
     else:
         depth -= 1
         if depth == 0:
             busy += ts - start
+            top[outer] = top.get(outer, 0.0) + ts - start
 print(json.dumps({"rc": rc, "wall_in_job_s": wall, "compilations": n, "compile_s": busy,
-                  "specialisations": names}))
+                  "specialisations": names, "outermost_s": top}))
 """
 
 
@@ -77,6 +79,9 @@ def main():
     print(f"cold / warm wall time: {cold['wall_s'] / warm['wall_s']:.2f} (goal ≤ 2)")
     many = {k: v for k, v in cold["specialisations"].items() if v > 1}
     print("kernels compiled more than once on the cold run:", many or "none")
+    top = sorted(cold["outermost_s"].items(), key=lambda kv: -kv[1])
+    print("outermost compilations of the cold run, s (each with the callees it compiled):")
+    print(", ".join(f"{k} {v:.1f}" for k, v in top[:15]))
 
 
 if __name__ == "__main__":

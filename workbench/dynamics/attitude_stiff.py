@@ -16,9 +16,9 @@ order 5, embedded order 4, and a continuous extension of order 4,
 
     y(t + θh) = (1 − θ) y + θ (y_new + (1 − θ)(q1 + θ (q2 + θ q3))),   q_m = Σ_i H_mi k_i.
 
-Coefficients: G. Steinebach, "Construction of Rosenbrock–Wanner method Rodas5P and numerical
-benchmarks within the Julia Differential Equations package", BIT Numer. Math. 63, 27 (2023),
-as tabulated in OrdinaryDiffEq.jl (``Rodas5PTableau``).  (Rodas4 of rodas.f, order 4(3), was
+Coefficients (``numerics.tableaux``): G. Steinebach, "Construction of Rosenbrock–Wanner method
+Rodas5P and numerical benchmarks within the Julia Differential Equations package", BIT Numer.
+Math. 63, 27 (2023), as tabulated in OrdinaryDiffEq.jl (``Rodas5PTableau``).  (Rodas4 of rodas.f, order 4(3), was
 tried and needs 16,000 steps/day in solar mode at rtol 1e-9: its error constant is far larger.)
 
 The Jacobian J = ∂f/∂y is analytic (``attitude_jacobian_nb``: the right-hand side of
@@ -46,70 +46,19 @@ from workbench.dynamics import attitude as att
 from workbench.dynamics import integrator
 from workbench.dynamics.attitude import (ATTITUDE_PARAMS, ATTITUDE_PARAMS_T, MODE_SOLAR, attitude_atol,
                                          attitude_rhs_nb, attitude_terms_nb)
+from workbench.numerics.dense import RodasDense, rodas_eval_row_nb
 from workbench.numerics.kernel_types import make, param_dtype, record_type
+from workbench.numerics.steps import (STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK, STATUS_SINGULAR,  # noqa: F401
+                                      STATUS_STEP_TOO_SMALL, STATUS_TEXT, err_norm_nb, finite_nb,
+                                      lu_block_nb, lu_block_solve_nb, min_step_nb, step_end_nb)
+from workbench.numerics.tableaux import (MIN_FACTOR, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_GAMMA, R5P_H,
+                                         R5P_MAX_FACTOR, R5P_ORDER, SAFETY)
 
 JAC_ANALYTIC = 0
 JAC_FD = 1
 
-STATUS_OK = 0
-STATUS_STEP_TOO_SMALL = 1
-STATUS_NONFINITE = 2
-STATUS_MAX_STEPS = 3
-STATUS_SINGULAR = 4
-STATUS_TEXT = {
-    STATUS_OK: "ok",
-    STATUS_STEP_TOO_SMALL: "step size became too small",
-    STATUS_NONFINITE: "right-hand side not finite (state left the models' domain)",
-    STATUS_MAX_STEPS: "maximum number of steps reached",
-    STATUS_SINGULAR: "iteration matrix I/(γh) − J singular",
-}
-
-# --- Rodas5P: Steinebach (2023), OrdinaryDiffEq.jl Rodas5PTableau --------------------------
-R5P_GAMMA = 0.21193756319429014
-R5P_A = np.array([
-    [0, 0, 0, 0, 0, 0, 0, 0],
-    [3.0, 0, 0, 0, 0, 0, 0, 0],
-    [2.849394379747939, 0.45842242204463923, 0, 0, 0, 0, 0, 0],
-    [-6.954028509809101, 2.489845061869568, -10.358996098473584, 0, 0, 0, 0, 0],
-    [2.8029986275628964, 0.5072464736228206, -0.3988312541770524, -0.04721187230404641, 0, 0, 0, 0],
-    [-7.502846399306121, 2.561846144803919, -11.627539656261098, -0.18268767659942256,
-     0.030198172008377946, 0, 0, 0],
-    [-7.502846399306121, 2.561846144803919, -11.627539656261098, -0.18268767659942256,
-     0.030198172008377946, 1, 0, 0],
-    [-7.502846399306121, 2.561846144803919, -11.627539656261098, -0.18268767659942256,
-     0.030198172008377946, 1, 1, 0],
-])
-R5P_C = np.array([
-    [0, 0, 0, 0, 0, 0, 0, 0],
-    [-14.155112264123755, 0, 0, 0, 0, 0, 0, 0],
-    [-17.97296035885952, -2.859693295451294, 0, 0, 0, 0, 0, 0],
-    [147.12150275711716, -1.41221402718213, 71.68940251302358, 0, 0, 0, 0, 0],
-    [165.43517024871676, -0.4592823456491126, 42.90938336958603, -5.961986721573306, 0, 0, 0, 0],
-    [24.854864614690072, -3.0009227002832186, 47.4931110020768, 5.5814197821558125,
-     -0.6610691825249471, 0, 0, 0],
-    [30.91273214028599, -3.1208243349937974, 77.79954646070892, 34.28646028294783,
-     -19.097331116725623, -28.087943162872662, 0, 0],
-    [37.80277123390563, -3.2571969029072276, 112.26918849496327, 66.9347231244047,
-     -40.06618937091002, -54.66780262877968, -9.48861652309627, 0],
-])
-R5P_CT = np.array([0, 0.6358126895828704, 0.4095798393397535, 0.9769306725060716,
-                   0.4288403609558664, 1, 1, 1])          # stage times c_i
-R5P_D = np.array([0.21193756319429014, -0.42387512638858027, -0.3384627126235924,
-                  1.8046452872882734, 2.325825639765069, 0, 0, 0])  # γ_i = Σ_j γ_ij
-R5P_H = np.array([
-    [25.948786856663858, -2.5579724845846235, 10.433815404888879, -2.3679251022685204,
-     0.524948541321073, 1.1241088310450404, 0.4272876194431874, -0.17202221070155493],
-    [-9.91568850695171, -0.9689944594115154, 3.0438037242978453, -24.495224566215796,
-     20.176138334709044, 15.98066361424651, -6.789040303419874, -6.710236069923372],
-    [11.419903575922262, 2.8879645146136994, 72.92137995996029, 80.12511834622643,
-     -52.072871366152654, -59.78993625266729, -0.15582684282751913, 4.883087185713722],
-])
-
 RTOL_FACTOR = 10.0        # rtol of this method = RTOL_FACTOR × Params.rtol (see attitude_tolerances)
 
-SAFETY = 0.9
-MIN_FACTOR = 0.2
-MAX_FACTOR = 6.0          # Hairer & Wanner rodas.f (FAC1 = 1/6)
 DT_FD = 0.01             # s, central difference for ∂f/∂t (error (DT ω0)²/6 ≈ 2e-11 relative)
 
 
@@ -361,105 +310,8 @@ def attitude_jacobian_nb(t, y, p, orbit_rows, gost_table, work, J):
 
 
 # ---------------------------------------------------------------------------------------
-# Dense linear algebra (12×12: LU with partial pivoting, no allocation)
-# ---------------------------------------------------------------------------------------
-
-@nb.njit(cache=True)
-def _lu(M, piv, n1):
-    """LU with partial pivoting of M, block lower triangular with blocks [0, n1), [n1, n):
-    M[:n1, n1:] = 0 (the attitude: h = H/I1 does not feed back into b1, b2, ω, so the first 9
-    columns of J's last 3 rows are the only coupling).  Each diagonal block is factorised in
-    place, the pivots searched within it; M[n1:, :n1] is kept for the solve.  n1 = n: plain LU."""
-    n = M.shape[0]
-    for b in range(2):
-        lo, hi = (0, n1) if b == 0 else (n1, n)
-        for k in range(lo, hi):
-            q = k
-            amax = abs(M[k, k])
-            for i in range(k + 1, hi):
-                if abs(M[i, k]) > amax:
-                    amax = abs(M[i, k])
-                    q = i
-            piv[k] = q
-            if amax == 0.0 or not math.isfinite(amax):
-                return False
-            if q != k:
-                for j in range(lo, hi):
-                    tmp = M[k, j]
-                    M[k, j] = M[q, j]
-                    M[q, j] = tmp
-            inv = 1.0 / M[k, k]
-            for i in range(k + 1, hi):
-                M[i, k] *= inv
-                fac = M[i, k]
-                if fac != 0.0:
-                    for j in range(k + 1, hi):
-                        M[i, j] -= fac * M[k, j]
-    return True
-
-
-@nb.njit(cache=True)
-def _lu_solve(M, piv, n1, b):
-    """Solve M x = b in place with _lu's factors: the first block, then the second against
-    b[n1:] − M[n1:, :n1] x[:n1]."""
-    n = M.shape[0]
-    for blk in range(2):
-        lo, hi = (0, n1) if blk == 0 else (n1, n)
-        if blk == 1:
-            for i in range(n1, n):
-                acc = b[i]
-                for j in range(n1):
-                    acc -= M[i, j] * b[j]
-                b[i] = acc
-        for k in range(lo, hi):
-            q = piv[k]
-            if q != k:
-                tmp = b[k]
-                b[k] = b[q]
-                b[q] = tmp
-        for i in range(lo, hi):
-            acc = b[i]
-            for j in range(lo, i):
-                acc -= M[i, j] * b[j]
-            b[i] = acc
-        for i in range(hi - 1, lo - 1, -1):
-            acc = b[i]
-            for j in range(i + 1, hi):
-                acc -= M[i, j] * b[j]
-            b[i] = acc / M[i, i]
-
-
-# ---------------------------------------------------------------------------------------
 # The integrator
 # ---------------------------------------------------------------------------------------
-
-@nb.njit(cache=True)
-def dense_eval_row_nb(row, n, t, out):
-    """State at t from one row [t0, h, y0, y1, q1, q2, q3]."""
-    th = (t - row[0]) / row[1]
-    th1 = 1.0 - th
-    for j in range(n):
-        q1 = row[2 + 2 * n + j]
-        q2 = row[2 + 3 * n + j]
-        q3 = row[2 + 4 * n + j]
-        out[j] = th1 * row[2 + j] + th * (row[2 + n + j] + th1 * (q1 + th * (q2 + th * q3)))
-
-
-@nb.njit(cache=True)
-def dense_many_nb(rows, n, t, out, orthonormalise):
-    for k in range(t.size):
-        lo = 0
-        hi = rows.shape[0] - 1
-        while lo < hi:
-            mid = (lo + hi + 1) // 2
-            if rows[mid, 0] <= t[k]:
-                lo = mid
-            else:
-                hi = mid - 1
-        dense_eval_row_nb(rows[lo], n, t[k], out[k])
-        if orthonormalise:
-            _orthonormalise(out[k])
-
 
 @nb.njit(cache=True)
 def _orthonormalise(y):
@@ -479,21 +331,9 @@ def _orthonormalise(y):
 
 
 @nb.njit(cache=True)
-def _finite(v):
-    for x in v:
-        if not math.isfinite(x):
-            return False
-    return True
-
-
-@nb.njit(cache=True)
-def _err_norm(k_err, y, y_new, rtol, atol):
-    s = 0.0
-    n = y.size
-    for j in range(n):
-        sc = atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol
-        s += (k_err[j] / sc) ** 2
-    return math.sqrt(s / n)
+def _orthonormalise_rows(y):
+    for k in range(y.shape[0]):
+        _orthonormalise(y[k])
 
 
 @nb.njit(cache=True, nogil=True)
@@ -523,7 +363,8 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
     J = np.empty((n, n))
     M = np.empty((n, n))
     piv = np.empty(n, np.int64)
-    # the attitude's iteration matrix is block lower triangular (see _lu); others: full
+    # the attitude's iteration matrix is block lower triangular (h = H/I1 does not feed back
+    # into b1, b2, ω: the first 9 columns of J's last 3 rows are the only coupling); others: full
     n1 = 9 if (attitude and n == 12) else n
     _rhs(t0, y, p, args, f)
     nfev = 1
@@ -533,7 +374,7 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
     while k_out < t_out.size and t_out[k_out] <= t0:
         y_out[k_out] = y0
         k_out += 1
-    if not _finite(f):
+    if not finite_nb(f):
         return STATUS_NONFINITE, t, y_out, k_out, rows[:0], 0, nfev, njev
     err_exp = -1.0 / order
     if fixed_step > 0.0:
@@ -565,24 +406,21 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
         _dfdt(t, y, p, args, ft, ftmp, ftmp2, t_lo, t_hi)
         nfev += 2
         njev += 1
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        min_step = min_step_nb(t)
         h_abs = min(h_abs, max_step)
         rejected = False
         while True:
             if h_abs < min_step:
                 status = STATUS_STEP_TOO_SMALL
                 break
-            t_new = t + h_abs
-            if t_new > t_bound:
-                t_new = t_bound
-            h = t_new - t
+            t_new, h = step_end_nb(t, h_abs, t_bound)
             # M = I/(γh) − J, factorised
             gh = 1.0 / (gamma * h)
             for i in range(n):
                 for j in range(n):
                     M[i, j] = -J[i, j]
                 M[i, i] += gh
-            if not _lu(M, piv, n1):
+            if not lu_block_nb(M, piv, n1):
                 status = STATUS_SINGULAR
                 break
             for st in range(s_n):
@@ -605,10 +443,10 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
                     for q in range(st):
                         acc += Ch[q] * K[q, j]
                     K[st, j] = acc
-                _lu_solve(M, piv, n1, K[st])
+                lu_block_solve_nb(M, piv, n1, K[st])
             for j in range(n):
                 y_new[j] = u[j] + K[s_n - 1, j]
-            err = _err_norm(K[s_n - 1], y, y_new, rtol, atol)
+            err = err_norm_nb(K[s_n - 1], y, y_new, rtol, atol)
             if attitude:
                 _orthonormalise(y_new)
             if not math.isfinite(err):
@@ -617,7 +455,7 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
             if fixed_step > 0.0:
                 break
             if err < 1.0:
-                factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err ** err_exp)
+                factor = R5P_MAX_FACTOR if err == 0.0 else min(R5P_MAX_FACTOR, SAFETY * err ** err_exp)
                 if rejected:
                     factor = min(1.0, factor)
                 h_abs = h * factor
@@ -644,7 +482,7 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
                 row[2 + (2 + m) * n + j] = acc
         n_rows += 1
         while k_out < t_out.size and t_out[k_out] <= t_new:
-            dense_eval_row_nb(row, n, t_out[k_out], y_out[k_out])
+            rodas_eval_row_nb(row, n, t_out[k_out], y_out[k_out])
             if attitude:
                 _orthonormalise(y_out[k_out])
             k_out += 1
@@ -653,22 +491,24 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
             y[j] = y_new[j]
         _rhs(t, y, p, args, f)
         nfev += 1
-        if not _finite(f):
+        if not finite_nb(f):
             status = STATUS_NONFINITE
             break
     return status, t, y_out, k_out, rows[:n_rows].copy(), n_rows, nfev, njev
 
 
 @dataclass(frozen=True)
-class RosenbrockDense(integrator.DenseSolution):
-    """Continuous extension of a finished run: integrator.DenseSolution's interface, rows of
-    Rodas5P's order-4 extension (n_steps, 2 + 5n)."""
+class RosenbrockDense(RodasDense):
+    """A Rodas5P run's continuous extension (numerics.dense.RodasDense) with its B kept
+    orthonormal and the run's Jacobian count."""
 
     orthonormalise: bool = False   # attitude state: put b1, b2 back on BBᵀ = I (see _orthonormalise)
     njev: int = 0                  # Jacobian evaluations of the run (one per step attempt series)
 
     def _evaluate(self, t_arr, out):
-        dense_many_nb(self.rows, self.n, t_arr, out, self.orthonormalise)
+        super()._evaluate(t_arr, out)
+        if self.orthonormalise:
+            _orthonormalise_rows(out)
 
 
 def solve(y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,
@@ -709,7 +549,7 @@ def solve(y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,
     jk = JAC_ANALYTIC if jacobian == "analytic" else JAC_FD
     try:
         status, t_reached, y_out, n_out, rows, n_rows, nfev, njev = rosenbrock_nb(
-            jk, R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, 5, float(t0), y0,
+            jk, R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, R5P_ORDER, float(t0), y0,
             float(t_end), float(rtol), atol_v, float(max_step), float(first_step),
             float(fixed_step), t_out, p, args, int(max_steps), t_lo, t_hi, attitude)
     finally:

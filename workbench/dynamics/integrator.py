@@ -2,7 +2,7 @@
 
 The algorithm, coefficients and step-size control are those of SciPy's
 ``scipy.integrate.DOP853`` (Hairer, Nørsett & Wanner, "Solving ODEs I", §II.10; SciPy's
-``dop853_coefficients`` tables are used as they are).  With the same tolerances and first
+``dop853_coefficients`` tables are used as they are: ``numerics.tableaux``).  With the same tolerances and first
 step a run here follows ``solve_ivp(method="DOP853")``: the error estimate is a cancelling
 sum, summed here in loops and by ``np.dot`` in SciPy, so step sizes agree to ~1e-8 and the
 solutions to within the tolerance (the test suite holds both).  Compiling the loop lets the
@@ -10,7 +10,7 @@ right-hand sides (16×16 geopotential, GOST density, attitude) run without Pytho
 
 Every accepted step stores one *dense row*: [t_old, h, y_old (n), F (7 × n)], the
 7th-degree continuous extension of DOP853, so any instant of a finished run can be
-evaluated later (``DenseSolution``; ``keep_dense=False`` keeps none).
+evaluated later (``numerics.dense.DenseSolution``; ``keep_dense=False`` keeps none).
 
 ``dop853_core_nb`` is resumable: it returns after a given number of accepted steps, or when
 the row buffer is full, with the state, f = rhs(t, y) and the proposed next step, and a call
@@ -29,44 +29,19 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import numba as nb
 from numba.extending import overload
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dc
 
 from workbench.dynamics.attitude import ATTITUDE_PARAMS_T, attitude_rhs_nb
-from workbench.numerics.dense import N_POLY, dense_eval_row_nb as _dense_eval, dense_many_nb
 from workbench.dynamics.orbit import ORBIT_PARAMS_T, orbit_rhs_nb
-
-assert N_POLY == _dc.INTERPOLATOR_POWER
-N_STAGES = _dc.N_STAGES          # 12
-N_EXT = _dc.N_STAGES_EXTENDED    # 16: 12 stages, f_new, 3 extra stages for dense output
-A = np.ascontiguousarray(_dc.A)
-B = np.ascontiguousarray(_dc.B)
-C = np.ascontiguousarray(_dc.C)
-E3 = np.ascontiguousarray(_dc.E3)
-E5 = np.ascontiguousarray(_dc.E5)
-D = np.ascontiguousarray(_dc.D)
-
-SAFETY = 0.9        # SciPy rk.py
-MIN_FACTOR = 0.2
-MAX_FACTOR = 10.0
-ERROR_EXPONENT = -1.0 / 8.0  # error estimator order 7
-
-STATUS_OK = 0
-STATUS_STEP_TOO_SMALL = 1
-STATUS_NONFINITE = 2  # the right-hand side returned NaN/inf (e.g. below the atmosphere model)
-STATUS_MAX_STEPS = 3
-STATUS_PAUSED = 4   # internal: the core returned after max_new_steps (resumable)
-STATUS_FULL = 5     # internal: the dense-row buffer is full (resumable)
-STATUS_TEXT = {
-    STATUS_OK: "ok",
-    STATUS_STEP_TOO_SMALL: "step size became too small",
-    STATUS_NONFINITE: "right-hand side not finite (state left the models' domain)",
-    STATUS_MAX_STEPS: "maximum number of steps reached",
-}
+from workbench.numerics.dense import N_POLY, DenseSolution, dense_eval_row_nb as _dense_eval
+from workbench.numerics.steps import (STATUS_FULL, STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK,  # noqa: F401
+                                      STATUS_PAUSED, STATUS_STEP_TOO_SMALL, STATUS_TEXT, min_step_nb,
+                                      step_end_nb)
+from workbench.numerics.tableaux import (A, B, C, D, E3, E5, ERROR_EXPONENT, MAX_FACTOR, MIN_FACTOR,
+                                         N_EXT, N_STAGES, SAFETY)
 
 
 def _rhs(t, y, p, args, out):
@@ -162,7 +137,7 @@ def dop853_core_nb(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, k_out, 
         if store_rows != 0 and n_rows >= rows.shape[0]:
             status = STATUS_FULL
             break
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        min_step = min_step_nb(t)
         h_abs = min(h_abs, max_step)
         h_abs = max(h_abs, min_step)
         rejected = False
@@ -170,10 +145,7 @@ def dop853_core_nb(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, k_out, 
             if h_abs < min_step:
                 status = STATUS_STEP_TOO_SMALL
                 break
-            t_new = t + h_abs
-            if t_new > t_bound:
-                t_new = t_bound
-            h = t_new - t
+            t_new, h = step_end_nb(t, h_abs, t_bound)
             h_abs = abs(h)
             K[0] = f
             for s in range(1, N_STAGES):
@@ -272,40 +244,6 @@ def dop853_core_nb(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, k_out, 
 def rhs_nb(t, y, p, args, out):
     """The model's right-hand side (for the driver's first evaluation of each segment)."""
     _rhs(t, y, p, args, out)
-
-
-@dataclass(frozen=True)
-class DenseSolution:
-    """Continuous extension of a finished run: ``sol(t)`` gives the state at any t in its span."""
-
-    rows: np.ndarray  # (n_steps, 2 + n + 7n)
-    n: int
-
-    @property
-    def t_min(self) -> float:
-        return float(self.rows[0, 0])
-
-    @property
-    def t_max(self) -> float:
-        return float(self.rows[-1, 0] + self.rows[-1, 1])
-
-    @property
-    def step_times(self) -> np.ndarray:
-        return np.append(self.rows[:, 0], self.t_max)
-
-    def __call__(self, t):
-        t_arr = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=np.float64)))
-        lo, hi = self.t_min, self.t_max
-        if t_arr.size and (t_arr.min() < lo or t_arr.max() > hi):
-            bad = t_arr[(t_arr < lo) | (t_arr > hi)][0]
-            raise ValueError(f"t={bad!r} s is outside the solution's span {lo}..{hi} s")
-        out = np.empty((t_arr.size, self.n))
-        self._evaluate(t_arr, out)
-        return out[0] if np.ndim(t) == 0 else out
-
-    def _evaluate(self, t_arr, out):
-        """The method's continuous extension at t_arr (inside the span) into out (DOP853's here)."""
-        dense_many_nb(self.rows, self.n, t_arr, out)
 
 
 def _writable(a):
