@@ -52,6 +52,8 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         "or fixed (orbit I's 367 km all year)")
     p.add_argument("--height-km", type=float, nargs="+", default=None, dest="height_km",
                    help="mean height(s), km, each with every epoch (a campaign axis; default the family's own)")
+    p.add_argument("--ox2", default="auto", choices=["auto", "+1", "-1"],
+                   help="orbital mode: Ox2 = ±OX2; auto (default) the side facing the Sun at each epoch")
     p.add_argument("--duration", type=float, default=None, help="run length, s (default one revolution + 2 days)")
     p.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
                    help="density model (default: gost)")
@@ -116,7 +118,7 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
         _check_out(args.out)
         epochs = epoch_range(args.start, args.stop, args.every)
         plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
-                                heights_km=args.height_km or (None,), family=args.family,
+                                heights_km=args.height_km or (None,), family=args.family, ox2=args.ox2,
                                 duration_s=args.duration, atmosphere=args.atmosphere,
                                 space_weather=args.space_weather)
         if not args.serial and args.scheduler is None:
@@ -164,7 +166,10 @@ def _check_out(out):
 
 def _run_locked(args, prog, epochs, plist) -> int:
     from workbench import warmup
-    from workbench.study.campaign import run_campaign
+    from workbench.study.campaign import beta_aliasing_warning, parse_every, run_campaign
+    alias = beta_aliasing_warning(parse_every(args.every), len(epochs))
+    if alias:
+        print(f"campaign: {alias}", file=sys.stderr, flush=True)
     warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
     print(f"campaign: {len(epochs)} epochs × {len(args.height_km or [None])} heights × {len(args.mode)} modes "
           f"× {len(args.xi or [None])} ξ = {len(plist)} runs ({args.family} family) → {args.out}",
