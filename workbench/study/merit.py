@@ -146,14 +146,27 @@ def window(t_s, x, t0, t1, checked=False):
         raise ValueError(f"window [{t0}, {t1}] is not inside the series' span [{t[0]}, {t[-1]}]")
     i0, i1 = np.searchsorted(t, (t0, t1), side="right")   # t[i0-1] <= t0 < t[i0], likewise t1
     X = x.reshape(len(t), -1)
-    # np.interp on the two samples about each edge: its own number, without converting the whole
-    # column for every edge (that was most of a long run's figures of merit)
-    ends = np.array([[np.interp(te, t[max(i - 1, 0):i + 1], X[max(i - 1, 0):i + 1, j])
-                      for j in range(X.shape[1])] for te, i in ((t0, i0), (t1, i1))])
+    # np.interp at each edge from the two samples about it, every column at once: its own number
+    # (converting a whole column per edge and column was most of a long run's figures of merit)
+    ends = np.array([_interp_row(te, t, X, i) for te, i in ((t0, i0), (t1, i1))])
     hi = np.searchsorted(t, t1, side="left")      # the samples inside: t0 < t[i0:hi] < t1
     tw = np.concatenate([[t0], t[i0:hi], [t1]])
     xw = np.concatenate([ends[:1], X[i0:hi], ends[1:]])
     return tw, xw.reshape((len(tw),) + x.shape[1:])
+
+
+def _interp_row(te, t, X, i):
+    """``np.interp(te, t, X[:, j])`` for every column j, with t[i-1] <= te < t[i] (or i = len(t),
+    te = t[-1]): numpy's own rule (the value at a sample is that sample's; between samples
+    slope·(te − t_j) + X_j), falling back to np.interp itself where that is not finite."""
+    if i >= len(t):
+        return X[-1].copy()
+    if te == t[i - 1]:
+        return X[i - 1].copy()
+    row = (X[i] - X[i - 1]) / (t[i] - t[i - 1]) * (te - t[i - 1]) + X[i - 1]
+    if not np.all(np.isfinite(row)):
+        row = np.array([np.interp(te, t[i - 1:i + 1], X[i - 1:i + 1, j]) for j in range(X.shape[1])])
+    return row
 
 
 def magnitude_stats(t_s, b_norm, thresholds=THRESHOLDS_M_S2):
