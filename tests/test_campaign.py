@@ -375,3 +375,17 @@ def test_orbits_help_has_a_description(capsys):
         cli.main(["orbits", "--help"])
     out = capsys.readouterr().out
     assert "nodal period" in out and "density" in out
+
+
+def test_campaign_names_runs_near_a_gost_column_boundary():
+    # orbit II's epoch day, observed indices: F81 111.87, 0.63 sfu below the 112.5 boundary
+    import pandas as pd
+    t = pd.DataFrame([{"status": "ok", "epoch_utc": "2004-02-29T02:28:12Z", "gost_near_boundary": 1.0},
+                      {"status": "ok", "epoch_utc": "2004-06-01T00:00:00Z", "gost_near_boundary": 0.0}])
+    line = campaign_cli.boundary_line(t)
+    assert line.count("\n") == 0 and "1 of 2 runs (2004-02-29)" in line
+    assert campaign_cli.boundary_line(t.assign(gost_near_boundary=0.0)) is None
+    row = c.run_one(c.campaign_params(["2004-02-29T02:28:12Z"], modes=("solar",), space_weather="observed",
+                                      duration_s=SHORT_S)[0])
+    assert row["status"] == "ok" and row["gost_near_boundary"] == 1.0
+    assert row["gost_f81_boundary_sfu"] == 112.5 and -0.64 < row["gost_f81_margin_sfu"] < -0.55

@@ -183,6 +183,9 @@ def _run_locked(args, prog, epochs, plist) -> int:
           f"table {Path(args.out) / 'campaign.parquet'}", file=sys.stderr)
     if n_failed < len(table):
         print(summary_text(table))
+        near = boundary_line(table)
+        if near:
+            print(near)
     if n_failed < len(table):
         from workbench.output import recording
         rrd = recording.write_campaign_recording(Path(args.out) / "campaign.rrd", table)
@@ -244,6 +247,19 @@ def summary_text(table) -> str:
     return ("\n## Campaign summary (after the first revolution of each run)\n\n" + "\n".join(lines)
             + "\n\nISS-compliant: |b| ≤ 1 µg and the part perpendicular to each revolution's average "
               "≤ 0.2 µg (docs/model.md §13).")
+
+
+def boundary_line(table):
+    """One line when runs have GOST's F81 within 2 sfu of a column boundary (density jumps 6–14 %
+    there; the columns ``gost_near_boundary``, ``gost_f81_margin_sfu`` of the table), else None."""
+    ok = table[table["status"] == "ok"]
+    if "gost_near_boundary" not in ok or not (ok["gost_near_boundary"] == 1).any():
+        return None
+    near = ok[ok["gost_near_boundary"] == 1]
+    days = sorted({e[:10] for e in near["epoch_utc"]})
+    shown = ", ".join(days[:4]) + (f", … ({len(days)} days)" if len(days) > 4 else "")
+    return (f"  GOST F81 within 2 sfu of a column boundary in {len(near)} of {len(ok)} runs ({shown}): "
+            "their density may jump 6–14 % for a small change of F81 (gost_f81_margin_sfu)")
 
 
 def write_figures(table, plist, out_dir):
