@@ -702,11 +702,16 @@ def test_read_results_removes_only_dead_processes_temporaries(tiny_plist, tmp_pa
 
 def test_a_second_campaign_on_a_folder_in_use_says_who_holds_it_and_exits_2(tmp_path, monkeypatch, capsys):
     out = tmp_path / "camp"
+    out.mkdir()
+    # another process holding the folder as lock_folder does (an flock on OUT/.campaign.lock
+    # and its line), without the models' imports
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time\nfrom workbench.study import campaign as c\n"
-                               f"with c.lock_folder({str(out)!r}):\n    print('held', flush=True)\n"
-                               "    sys.stdin.read()"],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=_env())
+        [sys.executable, "-c", "import fcntl, os, sys\n"
+                               f"fd = os.open({str(out / camp.LOCK_NAME)!r}, os.O_RDWR | os.O_CREAT)\n"
+                               "fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)\n"
+                               "os.write(fd, f'pid {os.getpid()} on a-host since 2004-02-15 01:49:26 UTC'.encode())\n"
+                               "print('held', flush=True)\nsys.stdin.read()"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "held"
         _no_campaign_work(monkeypatch, runs_only=True)
@@ -752,6 +757,7 @@ def test_memory_available_takes_the_cgroup_limit(layout, tmp_path):
         sim.check_fits(p, available_bytes=room, source=which)
 
 
+@pytest.mark.slow
 def test_run_under_ulimit_v_is_refused_before_it_starts():
     import resource
 
@@ -844,9 +850,11 @@ def test_a_reentry_in_the_cli_saves_the_partial_orbit_it_points_at(tmp_path, cap
 
 
 # ------------------------------------------------------------------ 11: the progress of long runs
+@pytest.mark.slow
 def test_orbital_progress_advances_during_the_attitude_integration():
+    # reports come every PROGRESS_EVERY_S of wall time: 30 days' attitude (~1.5 s) spans several
     seen = []
-    p = preset("II", "orbital", duration_s=20 * 86400.0)
+    p = preset("II", "orbital", duration_s=30 * 86400.0)
     simulate(p, progress=lambda done, total: seen.append(done / total))
     e = sim.estimate(p)
     f_orbit = e.orbit_steps * sim.SECONDS_PER_ORBIT_STEP / e.seconds
@@ -856,6 +864,7 @@ def test_orbital_progress_advances_during_the_attitude_integration():
 
 
 # ------------------------------------------------------- 11: figure processes die with `reproduce`
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_figure_processes_end_with_a_killed_reproduce(sig, tmp_path):
     import psutil
@@ -939,6 +948,7 @@ def test_a_scheduler_address_that_does_not_answer_is_one_line_after_a_bounded_ti
     _one_error_line(p.stderr, f"the Dask scheduler {address} does not answer")
 
 
+@pytest.mark.slow
 def test_no_loopback_interface_is_one_line_with_the_hint_to_use_serial(tmp_path):
     if subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode != 0:
         pytest.skip("cannot make a network namespace here (unshare -n needs root)")
