@@ -752,7 +752,8 @@ def test_memory_available_takes_the_cgroup_limit(layout, tmp_path):
     (tmp_path / "cgroup_of_self").write_text(proc)
     room, which = sim.memory_available(str(root), str(tmp_path / "cgroup_of_self"))
     assert which == "the memory cgroup's limit" and room == 1.5e9   # the parent's 2 GB less its 0.5 GB
-    p = Params(orbit="II", mode="orbital", duration_s=365 * 86400.0)
+    # a year at 1-s steps: 6 GB even with its rows streamed to disk (at 10 s it fits streamed)
+    p = Params(orbit="II", mode="orbital", duration_s=365 * 86400.0, step_after_s=1.0)
     with pytest.raises(sim.DoesNotFitError, match="set by the memory cgroup's limit"):
         sim.check_fits(p, available_bytes=room, source=which)
 
@@ -765,14 +766,15 @@ def test_run_under_ulimit_v_is_refused_before_it_starts():
         resource.setrlimit(resource.RLIMIT_AS, (3_000_000 * 1024, resource.RLIM_INFINITY))
 
     try:
+        # a year at 1-s steps: 6 GB even streamed (at the default 10 s it fits, streamed)
         p = subprocess.run([sys.executable, "-m", "workbench", "run", "--orbit", "II", "--mode", "orbital",
-                            "--duration", "31536000"], capture_output=True, text=True, env=_env(),
+                            "--duration", "31536000", "--step", "1"], capture_output=True, text=True, env=_env(),
                            preexec_fn=limit, timeout=120)
     except subprocess.TimeoutExpired:
         pytest.fail("the year-long run was started under a 3 GB address-space limit instead of refused")
     assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
     line = _one_error_line(p.stderr, "ulimit -v")[-1]
-    assert "duration_s" in line and "allowed here" in line and "running" not in p.stdout
+    assert ("duration_s" in line or "step_after_s" in line) and "allowed here" in line and "running" not in p.stdout
 
 
 def test_memory_error_in_a_run_is_one_line_with_what_would_fit(monkeypatch, capsys):
