@@ -752,7 +752,7 @@ def test_memory_available_takes_the_cgroup_limit(layout, tmp_path):
     (tmp_path / "cgroup_of_self").write_text(proc)
     room, which = sim.memory_available(str(root), str(tmp_path / "cgroup_of_self"))
     assert which == "the memory cgroup's limit" and room == 1.5e9   # the parent's 2 GB less its 0.5 GB
-    p = Params(orbit="II", mode="orbital", duration_s=365 * 86400.0)
+    p = Params(step_after_s=1e-3)     # ~1.7e8 output rows: more than 1.5 GB however it is stored
     with pytest.raises(sim.DoesNotFitError, match="set by the memory cgroup's limit"):
         sim.check_fits(p, available_bytes=room, source=which)
 
@@ -772,7 +772,7 @@ def test_run_under_ulimit_v_is_refused_before_it_starts():
         pytest.fail("the year-long run was started under a 3 GB address-space limit instead of refused")
     assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
     line = _one_error_line(p.stderr, "ulimit -v")[-1]
-    assert "duration_s" in line and "allowed here" in line and "running" not in p.stdout
+    assert ("duration_s" in line or "step_after_s" in line) and "allowed here" in line and "running" not in p.stdout
 
 
 def test_memory_error_in_a_run_is_one_line_with_what_would_fit(monkeypatch, capsys):

@@ -453,7 +453,7 @@ def run_one(args) -> int:
 
 
 CSV_CHUNK_ROWS = 50_000       # a large table is written in pieces, with a progress bar
-CSV_SECONDS_PER_ROW = 40e-6   # pandas' to_csv of a run's ~40 float columns, measured (one core)
+CSV_SECONDS_PER_ROW = 80e-6   # pandas' to_csv of a run's table: 250 s for a year at 10 s (3.2e6 rows; issue 21)
 
 
 def write_csv(path, run, label):
