@@ -114,6 +114,9 @@ def test_the_atmosphere_recording_overlays_the_variants_and_their_ratios(runs, t
             assert np.all(ratio[:, 0] < 1)
     # the per-run panels stay one click away: the paper's windows for each variant's run
     assert {"а: first revolution", "transient", "parameters"} <= set(tabs)
+    from workbench.output import style
+    for v in views:                          # every title fits its cell, every tab name the tab bar
+        assert len(v["name"]) <= style.title_chars(v["width_px"]) and len(v["tab"]) <= style.TAB_CHARS, v
 
 
 @pytest.mark.parametrize("changes, error, text", [

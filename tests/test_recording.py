@@ -418,3 +418,16 @@ def test_ranges_stay_close_to_the_data_for_H():
     """|H| peaking at ~350 N·m·s keeps a range of a few hundred, not the next power of ten."""
     lo, hi = recording.y_range([np.linspace(0, 350, 100)], max_ticks=3)
     assert hi < 450 and lo > -60
+
+
+def test_titles_fit_the_notebook_viewer_too(runs, three, tmp_path):
+    """show() lays the views out for its 1100-px widget: every title fits its cell there."""
+    from workbench.output import style
+    for k, rs in enumerate((runs, three[0])):
+        path = tmp_path / f"nb{k}.rrd"
+        with rr.RecordingStream(recording.APP_ID, recording_id=f"nb{k}") as rec:
+            rec.save(str(path), default_blueprint=recording.blueprint_for(rs, "notebook", width_px=1100))
+        views = recording.blueprint_views(path, window_px=1100)
+        assert len(views) > 30
+        for v in views:
+            assert len(v["name"]) <= style.title_chars(v["width_px"]), (v["name"], v["width_px"])

@@ -285,6 +285,11 @@ def orbits(args) -> int:
     return 0
 
 
+def _after_compile(compiled_s) -> str:
+    """' (and 52 s compiling the kernels before)' when this run compiled them, else ''."""
+    return "" if compiled_s is None else f" (and {compiled_s:.0f} s compiling the kernels before)"
+
+
 def reproduce(args, figure_pool=None) -> int:
     """The paper's four runs, both recordings, the figures, the summary and the claims.  The
     PNGs are drawn by ``figure_pool`` (a ``figure_worker.FigurePool``, started by ``main``
@@ -311,7 +316,7 @@ def reproduce(args, figure_pool=None) -> int:
         figure_pool = FigurePool()
     work = ThreadPoolExecutor(max_workers=2)
     try:
-        warmup.finish()
+        compiled_s = warmup.finish()
         t0 = time.perf_counter()
         steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
         step = _Progress(steps)
@@ -375,7 +380,7 @@ def reproduce(args, figure_pool=None) -> int:
     print(f"{n_ok} of {len(report)} claims hold (see {out / 'summary.md'}, {out / 'claims.csv'}).")
     for _, row in report[~report.holds].iterrows():
         print(f"    does not hold: {row['claim']} ({row['run']}): {row['measured']}, wanted {row['criterion']}")
-    print(f"done in {time.perf_counter() - t0:.1f} s. Look at the runs with:")
+    print(f"done in {time.perf_counter() - t0:.1f} s{_after_compile(compiled_s)}. Look at the runs with:")
     print(f"    rerun {solar}\n    rerun {orbital}")
     if args.spawn:
         _spawn([solar, orbital])
@@ -390,7 +395,7 @@ def atmosphere(args) -> int:
     out = check_output_folder("--out", args.out)
     for name in ("atmosphere_solar.rrd", "atmosphere_orbital.rrd", "atmosphere.csv", "atmosphere.md"):
         check_output_file("--out", str(out / name))
-    warmup.finish()
+    compiled_s = warmup.finish()
     t0 = time.perf_counter()
     step = _Progress(5)
     runs = step("12 runs: 4 cases × 3 atmospheres", sensitivity.run_variants)
@@ -409,7 +414,7 @@ def atmosphere(args) -> int:
     atomic.write_text(out / "atmosphere.md", text)
     print()
     print(_plain(text))
-    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'atmosphere.csv'}")
+    print(f"done in {time.perf_counter() - t0:.1f} s{_after_compile(compiled_s)}; table {out / 'atmosphere.csv'}")
     return 0
 
 

@@ -65,7 +65,7 @@ RED, BLUE, GREEN, PURPLE = [255, 90, 90], [90, 165, 255], [100, 220, 100], [200,
 BRIGHT = [255, 225, 60]     # magnitudes |b|, |H|, |Ḣ|: bright on the viewer's dark background
 XYZ = [RED, BLUE, GREEN]
 KEY_IN_TITLE_MAX = 2   # more runs of one mode: their colours go to a key view, not the titles
-GRID_COLUMNS = 4       # the whole-run grid: four views a row in the 1800-px window
+GRID_CELL_PX = 450     # the whole-run grid: views this wide (four a row in the 1800-px window)
 FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.infinite(),
                                                   end=rr.TimeRangeBoundary.infinite()))
 
@@ -539,6 +539,7 @@ class _Layout:
         self.rev = min(r.rev_s for r in self.runs)
         self.end = max(float(r.t_s[-1]) for r in self.runs)
         self.mixed_modes = len({r.params.mode for r in self.runs}) > 1
+        self.grid_cols = max(2, min(4, int(width_px // GRID_CELL_PX)))   # 2 in the 1100-px notebook viewer
         self._cache: dict = {}
         # one hodograph box size per mode (the same scale for the orbits)
         self.hod_half = {}
@@ -734,7 +735,7 @@ def _comparison(lay, members, title=""):
     mode = lay.runs[members[0]].params.mode
     series = series_of(mode)
     pooled = lay.data(members[0], "whole", members)
-    cell = lay.width / GRID_COLUMNS
+    cell = lay.width / lay.grid_cols
     longest = max(len(f"{s.label} ({s.unit}) — ") for s in series)
     names = _colour_names(lay, members, style.title_chars(cell) - longest)
     suffix = f" — {names}" if names else " — colours: see the key"
@@ -743,7 +744,7 @@ def _comparison(lay, members, title=""):
     views = [rrb.StateTimelineView(name=phase_title, origin="/",
                                    contents=[f"+ {lay.prefixes[j]}/phases/**" for j in members], time_view=FULL_RANGE)]
     if not names:
-        views.append(rrb.TextDocumentView(name="key: the runs' colours", origin=key_entity(mode)))
+        views.append(rrb.TextDocumentView(name="colour key", origin=key_entity(mode)))
     # a legend here would list every hidden series of the runs' entities and cover the data
     legend = rrb.PlotLegend(visible=False)
     for s in series:
@@ -762,7 +763,7 @@ def _comparison(lay, members, title=""):
         axis_y=rrb.ScalarAxis(range=y_range(phi)), plot_legend=legend,
         overrides={f"{lay.prefixes[j]}/phi": rr.SeriesLines(colors=[lay.colors[j]], names=[lay.titles[j]])
                    for j in members}))
-    return rrb.Grid(*views, grid_columns=GRID_COLUMNS, name=f"whole run, {mode}")
+    return rrb.Grid(*views, grid_columns=lay.grid_cols, name=f"whole run, {mode}")
 
 
 def variant_groups(runs) -> list[tuple[int, list[int]]]:
@@ -809,7 +810,7 @@ def ratio_values(run, base):
 def _variant_tabs(lay, groups):
     """The atmosphere variants overlaid, one axis per quantity, and their ratios to the paper's run."""
     members = sorted({i for b, o in groups for i in [b, *o]})
-    cell = lay.width / 2
+    cell = lay.width * 4 / 5 / 2                 # a 2-column grid in 4/5 of the width, the key beside
     over, ratio = [], []
     for c, (key, label, unit) in enumerate(RATIO_QUANTITIES):
         vals = [drag_values(lay.runs[j])[1][:, c][lay.runs[j].t_s[_every(lay.runs[j].t_s, SLOW_STEP_S)]
@@ -832,7 +833,7 @@ def _variant_tabs(lay, groups):
             axis_y=rrb.ScalarAxis(range=y_range(rv + [np.array([1.0])]), zoom_lock=False),
             plot_legend=rrb.PlotLegend(visible=False)))
     modes = list(dict.fromkeys(lay.runs[j].params.mode for j in members))
-    key = [rrb.TextDocumentView(name="key: the runs' colours", origin=key_entity(m)) for m in modes]
+    key = [rrb.TextDocumentView(name="colour key", origin=key_entity(m)) for m in modes]
     return [rrb.Horizontal(rrb.Grid(*over, grid_columns=2), *key, column_shares=[4, 1], name="atmosphere: variants"),
             rrb.Horizontal(rrb.Grid(*ratio, grid_columns=2), *key, column_shares=[4, 1], name="variant ÷ paper")]
 
