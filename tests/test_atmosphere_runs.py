@@ -90,6 +90,8 @@ def test_the_atmosphere_recording_overlays_the_variants_and_their_ratios(runs, t
     views = recording.blueprint_views(path)
     tabs = list(dict.fromkeys(v["tab"] for v in views))
     assert tabs[:2] == ["atmosphere: variants", "variant ÷ paper"]
+    for tab in tabs[:2]:                     # each with its own colour key
+        assert [v["origin"] for v in views if v["tab"] == tab and v["class"] == "TextDocument"] == ["key/orbital"]
     over = [v for v in views if v["tab"] == tabs[0] and v["class"] == "TimeSeries"]
     assert [v["name"].split(" (")[0] for v in over] == ["ρ along the orbit", "drag part of b, |c ρ |v| v|",
                                                         "|b| at P", "|H|"]

@@ -68,7 +68,10 @@ def test_campaign_recording_spans_the_epochs_with_markers_limits_and_mode_colour
     path = recording.write_campaign_recording(tmp_path / "campaign.rrd", t)
     views = recording.blueprint_views(path)
     series = [v for v in views if v["class"] == "TimeSeries"]
-    assert series and all(v["full_range"] for v in series)        # the whole campaign, not a minute of it
+    first_s, last_s = (np.datetime64(f"2004-03-0{d}T00:00:00", "s").astype(np.int64) for d in (1, 3))
+    for v in series:                         # the whole campaign with a margin, not a minute of it
+        lo, hi = v["x_range_s"]
+        assert lo < first_s and last_s < hi and hi - lo <= 1.5 * (last_s - first_s), v["name"]
     first_tab = series[0]["tab"]
     assert first_tab == "key figures of merit"
     assert [v["origin"] for v in series if v["tab"] == first_tab][0] == "campaign/compartment_iss_compliant"

@@ -1,6 +1,7 @@
 """The headless-viewer check of CI (tools/viewer_check.py) fails where it should: on a title with a
-glyph the viewer's font lacks (the viewer panics), on a view whose query matches nothing, and on a
-view whose overrides hide every series; a sound recording passes.  Slow (the viewer starts three
+glyph the viewer's font lacks (the viewer panics), on a blueprint it rejects (a view in two tabs),
+on a view whose query matches nothing, and on a view whose overrides hide every series; a sound
+recording passes.  Slow (the viewer starts three
 times, ~1 min): CI runs it, where .ci/run installs the software Vulkan driver; skipped with one
 line where the viewer cannot run."""
 import importlib.util
@@ -46,7 +47,15 @@ def test_the_viewer_check_tells_good_from_broken_recordings(tmp_path):
     _write(glyph, "max \u22a5 part (µg)")                       # ⊥: not in the viewer's font
     _write(empty, "nothing", contents="+ /nowhere")
     _write(hidden, "hidden", visible=[False, False])
+    shared = tmp_path / "shared.rrd"       # one view placed in two tabs: a blueprint the viewer rejects
+    view = rrb.TimeSeriesView(name="a, b", origin="/x")
+    with rr.RecordingStream("viewer_check_test", recording_id="shared") as rec:
+        rec.save(str(shared), default_blueprint=rrb.Blueprint(rrb.Tabs(rrb.Horizontal(view, name="one"),
+                                                                       rrb.Horizontal(view, name="two"))))
+        rec.send_columns("/x", indexes=[rr.TimeColumn("t", duration=np.arange(10.0))],
+                         columns=rr.Scalars.columns(scalars=np.arange(10.0)))
     assert vc.check_file(good) == []
+    assert any("broken references" in p or "blueprint" in p for p in vc.check_file(shared))
     assert vc.check_file(glyph), "a title the viewer cannot draw passed"
     assert any("matches no entity" in p for p in vc.empty_views(empty))
     assert any("hides every series" in p for p in vc.empty_views(hidden))

@@ -23,6 +23,7 @@ import copy
 import io
 import os
 import pathlib
+import re
 import signal
 import socket
 import subprocess
@@ -155,7 +156,25 @@ def check_file(path, shots=None) -> list[str]:
                             f"{'it exited: ' if not v.alive() else ''}{v.log_tail()}")
     finally:
         v.close()
+    problems += _log_problems(path, v.log_path)
     return sorted(set(problems)) + empty_views(path)
+
+
+ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def _log_problems(path, log_path) -> list[str]:
+    """What the viewer's own log says went wrong: a panic, an error, a blueprint it rejected."""
+    out = []
+    try:
+        lines = pathlib.Path(log_path).read_text(errors="replace").splitlines()
+    except OSError:
+        return out
+    for ln in lines:
+        ln = ANSI.sub("", ln)
+        if "panicked" in ln or " ERROR " in ln or "blueprint::validation" in ln:
+            out.append(f"{pathlib.Path(path).name}: viewer log: {ln.strip()[:200]}")
+    return out
 
 
 def _walk_tabs(v, state, path, shots, logdir) -> list[str]:
@@ -192,8 +211,8 @@ def _walk_tabs(v, state, path, shots, logdir) -> list[str]:
         logs = v.client.get_logs(after_sequence=seq)
         for e in logs:
             seq = max(seq, e.sequence)
-            if e.level == "ERROR":
-                problems.append(f"{path.name}: viewer error on tab {label!r}: {e.message[:200]}")
+            if e.level == "ERROR" or "blueprint" in e.target:   # e.g. "has broken references"
+                problems.append(f"{path.name}: viewer {e.level} on tab {label!r}: {e.message[:200]}")
     return problems
 
 

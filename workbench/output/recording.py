@@ -717,6 +717,32 @@ def _transient_column(lay, i, cell_px):
     return rrb.Vertical(*views, row_shares=[0.45, 2.0 if cols == 2 else 3.2, 1, 1, 1], name=lay.titles[i])
 
 
+TRANSIENT_KEYS = ("gamma", "delta", "beta", "theta", "b_norm", "omega1", "omega2", "omega3", "Hdot_norm")
+
+
+def _transient_overlay(lay, members):
+    """More runs than fit side by side: each quantity of the transient on one axis, every run of
+    the mode in its colour (automatic ranges), over the longest of their transient windows."""
+    mode = lay.runs[members[0]].params.mode
+    series = {s.key: s for s in series_of(mode)}
+    end = max(transient_window_s(lay.runs[j], lay.transients[j])[1] for j in members)
+    span = (0.0, end)
+    length = f"{end:.0f} s" if end < 180 else f"{end / 60:.0f} min"
+    cell = lay.width / 3
+    views = []
+    for k in TRANSIENT_KEYS:
+        s = series[k]
+        ov = {f"{lay.prefixes[j]}/series": _only(list(series.values()), {k}, lay.colors[j], lay.titles[j])
+              for j in members}
+        views.append(rrb.TimeSeriesView(
+            name=_fit([f"{s.label} ({s.unit})", f" — first {length}", "; colours: see the key"], cell), origin="/",
+            contents=[f"+ {lay.prefixes[j]}/series" for j in members], overrides=ov, axis_x=_x_axis(span),
+            plot_legend=rrb.PlotLegend(visible=False)))
+    key = rrb.TextDocumentView(name="colour key", origin=key_entity(mode))
+    name = "transient" if not lay.mixed_modes else f"transient, {mode}"
+    return rrb.Horizontal(rrb.Grid(*views, grid_columns=3), key, column_shares=[4, 1], name=name)
+
+
 def _key_text(lay, members):
     return "  \n".join(f"**{lay.words[j]}**: {lay.titles[j]} (transient {lay.transients[j]:.0f} s)" for j in members)
 
@@ -833,9 +859,10 @@ def _variant_tabs(lay, groups):
             axis_y=rrb.ScalarAxis(range=y_range(rv + [np.array([1.0])]), zoom_lock=False),
             plot_legend=rrb.PlotLegend(visible=False)))
     modes = list(dict.fromkeys(lay.runs[j].params.mode for j in members))
-    key = [rrb.TextDocumentView(name="colour key", origin=key_entity(m)) for m in modes]
-    return [rrb.Horizontal(rrb.Grid(*over, grid_columns=2), *key, column_shares=[4, 1], name="atmosphere: variants"),
-            rrb.Horizontal(rrb.Grid(*ratio, grid_columns=2), *key, column_shares=[4, 1], name="variant ÷ paper")]
+    def key():     # a view sits in one place only: each tab gets its own key view
+        return [rrb.TextDocumentView(name="colour key", origin=key_entity(m)) for m in modes]
+    return [rrb.Horizontal(rrb.Grid(*over, grid_columns=2), *key(), column_shares=[4, 1], name="atmosphere: variants"),
+            rrb.Horizontal(rrb.Grid(*ratio, grid_columns=2), *key(), column_shares=[4, 1], name="variant ÷ paper")]
 
 
 def hodograph_box(run, half=None):
@@ -899,8 +926,12 @@ def blueprint_for(runs, title="", transients=None, width_px=style.WINDOW_PX) -> 
             tabs.append(rrb.Horizontal(_column(lay, i, "ав", "first", cell), _column(lay, i, "бг", "first", cell),
                                        _column(lay, i, "ав", "after", cell), _column(lay, i, "бг", "after", cell),
                                        name=lay.tab_name(i)))
-        cell = lay.width / 3
-        tabs.append(rrb.Grid(*[_transient_column(lay, i, cell) for i in n], grid_columns=3, name="transient"))
+        done = []
+        for i in n:                          # the transient: the runs of one mode overlaid
+            members = lay.same_mode(i)
+            if members not in done:
+                done.append(members)
+                tabs.append(_transient_overlay(lay, members))
     cols = min(len(lay.runs), 3)
     cell = lay.width / cols
     scenes = [rrb.Vertical(rrb.Spatial3DView(name=_fit([lay.titles[i], ": attitude in the orbital frame",
@@ -1209,12 +1240,17 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
     ok = table[table["status"] == "ok"]
     cols = [s for s in CAMPAIGN_SERIES if s[0] in ok.columns and ok[s[0]].notna().any()]
     when = np.sort(np.concatenate([_epochs_ns(g) for _, g in modes.values()]))
+    # the whole campaign on the x axis, with room so that the first and last markers are whole
+    w_ns = when.astype(np.int64)
+    pad = max(int(0.03 * (w_ns[-1] - w_ns[0])), 6 * 3600 * 10**9)
+    x_axis = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.absolute(nanos=int(w_ns[0] - pad)),
+                                                  end=rr.TimeRangeBoundary.absolute(nanos=int(w_ns[-1] + pad))))
     shades = {m: k for m, k in zip(modes, style.shades_in_order([m for m, _ in modes.values()]))}
 
     def view(col, name, label, scale, cell_px):
         vals = [ok[col].to_numpy(np.float64) / scale] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
         rng = y_range(vals)
-        return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=FULL_RANGE,
+        return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=x_axis,
                                   axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
                                   plot_legend=rrb.PlotLegend(corner="RightBottom", visible=True))
     key = [view(*c, style.WINDOW_PX / 2) for k in CAMPAIGN_KEY for c in cols if c[0] == k]
