@@ -76,7 +76,7 @@ def revolution_mean(params, orbit, p, t0=0.0, angle_rad=0.0, n_quad=N_QUAD):
     φ (rad), the mean radius (m), the law's ω0, the frame's mean rate u̇ and its revolution, and
     the reference axes (TOD, columns) at the start."""
     epoch = orbit.epoch_utc
-    omega0 = float(p[att.P_OMEGA0])
+    omega0 = float(p.omega0_rad_s)
     rev_s = 2 * math.pi / omega0
     # the revolution of the orbital frame, not the Kepler 2π/ω0 (J2 makes them differ by 11 s):
     # its mean rate u̇ = ⟨|r × v_abs|/r²⟩
@@ -93,7 +93,7 @@ def revolution_mean(params, orbit, p, t0=0.0, angle_rad=0.0, n_quad=N_QUAD):
     w = att.attitude_terms_many_nb(t, y, p, orbit.dense.rows, orbit.gost_table[None, :])
     def tod(M_B):
         return greenwich_to_tod(np.einsum("nij,nj->ni", B, M_B), epoch, t)
-    Mg_B, Ma_B = w[:, att.W_MG:att.W_MG + 3], w[:, att.W_MA:att.W_MA + 3]
+    Mg_B, Ma_B = w["M_g_Nm"], w["M_a_Nm"]
     Mg = tod(Mg_B).mean(axis=0)
     Ma = tod(Ma_B).mean(axis=0)
     N = greenwich_to_tod(frames.orbit_normal_G(r, v), epoch, t).mean(axis=0)
@@ -128,7 +128,7 @@ def orbital_held_mean(params, orbit, p, t0=0.0, bias_rad=0.0, mu=None, n_quad=N_
     step of that linearisation from the commanded bias, evaluated again there."""
     rv = revolution_mean(params, orbit, p, t0, bias_rad, n_quad)
     sat = params.satellite
-    kappa = pitch_stiffness_gg_Nm_rad(rv["r_m"], sat.inertia, float(p[att.P_MU]))
+    kappa = pitch_stiffness_gg_Nm_rad(rv["r_m"], sat.inertia, float(p.mu_m3_s2))
     k_c = sat.I2_kg_m2 * params.xi ** 2 if params.control else 0.0
     if k_c == 0.0:
         return rv
@@ -261,7 +261,7 @@ def tea_bias(params, orbit, p, t0=0.0, n_iter=3):
     θ_c to command in law (14) for the loop to hold it there: I2 [2ξ(u̇ − ω0) + ξ² sin(θ_s − θ_c)]
     = ⟨M_2⟩(θ_s) = 0.  Returns (θ_c, θ_s, the revolution's dict at θ_s), rad."""
     sat = params.satellite
-    mu = float(p[att.P_MU])
+    mu = float(p.mu_m3_s2)
     rv = revolution_mean(params, orbit, p, t0, 0.0)
     kappa = pitch_stiffness_gg_Nm_rad(rv["r_m"], sat.inertia, mu)
     th0, f0 = 0.0, rv["M_B"][1]
