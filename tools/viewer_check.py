@@ -35,7 +35,7 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 WINDOW = "1800x1100"
 SATURATED = 60          # max(r, g, b) − min(r, g, b) above this: a coloured pixel (data, not axes or text)
 MIN_PIXELS = 25         # fewer coloured pixels than this: the view shows nothing
-SETTLE_S = 2.0          # between two screenshots when waiting for the picture to settle
+SETTLE_S = 1.0          # between two screenshots when waiting for the picture to settle
 
 
 class ViewerUnavailable(RuntimeError):
