@@ -117,6 +117,32 @@ def epoch_range(start, stop, every) -> list[str]:
     return [(t0 + _dt.timedelta(seconds=k * step)).strftime("%Y-%m-%dT%H:%M:%SZ") for k in range(n)]
 
 
+BETA_SAMPLES_PER_CYCLE = 6   # epochs per cycle of φ that see its extremes (within ~5° of ±74°)
+
+
+def beta_cycle_days() -> float:
+    """The period of the Sun–orbit-plane angle φ (NASA's β): Ω − α_Sun turns at |dΩ/dt| + 360°
+    per tropical year (365.2422 d): 360/(5.083 + 0.986) = 59.3 days for the ISS orbit."""
+    rate_deg_day = abs(orbit_family.mean_orbit()["raan_rate_rad_s"]) * 86400.0 * 180.0 / math.pi
+    return 360.0 / (rate_deg_day + 360.0 / 365.2422)
+
+
+def beta_aliasing_warning(step_s: float, n_epochs: int) -> str | None:
+    """One line when an epoch step is too coarse to sample φ's ~59-day cycle (fewer than
+    BETA_SAMPLES_PER_CYCLE epochs a cycle: the runs then see part of its range, e.g. 30-day steps
+    through 2004 saw −26.5…+22.9° of ±74°), naming the whole-day step that would; None if fine."""
+    if n_epochs < 2:
+        return None
+    period_d = beta_cycle_days()
+    per_cycle = period_d * 86400.0 / float(step_s)
+    if per_cycle >= BETA_SAMPLES_PER_CYCLE:
+        return None
+    fine_d = int(math.floor(period_d / BETA_SAMPLES_PER_CYCLE))
+    return (f"warning: --every {step_s / 86400.0:g}d samples the {period_d:.1f}-day cycle of φ (the "
+            f"Sun–orbit-plane angle) {per_cycle:.1f} times a cycle, so the runs see only part of its "
+            f"range (aliasing); --every {fine_d}d or finer samples it (>= {BETA_SAMPLES_PER_CYCLE} a cycle)")
+
+
 def _duration_text(s: float) -> str:
     for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
         if s >= 2 * size:
@@ -144,13 +170,18 @@ def check_size(axes: dict, examples=(), max_runs=None, cores=None) -> int:
 
 
 def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None, u_deg=0.0,
-                    heights_km=(None,), family="station", **changes) -> list[Params]:
+                    heights_km=(None,), family="station", ox2="auto", **changes) -> list[Params]:
     """The product epochs × mean heights × modes × ξ: one Params per combination, the orbit of
     each epoch from the orbit family (``orbit_family.family_state``: ``family`` "station" — the
     real ISS's mean height and node through 2004 — or "fixed", orbit I's mean orbit; a mean height
     of ``heights_km`` in place of the family's own, None: the family's; u_deg along the track
     after the node); ``changes`` go into every Params (e.g. duration_s, points_B_m).  ξ = None is
-    the mode's default."""
+    the mode's default.  ``ox2``: the orbital mode's Ox2 = ±OX2 — "auto" (the default: the side
+    that faces the Sun at each epoch, ``simulate.ox2_facing_sun``; with +OX2 fixed the arrays get
+    no light whenever φ < 0, half the year), "+1" or "-1"."""
+    from workbench.study.simulate import OX2_CHOICES, resolve_ox2
+    if ox2 not in OX2_CHOICES:
+        raise ValueError(f"ox2={ox2!r} is not one of {OX2_CHOICES}")
     base = base or Params()
     for m in modes:
         if m not in MODES:
@@ -161,8 +192,9 @@ def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None
     out = []
     for s in states:
         for m in modes:
+            signs = ({"orbital_signs": (base.orbital_signs[0], resolve_ox2(ox2, s))} if m == "orbital" else {})
             for xi in xis:
-                out.append(base.replace(orbit=s, mode=m, xi_1_s=xi, epoch_utc=None, **changes))
+                out.append(base.replace(orbit=s, mode=m, xi_1_s=xi, epoch_utc=None, **signs, **changes))
     return out
 
 

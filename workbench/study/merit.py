@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
 from workbench.dynamics import microaccel
@@ -68,6 +69,23 @@ def _below_lengths(t, y, thr):
     return dt * np.clip(np.where(hi <= thr, 1.0, np.where(lo > thr, 0.0, part)), 0.0, 1.0)
 
 
+@nb.njit(cache=True)
+def _below_total(t, y, thr):
+    # Σ _below_lengths(t, y, thr) in one pass (time_quantile's bisection calls it ~90 times)
+    total = 0.0
+    for k in range(t.size - 1):
+        a, c = y[k], y[k + 1]
+        lo, hi = min(a, c), max(a, c)
+        if hi <= thr:
+            f = 1.0
+        elif lo > thr:
+            f = 0.0
+        else:
+            f = min(max((thr - lo) / (hi - lo), 0.0), 1.0)
+        total += (t[k + 1] - t[k]) * f
+    return total
+
+
 def time_fraction_below(t_s, y, threshold):
     """Fraction of the span [t_0, t_N-1] during which y (linear between samples) is <= threshold."""
     t, y = _check_series(t_s, y)
@@ -97,11 +115,12 @@ def time_quantile(t_s, y, q):
         raise ValueError(f"q={q} must be within 0..1")
     lo, hi = float(y.min()), float(y.max())
     span = t[-1] - t[0]
+    t, y = np.ascontiguousarray(t), np.ascontiguousarray(y)
     for _ in range(200):
         if hi - lo <= 1e-13 * max(abs(hi), abs(lo), 1e-300):
             break
         mid = 0.5 * (lo + hi)
-        if _below_lengths(t, y, mid).sum() / span >= q:
+        if _below_total(t, y, mid) / span >= q:
             hi = mid
         else:
             lo = mid
@@ -114,20 +133,26 @@ def time_mean(t_s, x):
     return np.trapezoid(x, t, axis=0) / (t[-1] - t[0])
 
 
-def window(t_s, x, t0, t1):
+def window(t_s, x, t0, t1, checked=False):
     """The samples of x (N,) or (N, k) within [t0, t1], with values interpolated linearly at
-    t0 and t1 added, so that time statistics over the window are exact for the interpolant."""
-    t, x = _check_series(t_s, x)
+    t0 and t1 added, so that time statistics over the window are exact for the interpolant.
+    ``checked``: t_s and x have passed ``_check_series`` already (a loop over the revolutions of
+    a long series: the check is O(N), the window itself O(its samples))."""
+    t, x = (t_s, x) if checked else _check_series(t_s, x)
     tol = 1e-9 * max(1.0, abs(t[-1]))  # window edges computed as t_start + k·rev round off
     t0 = t[0] if t[0] - tol <= t0 < t[0] else t0
     t1 = t[-1] if t[-1] < t1 <= t[-1] + tol else t1
     if not (t[0] <= t0 < t1 <= t[-1]):
         raise ValueError(f"window [{t0}, {t1}] is not inside the series' span [{t[0]}, {t[-1]}]")
-    inside = (t > t0) & (t < t1)
+    i0, i1 = np.searchsorted(t, (t0, t1), side="right")   # t[i0-1] <= t0 < t[i0], likewise t1
     X = x.reshape(len(t), -1)
-    ends = np.array([[np.interp(te, t, X[:, j]) for j in range(X.shape[1])] for te in (t0, t1)])
-    tw = np.concatenate([[t0], t[inside], [t1]])
-    xw = np.concatenate([ends[:1], X[inside], ends[1:]])
+    # np.interp on the two samples about each edge: its own number, without converting the whole
+    # column for every edge (that was most of a long run's figures of merit)
+    ends = np.array([[np.interp(te, t[max(i - 1, 0):i + 1], X[max(i - 1, 0):i + 1, j])
+                      for j in range(X.shape[1])] for te, i in ((t0, i0), (t1, i1))])
+    hi = np.searchsorted(t, t1, side="left")      # the samples inside: t0 < t[i0:hi] < t1
+    tw = np.concatenate([[t0], t[i0:hi], [t1]])
+    xw = np.concatenate([ends[:1], X[i0:hi], ends[1:]])
     return tw, xw.reshape((len(tw),) + x.shape[1:])
 
 
@@ -163,7 +188,7 @@ def orbit_average(t_s, b, t_start, rev_s):
     """
     t, b = _check_series(t_s, b)
     edges = revolution_edges(t_start, t[-1], rev_s)
-    means = [time_mean(*window(t, b, e0, e1)) for e0, e1 in zip(edges[:-1], edges[1:])]
+    means = [time_mean(*window(t, b, e0, e1, checked=True)) for e0, e1 in zip(edges[:-1], edges[1:])]
     return np.array(means).reshape(-1, 3), edges
 
 
@@ -185,7 +210,7 @@ def perpendicular_stats(t_s, b, t_start, rev_s, limit_m_s2=ISS_PERP_LIMIT_M_S2):
                 "bbar_m_s2": np.full(3, nan), "bbar_norm_m_s2": nan, "n_revolutions": 0}
     perp_max = dev_max = below = 0.0
     for m, e0, e1 in zip(means, edges[:-1], edges[1:]):
-        tw, bw = window(t, b, e0, e1)
+        tw, bw = window(t, b, e0, e1, checked=True)
         e = m / np.linalg.norm(m)
         perp = np.linalg.norm(np.cross(bw, e), axis=1)
         perp_max = max(perp_max, float(perp.max()))
@@ -262,7 +287,7 @@ def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s):
     X = np.concatenate([G.reshape(len(t), 9), b_drag], axis=1)
     out = np.zeros(len(pts))
     for e0, e1 in zip(edges[:-1], edges[1:]):
-        tw, xw = window(t, X, e0, e1)
+        tw, xw = window(t, X, e0, e1, checked=True)
         mean = time_mean(tw, xw)
         perp = microaccel.field_perp_max(pts, xw[:, :9].reshape(-1, 3, 3), xw[:, 9:],
                                          mean[:9].reshape(3, 3), mean[9:])
@@ -281,7 +306,7 @@ def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2
     **and** the part perpendicular to the orbital average stays <= 0.2 µg all the time, and
     ``vol_frac_perp_le_limit`` (the second criterion alone)."""
     pts = np.asarray(points_B_m, dtype=np.float64)
-    mx, _ = microaccel.field_stats(pts, G, b_drag, first)
+    mx = microaccel.field_max(pts, G, b_drag, first)
     out = {}
     if perp_max is not None:
         pm = np.asarray(perp_max, dtype=np.float64)
