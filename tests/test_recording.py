@@ -418,6 +418,8 @@ def test_ranges_stay_close_to_the_data_for_H():
     """|H| peaking at ~350 N·m·s keeps a range of a few hundred, not the next power of ten."""
     lo, hi = recording.y_range([np.linspace(0, 350, 100)], max_ticks=3)
     assert hi < 450 and lo > -60
+    lo, hi = recording.y_range([np.zeros(5)])          # a flag that stays 0: a readable band, not ±1e-9
+    assert lo < 0 < hi and hi - lo >= 0.5
 
 
 def test_titles_fit_the_notebook_viewer_too(runs, three, tmp_path):

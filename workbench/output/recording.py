@@ -475,7 +475,7 @@ def y_range(arrays, margin=MARGIN, max_ticks=None):
     lo, hi = float(vals.min()), float(vals.max())
     span = hi - lo
     if span <= 1e-9 * max(abs(lo), abs(hi)) or span == 0.0:      # a constant: a small band around it
-        span = max(abs(hi) * 1e-3, 1e-9)
+        span = abs(hi) * 1e-3 if hi != 0 else 1.0     # exactly 0 (a flag, a share): ±0.5, not ±1e-9
         lo, hi = lo - span / 2, hi + span / 2
     pad = margin * (hi - lo)
     lo, hi = lo - pad, hi + pad
