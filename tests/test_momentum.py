@@ -110,3 +110,83 @@ def test_one_accumulation_rate():
     s = np.array([30.0, -40.0, 0.0])
     Hc = t[:, None] / DAY * s + 20 * np.sin(2 * np.pi * t / 5520.0)[:, None]
     assert merit.H_rate_Nms_per_day(t, Hc)[0] == pytest.approx(50.0, rel=2e-3)
+
+
+# ---------------------------------------------------------------------------------------
+# The turned laws in the kernel (docs/model.md §14.3–14.4)
+# ---------------------------------------------------------------------------------------
+
+def _turned_p(run, angle, rate=0.0, t0=0.0):
+    from workbench.dynamics import attitude as att
+    from workbench.study.simulate import _kernel_params
+    p = _kernel_params(run.params, run.orbit, run.omega0_rad_s).copy()
+    p[att.P_MOMENTUM], p[att.P_CMD], p[att.P_CMD_RATE], p[att.P_CMD_T0] = 1.0, angle, rate, t0
+    return p
+
+
+def test_turned_solar_law_at_zero_is_law_8():
+    from workbench.dynamics import control
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a = rng.normal(size=8)
+        m0 = control.solar_control_nb(*a, 0.2, 4500 / 30000, 2000 / 4500, 1.0)
+        m1 = control.solar_control_turned_nb(*a, 0.2, 4500 / 30000, 2000 / 4500, 1.0, 0.0)
+        np.testing.assert_allclose(m1, m0, rtol=1e-15, atol=1e-18)
+
+
+@pytest.mark.parametrize("orbit,mode", [("II", "solar"), ("I", "orbital")])
+def test_turned_law_jacobian_matches_central_differences(orbit, mode):
+    """attitude_stiff's analytic Jacobian of the right-hand side with the turned target (an angle
+    and a rate), against central differences of attitude_rhs_nb."""
+    from workbench.dynamics import attitude as att, attitude_stiff as st
+    run = simulate(preset(orbit, mode, duration_s=2000.0, step_first_rev_s=10.0))
+    p = _turned_p(run, 0.35, 2e-5, 100.0)
+    g = run.orbit.gost_table[None, :]
+    rows = run.orbit.dense.rows
+    a3 = np.zeros((1, att.W_LEN))
+    worst = 0.0
+    for t in (50.0, 1200.0):
+        y = run.dense(t).copy()
+        y[6:9] += 2e-3
+        y[9:] += 0.05
+        J = np.zeros((12, 12))
+        st.attitude_jacobian_nb(t, y, p, rows, g, np.zeros(att.W_LEN), J)
+        Jd = np.zeros((12, 12))
+        fp, fm = np.zeros(12), np.zeros(12)
+        for j in range(12):
+            d = 1e-6 * max(abs(y[j]), 1e-3)
+            yp, ym = y.copy(), y.copy()
+            yp[j] += d
+            ym[j] -= d
+            att.attitude_rhs_nb(t, yp, p, rows, g, a3, fp)
+            att.attitude_rhs_nb(t, ym, p, rows, g, a3, fm)
+            Jd[:, j] = (fp - fm) / (2 * d)
+        worst = max(worst, (np.max(np.abs(J - Jd), axis=1) / np.max(np.abs(Jd), axis=1)).max())
+    assert worst < 1e-7
+
+
+@pytest.mark.parametrize("mode", ["solar", "orbital"])
+def test_turned_law_rests_at_the_turned_attitude(mode):
+    """The kernel's turned law has its rest position where momentum_law.turned puts the body: with
+    ω at the target's rate, the control torque's restoring part vanishes there (to the torques it
+    must balance) and pushes back from a small offset."""
+    from workbench.dynamics import attitude as att, frames
+    from workbench.environment.sun import sun_unit_G
+    run = simulate(preset("I", mode, duration_s=600.0, step_first_rev_s=10.0))
+    ang = 0.3 if mode == "solar" else 0.02
+    p = _turned_p(run, ang)
+    p[att.P_GRAVITY] = p[att.P_AERO] = 0.0
+    t = 300.0
+    r, v = run.orbit.state(np.array([t]))
+    s = sun_unit_G(run.params.initial_state.epoch_utc, np.array([t]))
+    B = law.turned(frames.nominal_dcm_GB(mode, r, v, s, (1, 1)), ang, mode)[0]
+    w = np.zeros(att.W_LEN)
+    om = np.zeros(3) if mode == "solar" else np.array([0.0, run.omega0_rad_s, 0.0])
+    y = np.r_[B[0], B[1], om, np.zeros(3)]
+    att.attitude_terms_nb(t, y, p, run.orbit.dense.rows, run.orbit.gost_table[None, :], w)
+    m = w[att.W_MC:att.W_MC + 3] / 4500.0
+    # at the turned rest: no restoring torque (orbital: the frame's J2 rate differs from ω0 by ~1e-9 rad/s here)
+    assert np.max(np.abs(m)) < 1e-9
+    p0 = _turned_p(run, 0.0)
+    att.attitude_terms_nb(t, y, p0, run.orbit.dense.rows, run.orbit.gost_table[None, :], w)
+    assert np.max(np.abs(w[att.W_MC:att.W_MC + 3] / 4500.0)) > 1e3 * max(np.max(np.abs(m)), 1e-12)

@@ -50,7 +50,9 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--space-weather", default="paper", choices=["paper", "observed"],
                    help="the paper's constant indices or the observed ones of each day (default: paper)")
     p.add_argument("--capacity", type=float, default=merit.DEFAULT_H_CAPACITY_NMS,
-                   help=f"wheel capacity, N·m·s (default {merit.DEFAULT_H_CAPACITY_NMS:g})")
+                   help=f"wheel capacity, N·m·s (default {merit.DEFAULT_H_CAPACITY_NMS:g}; a parameter of each run)")
+    p.add_argument("--momentum", nargs="+", default=["none"], choices=["none", "limit"],
+                   help="momentum management, a campaign axis: none (the paper) and/or limit (docs/model.md §14)")
     p.add_argument("--out", default="recordings/campaign", help="results folder (default recordings/campaign)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="an existing Dask scheduler (e.g. tcp://10.0.0.5:8786); default a local cluster")
@@ -99,10 +101,11 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
         if not (np.isfinite(args.u_deg) and -360 <= args.u_deg <= 360):
             raise ValueError(f"--u={args.u_deg:g} must be within -360..360 deg")
         epochs = epoch_range(args.start, args.stop, args.every)
-        plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
-                                heights_km=args.height_km or (None,), family=args.family,
-                                duration_s=args.duration, atmosphere=args.atmosphere,
-                                space_weather=args.space_weather)
+        plist = [p for m in dict.fromkeys(args.momentum) for p in campaign_params(
+            epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
+            heights_km=args.height_km or (None,), family=args.family, duration_s=args.duration,
+            atmosphere=args.atmosphere, space_weather=args.space_weather, momentum=m,
+            capacity_Nms=args.capacity)]
     except ValueError as exc:
         from workbench import warmup
         warmup.interrupted_line()
@@ -111,7 +114,7 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
     from workbench import warmup
     warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
     print(f"campaign: {len(epochs)} epochs × {len(args.height_km or [None])} heights × {len(args.mode)} modes "
-          f"× {len(args.xi or [None])} ξ = {len(plist)} runs ({args.family} family) → {args.out}",
+          f"× {len(args.xi or [None])} ξ × {len(set(args.momentum))} momentum = {len(plist)} runs ({args.family} family) → {args.out}",
           file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     try:

@@ -29,7 +29,8 @@ REPRODUCE_PRODUCTS = ("solar_orientation.rrd", "orbital_orientation.rrd", "summa
 # options of `run` and the Params fields they set, so an error names both
 OPTION_OF_FIELD = {"step_first_rev_s": "--step-first", "step_after_s": "--step", "duration_s": "--duration",
                    "xi_1_s": "--xi", "points_B_m": "--point", "c0_m2_kg": "--c0", "n_max": "--n-max",
-                   "orbital_signs": "--signs"}
+                   "orbital_signs": "--signs", "capacity_Nms": "--capacity", "momentum_tau_s": "--momentum-tau",
+                   "momentum_angle_max_deg": "--momentum-angle-max", "momentum": "--momentum"}
 
 
 class BadOutput(ValueError):
@@ -429,7 +430,8 @@ def run_one(args) -> int:
               step_after_s=args.step, step_first_rev_s=args.step_first, c0_m2_kg=args.c0,
               indices=AtmosphereIndices(F107=args.F107, F81=args.F81, Ap=args.Ap),
               orbital_signs=tuple(args.signs), n_max=args.n_max, atmosphere=args.atmosphere,
-              space_weather=args.space_weather)
+              space_weather=args.space_weather, momentum=args.momentum, capacity_Nms=args.capacity,
+              momentum_tau_s=args.momentum_tau, momentum_angle_max_deg=args.momentum_angle_max)
     if points:
         kw["points_B_m"] = points
     params = Params(**kw)
@@ -503,6 +505,14 @@ def build_parser():
                     help="indices: the paper's constant --F107/--F81/--Ap, or the observed ones of each "
                          "day (CelesTrak SW-All.csv) (default: %(default)s)")
     ru.add_argument("--n-max", type=int, default=16, help="geopotential degree and order (default: %(default)s)")
+    ru.add_argument("--momentum", default="none", choices=["none", "limit"],
+                    help="momentum management: none (the paper) or limit (docs/model.md §14) (default: %(default)s)")
+    ru.add_argument("--capacity", type=float, default=1000.0,
+                    help="wheel capacity, N·m·s, a parameter of the run (default: %(default)s)")
+    ru.add_argument("--momentum-tau", type=float, default=None,
+                    help="limit: time constant of the momentum feedback, s (default 1 day; 4 revolutions … 30 days)")
+    ru.add_argument("--momentum-angle-max", type=float, default=None,
+                    help="limit: bound of the turn ψ (solar, <= 45) or the pitch bias (orbital, <= 10), deg")
     ru.add_argument("--out", default=None, help="write a Rerun recording here (.rrd; default: none)")
     ru.add_argument("--csv", default=None, help="write the run's table here (.csv; default: none)")
     ap = sub.add_parser("atmosphere", help="the paper's four runs under GOST (paper and observed indices) "

@@ -24,7 +24,7 @@ import numpy as np
 
 from workbench.environment.atmosphere_gost import density_nb
 from workbench.environment.density_table import table_eval_nb
-from workbench.dynamics.control import orbital_control_nb, solar_control_nb
+from workbench.dynamics.control import orbital_control_nb, solar_control_nb, solar_control_turned_nb
 from numba import types as nt
 
 from workbench.numerics.dense import N_POLY, dense_eval_nb
@@ -36,8 +36,11 @@ from workbench.environment.timescales import day_of_year_nb, gast_rad, gmst82_ra
 (P_I1, P_I2, P_I3, P_R, P_L, P_SB, P_ZC, P_ZB, P_MASS, P_MU, P_OMEGA_E, P_XI, P_MODE,
  P_OMEGA0, P_SIGN1, P_SIGN2, P_JD0, P_SEC0, P_DOY, P_F107, P_F81, P_KP, P_F0,
  P_GRAVITY, P_AERO, P_CONTROL, P_LAW8_N1N2, P_YEAR, P_COS_PHI1, P_SIN_PHI1,
- P_SUN_T0, P_SUN_DT, P_RHO_TABLE) = range(33)
-P_LEN = 33
+ P_SUN_T0, P_SUN_DT, P_RHO_TABLE, P_MOMENTUM, P_CMD, P_CMD_RATE, P_CMD_T0) = range(37)
+P_LEN = 37
+# P_MOMENTUM = 1: momentum management (docs/model.md §14.3–14.4): the target of law (8) or (14) is
+# turned by the commanded angle P_CMD + P_CMD_RATE (t − P_CMD_T0), rad (solar: ψ about the array
+# normal Ox2; orbital: the pitch bias about Ox2); 0: the paper's laws, untouched.
 # P_RHO_TABLE = 1: the density along the orbit comes from a table of time (the gost_table argument
 # then holds density_table rows: NRLMSIS 2.1 or observed indices, docs/model.md §12.4).
 # P_YEAR: the epoch's year; P_DOY: GOST's d, the day of the instant (the driver restarts the
@@ -228,12 +231,22 @@ def state_terms_nb(y, p, w):
     m1 = m2 = m3 = 0.0
     if p[P_CONTROL] != 0.0:
         xi = p[P_XI]
-        if p[P_MODE] == MODE_SOLAR:
-            m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
-                                          p[P_LAW8_N1N2])
-        else:
-            m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, a32, a33,
-                                            g2 * p[P_OMEGA0], xi, lam, mu_)
+        if p[P_MOMENTUM] == 0.0:
+            if p[P_MODE] == MODE_SOLAR:
+                m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
+                                              p[P_LAW8_N1N2])
+            else:
+                m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, a32, a33,
+                                                g2 * p[P_OMEGA0], xi, lam, mu_)
+        else:   # the target turned by the commanded angle (w[W_TKEY] is this t)
+            ang = p[P_CMD] + p[P_CMD_RATE] * (w[W_TKEY] - p[P_CMD_T0])
+            ca, sa = math.cos(ang), math.sin(ang)
+            if p[P_MODE] == MODE_SOLAR:
+                m1, m2, m3 = solar_control_turned_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
+                                                     ca, sa)
+            else:   # X3'' = cos θ X3' + sin θ X1': a''_3j = cos θ a_3j + sin θ a_1j (X2'' = X2')
+                m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, ca * a32 + sa * a12,
+                                                ca * a33 + sa * a13, g2 * p[P_OMEGA0], xi, lam, mu_)
     Mc1, Mc2, Mc3 = I1 * m1, I1 * m2, I1 * m3
     # (7): I dω/dt = −ω × Iω + M_g + M_a + M_c;  (6): dH/dt = −ω × H − M_c
     w[W_DOMEGA] = (-(I3 - I2) * om2 * om3 + Mg1 + Mc1) / I1

@@ -45,7 +45,8 @@ from workbench.dynamics import attitude as att
 from workbench.dynamics import integrator
 from workbench.dynamics.attitude import (attitude_atol, MODE_SOLAR, P_AERO, P_CONTROL, P_GRAVITY, P_I1, P_I2, P_I3, P_L,
                        P_LAW8_N1N2, P_MODE, P_MU, P_OMEGA_E, P_R, P_SB, P_SIGN1, P_SIGN2, P_XI,
-                       P_ZB, P_ZC, W_RG, W_RHO, attitude_rhs_nb, attitude_terms_nb)
+                       P_ZB, P_ZC, P_MOMENTUM, P_CMD, P_CMD_RATE, P_CMD_T0, W_RG, W_RHO, W_TKEY,
+                       attitude_rhs_nb, attitude_terms_nb)
 
 MODEL_ATTITUDE = 1       # the id integrator.py uses for the same right-hand side
 MODEL_LINEAR = 2         # y' = A y + g_c cos(w t) + g_s sin(w t): a test problem with an exact solution
@@ -205,7 +206,7 @@ def attitude_jacobian_from_terms_nb(y, p, w, J, S):
     that ``attitude_terms_nb(t, y, ...)`` filled (r_G, v_G, s_G, ρ).  Term by term: Poisson (4),
     Euler (7) with M_g, M_a and M_c (laws (8), (14)), the gyro equation (6).  The density, the
     orbit and the Sun do not depend on y; sign(v1), sign(v2) of M_a are taken at y (the kinks
-    of |v1|, |v2| have no derivative).  S: scratch (7, 3, 9), so that a step allocates nothing."""
+    of |v1|, |v2| have no derivative).  S: scratch (8, 3, 9), so that a step allocates nothing."""
     I1, I2, I3 = p[P_I1], p[P_I2], p[P_I3]
     lam = I1 / I3
     mu_ = (I2 - I3) / I1
@@ -276,7 +277,31 @@ def attitude_jacobian_from_terms_nb(y, p, w, J, S):
         xi2 = xi * xi
         c2 = (1.0 + lam * mu_) / lam
         c3 = 1.0 / lam
-        if p[P_MODE] == MODE_SOLAR:
+        if p[P_MOMENTUM] != 0.0:   # the turned targets of attitude.state_terms_nb
+            ang = p[P_CMD] + p[P_CMD_RATE] * (w[W_TKEY] - p[P_CMD_T0])
+            ca, sa = math.cos(ang), math.sin(ang)
+            if p[P_MODE] == MODE_SOLAR:
+                q = ca * n1 + sa * n3
+                for c in range(6):
+                    dq = ca * Dn[0, c] + sa * Dn[2, c]
+                    dm[0, c] = xi2 * (Ds[2, c] + sa * (q * Dn[1, c] + n2 * dq))
+                    dm[1, c] = -c2 * xi2 * (dq * (sa * n1 - ca * n3) + q * (sa * Dn[0, c] - ca * Dn[2, c]))
+                    dm[2, c] = -c3 * xi2 * (Ds[0, c] + ca * (dq * n2 + q * Dn[1, c]))
+                dm[0, 6] = -2.0 * xi
+                dm[1, 7] = -c2 * 2.0 * xi
+                dm[2, 8] = -c3 * 2.0 * xi
+            else:
+                g1, g2 = p[P_SIGN1], p[P_SIGN2]
+                D1 = S[7, :, :6]
+                _dbody(X1x, X1y, X1z, y, D1)
+                for c in range(6):
+                    dm[0, c] = xi2 * g2 * Dn[2, c]
+                    dm[1, c] = -c2 * xi2 * g1 * (ca * D3[2, c] + sa * g2 * D1[2, c])
+                    dm[2, c] = -c3 * xi2 * (g2 * Dn[0, c] - g1 * (ca * D3[1, c] + sa * g2 * D1[1, c]))
+                dm[0, 6] = -2.0 * xi
+                dm[1, 7] = -c2 * 2.0 * xi
+                dm[2, 8] = -c3 * 2.0 * math.sqrt(2.0) * xi
+        elif p[P_MODE] == MODE_SOLAR:
             kn = p[P_LAW8_N1N2]
             for c in range(6):
                 dm[0, c] = xi2 * Ds[2, c]
@@ -326,7 +351,7 @@ def attitude_jacobian_from_terms_nb(y, p, w, J, S):
 def attitude_jacobian_nb(t, y, p, orbit_rows, gost_table, w, J):
     """J = ∂f/∂y (12×12) of ``attitude.attitude_rhs_nb`` at (t, y); w: a work vector (W_LEN)."""
     attitude_terms_nb(t, y, p, orbit_rows, gost_table, w)
-    attitude_jacobian_from_terms_nb(y, p, w, J, np.empty((7, 3, 9)))
+    attitude_jacobian_from_terms_nb(y, p, w, J, np.empty((8, 3, 9)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -479,7 +504,7 @@ def rosenbrock_nb(model, jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound
     y_out = np.full((t_out.size, n), np.nan)
     K = np.empty((s_n, n))
     Ch = np.empty(s_n)
-    S = np.empty((7, 3, 9))
+    S = np.empty((8, 3, 9))
     y = y0.copy()
     f = np.empty(n)
     ft = np.empty(n)

@@ -49,7 +49,7 @@ from workbench.environment.timescales import parse_utc
 
 KEY_VERSION = 1          # bump when the meaning of a key's JSON changes
 MAX_RUNS = 200_000       # a campaign larger than this is almost certainly a typo in --every
-ID_COLUMNS = ["key", "status", "error", "epoch_utc", "mode", "xi_1_s", "orbit", "phi0_deg",
+ID_COLUMNS = ["key", "status", "error", "epoch_utc", "mode", "xi_1_s", "momentum", "orbit", "phi0_deg",
               "height_km", "duration_s", "wall_s", "params_json"]
 
 
@@ -145,6 +145,7 @@ def _describe(params: Params) -> dict:
     s = params.initial_state
     h = _HEIGHT_IN_NAME.search(s.name)   # orbit_family.family_state names its mean height
     return {"epoch_utc": s.epoch_utc, "mode": params.mode, "xi_1_s": float(params.xi),
+            "momentum": params.momentum,
             "orbit": s.name, "phi0_deg": float(s.phi_deg),
             "height_km": float(h.group(1)) if h else float("nan"),
             "duration_s": float("nan") if params.duration_s is None else float(params.duration_s)}

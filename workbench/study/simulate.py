@@ -377,6 +377,7 @@ class Run:
     dcm_OB: np.ndarray = field(repr=False, default=None)      # (N,3,3) the paper's A
     s_B: np.ndarray = field(repr=False, default=None)         # (N,3) Earth→Sun unit vector, body axes
     nfev: int = 0
+    momentum_log: pd.DataFrame | None = field(repr=False, default=None)  # limit: one row per update
 
     @property
     def t_s(self) -> np.ndarray:
@@ -736,6 +737,8 @@ def _simulate(params: Params, progress, keep_dense, stiff, stiff_tolerances=None
         attitude_progress = lambda t, total: progress(0.2 * duration + 0.8 * t, duration)
     prob = attitude_problem(params, orbit_progress)
     y0, t_out, p, arrays, segments = prob["y0"], prob["t_out"], prob["p"], prob["arrays"], prob["segments"]
+    if params.momentum == "limit":   # one update interval at a time, the law between them
+        return _simulate_managed(params, prob, stiff, stiff_tolerances, attitude_progress, progress)
     if stiff:   # the stiff closed loop of the solar mode: Rodas5P
         status, t_reached, y, n_out, dense, nfev = _solve_stiff(
             params, y0, t_out, p, arrays, duration, segments, attitude_progress, keep_dense,
@@ -790,9 +793,11 @@ def _solve_stiff(params, y0, t_out, p, arrays, duration, segments, progress, kee
     return status, t_reached, y_out, n_done, dense, nfev
 
 
-def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev):
+def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev, pieces=None):
     """The run's table and arrays from the states at the output times: one fused kernel
-    (attitude.assemble_nb) writes every column; the DataFrame wraps its block without a copy."""
+    (attitude.assemble_nb) writes every column; the DataFrame wraps its block without a copy.
+    ``pieces``: [(first row, end row, p), ...] when the kernel's parameters change along the run
+    (momentum management: dω/dt, hence b, depends on the commanded target)."""
     n = t.size
     cols = np.empty((len(att.OUT_COLUMNS), n))
     G = np.empty((n, 3, 3))
@@ -801,12 +806,145 @@ def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev
     dcm_OB = np.empty((n, 3, 3))
     s_B = np.empty((n, 3))
     point = np.array(params.points_B_m[0], dtype=np.float64)
-    att.assemble_nb(integrator._writable(t), integrator._writable(y), p, orbit.dense.rows,
-                    gost_table, point, cols, G, b_drag, dcm_GB, dcm_OB, s_B)
+    if pieces is None:
+        att.assemble_nb(integrator._writable(t), integrator._writable(y), p, orbit.dense.rows,
+                        gost_table, point, cols, G, b_drag, dcm_GB, dcm_OB, s_B)
+    else:
+        for a, b, pk in pieces:
+            if b <= a:
+                continue
+            c = np.empty((len(att.OUT_COLUMNS), b - a))
+            att.assemble_nb(np.ascontiguousarray(t[a:b]), np.ascontiguousarray(y[a:b]), pk, orbit.dense.rows,
+                            gost_table, point, c, G[a:b], b_drag[a:b], dcm_GB[a:b], dcm_OB[a:b], s_B[a:b])
+            cols[:, a:b] = c
     utc = orbit.utc[0] + np.round(t * 1e9).astype("timedelta64[ns]")
     df = pd.DataFrame(cols.T, index=pd.Index(t, name="t_s"), columns=list(att.OUT_COLUMNS), copy=False)
     df.insert(0, "utc", utc)
     return Run(params, df, orbit, dense, omega0, rev_s, c0, G, b_drag, dcm_GB, dcm_OB, s_B, nfev)
+
+
+# --- momentum management (Params.momentum = "limit"; docs/model.md §14.3–14.5) -----------------
+
+def _commanded(p, angle_rad, rate_rad_s, t0_s):
+    """The kernel's parameters with the target turned by angle + rate (t − t0) (attitude.P_CMD…)."""
+    q = p.copy()
+    q[att.P_MOMENTUM], q[att.P_CMD], q[att.P_CMD_RATE], q[att.P_CMD_T0] = 1.0, angle_rad, rate_rad_s, t0_s
+    return q
+
+
+def _solve_span(params, stiff, tolerances, y0, t_out, ps, bounds, arrays):
+    """The attitude over [bounds[0], bounds[-1]], the kernel's parameters ps[j] on
+    [bounds[j], bounds[j+1]] (GOST's days): (y at t_out, y at the end, nfev)."""
+    y_out = np.full((t_out.size, y0.size), np.nan)
+    y_out[t_out == bounds[0]] = y0
+    nfev, y = 0, y0
+    if stiff:
+        rtol, atol = (attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict=True)
+                      if tolerances is None else tolerances)
+    else:
+        rtol, atol = params.rtol, attitude_atol(params.rtol, params.satellite.I1_kg_m2)
+    for j, pj in enumerate(ps):
+        t0, t1 = bounds[j], bounds[j + 1]
+        take = np.nonzero((t_out > t0) & (t_out < t1))[0]
+        tj = np.append(t_out[take], t1)
+        if stiff:
+            status, t_r, yj, nj, _, fj = attitude_stiff.solve(
+                integrator.MODEL_ATTITUDE, y, tj, pj, arrays, t0=t0, t_end=t1, rtol=rtol, atol=atol)
+        else:
+            status, t_r, yj, nj, _, fj = integrator.solve(
+                integrator.MODEL_ATTITUDE, y, tj, pj, arrays, t0=t0, t_end=t1, rtol=rtol, atol=atol,
+                keep_dense=False)
+        nfev += fj
+        if status != integrator.STATUS_OK:
+            raise RuntimeError(f"attitude integration stopped at t = {t_r:.1f} s: "
+                               f"{attitude_stiff.STATUS_TEXT.get(status, integrator.STATUS_TEXT.get(status))}")
+        y_out[take] = yj[:-1]
+        y = yj[-1]
+        if np.any(t_out == t1):
+            y_out[np.nonzero(t_out == t1)[0]] = y
+    return y_out, y, nfev
+
+
+def _simulate_managed(params, prob, stiff, tolerances, attitude_progress, progress):
+    """The run with momentum management: the attitude integrated one update interval (a
+    revolution) at a time with the commanded angle a ramp θ_k + θ̇_k (t − t_k); at the end of
+    each, the law (momentum_law: ψ of the solar turn, or the orbital pitch bias held at the
+    torque-equilibrium attitude by a PI feedback on H·x2) gives the next interval's rate, within
+    the rate bounds that keep b quasi-static.  The first revolution (the transient) is flown
+    with the paper's target."""
+    from workbench.environment.sun import sun_unit_G as _sun
+    y0, t_out, p, arrays, segments = prob["y0"], prob["t_out"], prob["p"], prob["arrays"], prob["segments"]
+    orbit, duration, T = prob["orbit"], prob["duration"], prob["rev_s"]
+    sat, I1 = params.satellite, params.satellite.I1_kg_m2
+    mu = float(p[att.P_MU])
+    day_t = [0.0] + [float(tb) for tb, _ in segments]
+    day_p = [p] + [pb for _, pb in segments]
+    rmax, drmax = momentum_law.rate_bounds(params, params.points_B_m[0])
+    tau, amax = momentum_law.tau_s(params), momentum_law.angle_max_rad(params)
+    orbital = params.mode == "orbital"
+    if orbital:   # the torque-equilibrium attitude from the orbit-mean torques of the first revolution
+        theta_c0, theta_s, rv = momentum_law.tea_bias(params, orbit, p, 0.0)
+        kp, ki = momentum_law.orbital_gains(params, rv["r_m"], mu)
+    edges = list(np.arange(0.0, duration, T)) + [duration]
+    if len(edges) > 2 and edges[-1] - edges[-2] < 1e-6 * T:
+        edges.pop(-2)
+    y_out = np.full((t_out.size, y0.size), np.nan)
+    angle = rate = z = 0.0
+    log, pieces, nfev, y = [], [], 0, np.asarray(y0, float)
+    epoch = params.initial_state.epoch_utc
+    for k in range(len(edges) - 1):
+        ta, tb = edges[k], edges[k + 1]
+        inside = [d for d in day_t[1:] if ta < d < tb]
+        j0 = int(np.searchsorted(day_t, ta, side="right")) - 1
+        ps = [_commanded(day_p[j0 + i], angle, rate, ta) for i in range(len(inside) + 1)]
+        sel = np.nonzero((t_out > ta) & (t_out <= tb) | ((k == 0) & (t_out == ta)))[0]
+        yk, y, fk = _solve_span(params, stiff, tolerances, y, t_out[sel], ps, [ta] + inside + [tb], arrays)
+        y_out[sel] = yk
+        nfev += fk
+        pieces.append((int(sel[0]) if len(sel) else 0, int(sel[-1]) + 1 if len(sel) else 0,
+                       _commanded(p, angle, rate, ta)))
+        angle_end = angle + rate * (tb - ta)
+        # the law, on the mean H of the interval (body axes) and the interval's geometry
+        ti = t_out[sel]
+        H_B = y_out[sel, 9:12] * I1
+        H_mean = (np.trapezoid(H_B, ti, axis=0) / (ti[-1] - ti[0]) if len(ti) > 1 else y[9:12] * I1)
+        tm = 0.5 * (ta + tb)
+        r_G, v_G = orbit.state(np.array([tm]))
+        r_m = float(np.linalg.norm(orbit.state(ti)[0], axis=1).mean()) if len(ti) else float(np.linalg.norm(r_G))
+        if orbital:
+            h2 = float(H_mean[1])
+            want = theta_c0 + kp * h2 + ki * (z + h2 * (tb - ta))
+            if abs(want) <= amax:   # conditional integration: no wind-up against the bound
+                z += h2 * (tb - ta)
+            desired = float(np.clip(theta_c0 + kp * h2 + ki * z, -amax, amax))
+            phi = float("nan")
+        else:
+            s = _sun(epoch, np.array([tm]))[0]
+            N = frames.orbit_normal_G(r_G[0], v_G[0])
+            phi = math.asin(max(-1.0, min(1.0, float(s @ N))))
+            desired = momentum_law.solar_turn_law(H_mean, 0.5 * (angle + angle_end), phi, r_m, sat.inertia,
+                                                  mu, tau, amax)
+        log.append((ta, tb, angle, rate, desired, *H_mean, phi))
+        if k >= 1 or tb >= T * (1 - 1e-9):   # from the end of the first revolution on
+            T_next = (edges[k + 2] - tb) if k + 2 < len(edges) else T
+            rate = momentum_law.next_rate(angle_end, rate, desired, max(T_next, 1.0), rmax, drmax)
+        angle = angle_end
+        if attitude_progress is not None:
+            attitude_progress(tb, duration)
+    run = _assemble(params, orbit, None, t_out, y_out, p, prob["gost_table"], prob["omega0"],
+                    prob["rev_s"], prob["c0"], nfev, pieces=pieces)
+    logdf = pd.DataFrame(log, columns=["t_start_s", "t_end_s", "angle_rad", "rate_rad_s", "desired_rad",
+                                       "H1_mean_Nms", "H2_mean_Nms", "H3_mean_Nms", "phi_rad"])
+    # the commanded angle at every output time (piecewise linear)
+    idx = np.clip(np.searchsorted(logdf["t_start_s"].to_numpy(), t_out, side="right") - 1, 0, len(logdf) - 1)
+    ang = logdf["angle_rad"].to_numpy()[idx] + logdf["rate_rad_s"].to_numpy()[idx] * (t_out - logdf["t_start_s"].to_numpy()[idx])
+    run.df["momentum_angle_deg"] = np.degrees(ang)
+    object.__setattr__(run, "momentum_log", logdf)
+    if orbital:
+        run.momentum_log.attrs.update(theta_tea_rad=theta_s, theta_c0_rad=theta_c0, kp=kp, ki=ki)
+    if progress is not None:
+        progress(duration, duration)
+    return run
 
 
 # --- the attitude by either integrator, whatever the mode: the two compared run for run ---------
