@@ -190,3 +190,123 @@ def test_turned_law_rests_at_the_turned_attitude(mode):
     p0 = _turned_p(run, 0.0)
     att.attitude_terms_nb(t, y, p0, run.orbit.dense.rows, run.orbit.gost_table[None, :], w)
     assert np.max(np.abs(w[att.W_MC:att.W_MC + 3] / 4500.0)) > 1e3 * max(np.max(np.abs(m)), 1e-12)
+
+
+# ---------------------------------------------------------------------------------------
+# The momentum laws against their derivation, by the independent quadrature of the torques
+# ---------------------------------------------------------------------------------------
+
+def _first_rev(orbit, mode, **kw):
+    from workbench.study.simulate import _kernel_params
+    run = simulate(preset(orbit, mode, duration_s=7000.0, step_first_rev_s=10.0, **kw))
+    return run, _kernel_params(run.params, run.orbit, run.omega0_rad_s)
+
+
+def test_tea_bias_zeroes_the_mean_pitch_torque():
+    """The TEA pitch θ_s: the quadrature's mean torque about Ox2 there is < 1 % of the nominal
+    attitude's, and θ_s is the closed-form estimate M_2(0)/κ to 5 %."""
+    run, p = _first_rev("II", "orbital")
+    theta_c, theta_s, rv = law.tea_bias(run.params, run.orbit, p, 0.0)
+    rv0 = law.revolution_mean(run.params, run.orbit, p, 0.0, 0.0)
+    kappa = law.pitch_stiffness_gg_Nm_rad(rv0["r_m"], run.params.satellite.inertia, MU_NOMINAL_M3_S2)
+    assert abs(rv["M_B"][1]) < 0.01 * abs(rv0["M_B"][1])
+    assert theta_s == pytest.approx(rv0["M_B"][1] / kappa, rel=0.05)
+    assert math.degrees(abs(theta_s)) == pytest.approx(1.2, abs=0.2)
+    assert abs(theta_c - theta_s) < math.radians(0.1)
+
+
+@pytest.mark.parametrize("H2", [-200.0, 200.0])
+def test_orbital_feedback_torque_opposes_H(H2):
+    """The pitch bias the PI law commands for H·x2 = H2 makes the mean torque about Ox2, at the
+    attitude the loop holds (quadrature), oppose H2 at the derived rate κ′ k_p |H2| (to 10 %)."""
+    run, p = _first_rev("II", "orbital")
+    theta_c0, theta_s, rv = law.tea_bias(run.params, run.orbit, p, 0.0)
+    kp, ki = law.orbital_gains(run.params, rv["r_m"], MU_NOMINAL_M3_S2)
+    M = law.orbital_held_mean(run.params, run.orbit, p, 0.0, theta_c0 + kp * H2)["M_B"][1]
+    M_tea = law.orbital_held_mean(run.params, run.orbit, p, 0.0, theta_c0)["M_B"][1]
+    assert np.sign(M - M_tea) == -np.sign(H2) and np.sign(M) == -np.sign(H2)
+    tau = law.tau_s(run.params)
+    assert abs(M - M_tea) == pytest.approx(2.0 * abs(H2) / tau, rel=0.10)   # κ′ k_p = 2/τ
+
+
+@pytest.mark.parametrize("orbit,sign", [("I", 1.0), ("I", -1.0), ("II", 1.0)])
+def test_solar_turn_torque_opposes_the_controllable_part(orbit, sign):
+    """For H along the controllable direction u = 2cos²φ s − sin2φ e3⁰, the law's ψ changes the
+    quadrature's mean torque by ΔM with ΔM·H < 0, at the derived −(H·u)/τ to 15 % (first order
+    in ψ), and leaves the e1⁰ part's sign alone."""
+    run, p = _first_rev(orbit, "solar")
+    rv0 = law.revolution_mean(run.params, run.orbit, p, 0.0, 0.0)
+    phi = rv0["phi_rad"]
+    u = np.array([0.0, 2 * math.cos(phi) ** 2, -math.sin(2 * phi)])
+    u_hat = u / np.linalg.norm(u)
+    H_ref = sign * 300.0 * u_hat                      # reference axes = body axes at ψ = 0
+    tau = law.tau_s(run.params)
+    psi = law.solar_turn_law(H_ref, 0.0, phi, rv0["r_m"], run.params.satellite.inertia, MU_NOMINAL_M3_S2,
+                             tau, math.radians(30))
+    assert np.sign(psi) == sign and 0 < abs(psi) < math.radians(30)
+    rv = law.revolution_mean(run.params, run.orbit, p, 0.0, psi)
+    ref = rv0["ref_TOD"]
+    dM = ref.T @ (rv["M_g"] + rv["M_a"] - rv0["M_g"] - rv0["M_a"])
+    assert dM @ H_ref < 0
+    assert dM @ u_hat == pytest.approx(-(H_ref @ u_hat) / tau, rel=0.15)
+    assert np.sign(ref.T @ rv["M_g"])[0] == np.sign(math.sin(2 * phi))
+
+
+@pytest.mark.parametrize("mode", ["solar", "orbital"])
+def test_managed_run_keeps_b_quasi_static(mode):
+    """Three days with "limit": the commanded angle moves (a ramp within the derived rate bounds),
+    and the rotational part of b at P grows by less than the budget (1 % of 1 µg) plus 1 %."""
+    kw = dict(duration_s=3 * DAY)
+    orbit = "I" if mode == "solar" else "II"
+    lim = simulate(preset(orbit, mode, momentum="limit", **kw))
+    none = simulate(preset(orbit, mode, **kw))
+    steady = lim.t_s >= lim.rev_s
+    rot_l = np.linalg.norm(mm.rotational_b(lim, lim.params.points_B_m[0])[steady], axis=1).max()
+    rot_n = np.linalg.norm(mm.rotational_b(none, none.params.points_B_m[0])[steady], axis=1).max()
+    assert rot_l <= rot_n * 1.01 + law.B_ROT_BUDGET_M_S2
+    a = np.radians(lim.df["momentum_angle_deg"].to_numpy())
+    rate = np.diff(a) / np.diff(lim.t_s)
+    rmax, drmax = law.rate_bounds(lim.params, lim.params.points_B_m[0])
+    assert np.abs(a).max() > 1e-3 and np.abs(rate).max() <= rmax * (1 + 1e-9)
+    assert np.abs(np.diff(lim.momentum_log["rate_rad_s"])).max() <= drmax * (1 + 1e-9)
+    if mode == "orbital":   # the TEA holds H: far below the unmanaged run after 3 days
+        assert lim.df["H_norm_Nms"].iloc[-1] < 0.1 * none.df["H_norm_Nms"].iloc[-1]
+
+
+@pytest.mark.slow
+def test_managed_orbital_30_days_bounded():
+    """30 days of orbit II, orbital, with the TEA: no secular growth (the fitted slope over days
+    20–30 ≤ 5 % of the unmanaged run's) and max|H| well under the capacity."""
+    kw = dict(duration_s=30 * DAY)
+    lim = mm.comparison_row(simulate(preset("II", "orbital", momentum="limit", **kw)), grid=False)
+    none = mm.comparison_row(simulate(preset("II", "orbital", **kw)), grid=False)
+    assert lim["H_rate_last_Nms_per_day"] <= 0.05 * none["H_rate_last_Nms_per_day"]
+    assert lim["H_max_Nms"] < 0.1 * lim_capacity() and lim["unloadings"] == 0
+    assert none["unloadings"] >= 4
+
+
+def lim_capacity():
+    return preset("I", "solar").capacity_Nms
+
+
+def test_unloadings_count():
+    """H = s t with |s| = 100 N·m·s/day: 30 days need 3 unloadings of 1000 N·m·s (at 10, 20, 30 d)."""
+    t = np.linspace(0, 30 * DAY, 30001)
+    H = np.outer(t / DAY, [60.0, 80.0, 0.0])
+    np.testing.assert_allclose(mm.unloadings(t, H, 1000.0) / DAY, [10.0, 20.0, 30.0], atol=1e-3)
+
+
+def test_none_is_bit_identical_to_the_runs_before_management():
+    """momentum="none" (the default): the output table of orbit I solar and orbit II orbital is bit
+    for bit the one of commit 6cb1e33 (tests/data/momentum_none_fingerprint.json)."""
+    import hashlib
+    import json
+    from pathlib import Path
+    ref = json.loads((Path(__file__).parent / "data" / "momentum_none_fingerprint.json").read_text())
+    for (orb, mode) in [("I", "solar"), ("II", "orbital")]:
+        r = simulate(preset(orb, mode, duration_s=20000.0, momentum="none"))
+        arr = np.ascontiguousarray(r.df.drop(columns=["utc"]).to_numpy())
+        got = ref[f"{orb}-{mode}"]
+        assert arr.shape[0] == got["rows"]
+        assert hashlib.sha256(arr.tobytes()).hexdigest() == got["sha256"], (
+            orb, mode, float(r.df.H_norm_Nms.iloc[-1]), got["H_end_Nms"])
