@@ -383,6 +383,56 @@ def reproduce(args, figure_pool=None) -> int:
     return 0
 
 
+MOMENTUM_COLUMNS = {"H_max_Nms": "max|H|, N·m·s", "H_rate_last_Nms_per_day": "rate days 20–30, N·m·s/day",
+                    "H_days_to_capacity": "days to capacity", "unloadings": "unloadings",
+                    "b_max_m_s2": "max|b| at P, m/s²", "perp_max_m_s2": "max perp at P, m/s²",
+                    "iss_compliant_P": "ISS-compliant at P", "vol_frac_iss": "compartment ISS-compliant",
+                    "b_rot_max_m_s2": "rotational part of b at P, m/s²", "array_cos_mean": "mean cos (array)",
+                    "array_power_frac": "array power fraction", "angle_min_deg": "angle min, deg",
+                    "angle_max_deg": "angle max, deg"}
+
+
+def momentum(args) -> int:
+    """The paper's four runs over ``--days`` with and without momentum management."""
+    from workbench import atomic, warmup
+    from workbench.output import recording
+    from workbench.study import momentum as mm
+    from workbench.study.simulate import PAPER_RUNS, preset
+    import pandas as pd
+    if not (args.days > 0 and args.days <= 60 and args.days == args.days):
+        raise ValueError(f"--days={args.days} must be within 0 < days <= 60")
+    preset("I", "solar", capacity_Nms=args.capacity)   # refuses a bad --capacity before any work
+    out = check_output_folder("--out", args.out)
+    for name in ("momentum_solar.rrd", "momentum_orbital.rrd", "momentum.csv", "momentum.md"):
+        check_output_file("--out", str(out / name))
+    warmup.finish()
+    t0 = time.perf_counter()
+    step = _Progress(2 * len(PAPER_RUNS) + 3)
+    runs, rows = {}, []
+    for orbit, mode in PAPER_RUNS:
+        for mom in ("none", "limit"):
+            p = preset(orbit, mode, momentum=mom, capacity_Nms=args.capacity, duration_s=args.days * 86400.0)
+            r = step(f"orbit {orbit}, {mode}, momentum {mom}, {args.days:g} days", _simulate, p,
+                     f"orbit {orbit}, {mode}, {mom}")
+            runs[(orbit, mode, mom)] = r
+            rows.append(mm.comparison_row(r))
+    for mode in ("solar", "orbital"):
+        rs = [runs[k] for k in runs if k[1] == mode]
+        step(f"recording {out / f'momentum_{mode}.rrd'}", recording.write_recording, out / f"momentum_{mode}.rrd",
+             rs, f"momentum_{mode}", title=f"{mode} orientation: momentum none and limit")
+    table = pd.DataFrame(rows).set_index(["orbit", "mode", "momentum"])
+    atomic.write_text(out / "momentum.csv", table.to_csv())
+    shown = table[[c for c in MOMENTUM_COLUMNS if c in table]].rename(columns=MOMENTUM_COLUMNS)
+    text = (f"# Momentum management over {args.days:g} days (capacity {args.capacity:g} N·m·s)\n\n"
+            + _markdown(shown.set_axis([f"orbit {o}, {m}, {mo}" for o, m, mo in shown.index]).rename_axis("run"))
+            + "\n")
+    atomic.write_text(out / "momentum.md", text)
+    print()
+    print(_plain(text))
+    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'momentum.csv'}")
+    return 0
+
+
 def atmosphere(args) -> int:
     """The paper's four runs under three atmospheres: two recordings and the comparison table."""
     from workbench import atomic, warmup
@@ -526,6 +576,14 @@ def build_parser():
                                     "Writes atmosphere_solar.rrd, atmosphere_orbital.rrd (the variants "
                                     "overlaid), atmosphere.csv and atmosphere.md.")
     ap.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
+    mp = sub.add_parser("momentum", help="the paper's four runs over 30 days with and without momentum "
+                                         "management: recordings and the wheel budget",
+                        description="The four paper cases, each over --days with momentum none and limit "
+                                    "(docs/model.md §14). Writes momentum_solar.rrd, momentum_orbital.rrd "
+                                    "(managed against unmanaged), momentum.csv and momentum.md.")
+    mp.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
+    mp.add_argument("--days", type=float, default=30.0, help="run length, days (default: %(default)s)")
+    mp.add_argument("--capacity", type=float, default=1000.0, help="wheel capacity, N·m·s (default: %(default)s)")
     # listed here; `main` hands `campaign ...` to campaign_cli.campaign_main, which has the options
     sub.add_parser("campaign", help="many runs over the orbit family, reduced to figures of merit, on Dask "
                                     "(see `python -m workbench campaign --help`)")
@@ -606,6 +664,8 @@ def _main(parser, args, figure_pool) -> int:
                 return atmosphere(args)
             if args.command == "orbits":
                 return orbits(args)
+            if args.command == "momentum":
+                return momentum(args)
             return run_one(args)
     except BaseException as exc:
         warmup.interrupted_line()

@@ -88,6 +88,8 @@ def run_prefix(run) -> str:
         tags.append("no_" + "_".join(off))
     if p.tabulated_density:   # the paper's GOST with constant indices carries no tag
         tags.append(f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}")
+    if getattr(p, "momentum", "none") != "none":
+        tags.append(f"momentum_{p.momentum}")
     return prefix + "".join("/" + t for t in tags)
 
 
@@ -111,6 +113,8 @@ def variant_words(run) -> list[str]:
     if p.tabulated_density:
         out.append(("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST") + ", observed"
                    if p.space_weather == "observed" else ("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"))
+    if getattr(p, "momentum", "none") != "none":
+        out.append(f"momentum {p.momentum}")
     return out
 
 
