@@ -310,3 +310,42 @@ def test_none_is_bit_identical_to_the_runs_before_management():
         assert arr.shape[0] == got["rows"]
         assert hashlib.sha256(arr.tobytes()).hexdigest() == got["sha256"], (
             orb, mode, float(r.df.H_norm_Nms.iloc[-1]), got["H_end_Nms"])
+
+
+@pytest.mark.parametrize("argv,option", [
+    (["run", "--momentum", "maybe"], "--momentum"),
+    (["run", "--capacity", "0"], "--capacity"),
+    (["run", "--capacity", "nan"], "--capacity"),
+    (["run", "--capacity=-inf"], "--capacity"),
+    (["run", "--momentum", "limit", "--momentum-tau", "600"], "--momentum-tau"),
+    (["run", "--momentum", "limit", "--momentum-tau", "1e9"], "--momentum-tau"),
+    (["run", "--mode", "orbital", "--momentum", "limit", "--momentum-angle-max", "15"], "--momentum-angle-max"),
+    (["run", "--momentum", "limit", "--momentum-angle-max", "0"], "--momentum-angle-max"),
+    (["campaign", "--from", "2004-01-01", "--to", "2004-01-02", "--momentum", "off"], "--momentum"),
+    (["campaign", "--from", "2004-01-01", "--to", "2004-01-02", "--capacity", "-1"], "--capacity"),
+    (["momentum", "--capacity", "0"], "--capacity"),
+    (["momentum", "--days", "100"], "--days"),
+])
+def test_bad_momentum_options_one_line_exit_2(argv, option, capsys, tmp_path):
+    from workbench.cli import main
+    if argv[0] in ("run", "momentum"):
+        argv = argv + ["--out", str(tmp_path / ("x.rrd" if argv[0] == "run" else "m"))]
+    try:
+        code = main(argv)
+    except SystemExit as exc:   # argparse's own errors (a choice it does not know)
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and option in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_capacity_is_a_recorded_parameter():
+    from workbench.output import recording
+    from workbench.study import campaign
+    r = simulate(preset("I", "orbital", duration_s=600.0, step_first_rev_s=10.0, capacity_Nms=800.0,
+                        momentum="limit"))
+    assert "800" in recording.parameters_document(r) and "limit" in recording.parameters_document(r)
+    rows = campaign.campaign_params(["2004-02-15T00:00:00Z"], modes=("solar",), momentum="limit", capacity_Nms=700.0)
+    assert rows[0].momentum == "limit" and rows[0].capacity_Nms == 700.0
+    assert campaign._describe(rows[0])["momentum"] == "limit"

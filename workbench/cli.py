@@ -597,7 +597,7 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 def _error_line(prog, command, exc):
     """One line naming the parameter; for `run`, also the option that set it."""
     text = str(exc).replace("\n", " ")
-    if command == "run":
+    if command in ("run", "momentum"):
         for name, option in OPTION_OF_FIELD.items():
             if text.startswith(name):
                 text = f"{option}: {text}"

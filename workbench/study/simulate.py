@@ -936,7 +936,12 @@ def _simulate_managed(params, prob, stiff, tolerances, attitude_progress, progre
     tau, amax = momentum_law.tau_s(params), momentum_law.angle_max_rad(params)
     orbital = params.mode == "orbital"
     if orbital:   # the torque-equilibrium attitude from the orbit-mean torques of the first revolution
-        theta_c0, theta_s, rv = momentum_law.tea_bias(params, orbit, p, 0.0)
+        o_tea, p_tea = orbit, p
+        if duration < 1.05 * T:   # a run shorter than that: the revolution propagated on its own
+            o_tea = tr.propagate(params.initial_state, 1.05 * T, t_out=np.array([0.0, 1.05 * T]),
+                                 n_max=params.n_max, c0_m2_kg=prob["c0"], indices=params.indices)
+            p_tea = _kernel_params(params.replace(atmosphere="gost", space_weather="paper"), o_tea, prob["omega0"])
+        theta_c0, theta_s, rv = momentum_law.tea_bias(params, o_tea, p_tea, 0.0)
         kp, ki = momentum_law.orbital_gains(params, rv["r_m"], mu)
     edges = list(np.arange(0.0, duration, T)) + [duration]
     if len(edges) > 2 and edges[-1] - edges[-2] < 1e-6 * T:
