@@ -119,9 +119,9 @@ def test_one_accumulation_rate():
 def _turned_p(run, angle, rate=0.0, t0=0.0):
     from workbench.dynamics import attitude as att
     from workbench.study.simulate import _kernel_params
-    p = _kernel_params(run.params, run.orbit, run.omega0_rad_s).copy()
-    p[att.P_MOMENTUM], p[att.P_CMD], p[att.P_CMD_RATE], p[att.P_CMD_T0] = 1.0, angle, rate, t0
-    return p
+    from workbench.numerics.kernel_types import replaced
+    return replaced(_kernel_params(run.params, run.orbit, run.omega0_rad_s), momentum_on=1.0, cmd_rad=angle,
+                    cmd_rate_rad_s=rate, cmd_t0_s=t0)
 
 
 def test_turned_solar_law_at_zero_is_law_8():
@@ -143,14 +143,14 @@ def test_turned_law_jacobian_matches_central_differences(orbit, mode):
     p = _turned_p(run, 0.35, 2e-5, 100.0)
     g = run.orbit.gost_table[None, :]
     rows = run.orbit.dense.rows
-    a3 = np.zeros((1, att.W_LEN))
+    sun, work = att.NO_SUN_TABLE, att.new_work()
     worst = 0.0
     for t in (50.0, 1200.0):
         y = run.dense(t).copy()
         y[6:9] += 2e-3
         y[9:] += 0.05
         J = np.zeros((12, 12))
-        st.attitude_jacobian_nb(t, y, p, rows, g, np.zeros(att.W_LEN), J)
+        st.attitude_jacobian_nb(t, y, p, rows, g, att.new_work(), J)
         Jd = np.zeros((12, 12))
         fp, fm = np.zeros(12), np.zeros(12)
         for j in range(12):
@@ -158,8 +158,8 @@ def test_turned_law_jacobian_matches_central_differences(orbit, mode):
             yp, ym = y.copy(), y.copy()
             yp[j] += d
             ym[j] -= d
-            att.attitude_rhs_nb(t, yp, p, rows, g, a3, fp)
-            att.attitude_rhs_nb(t, ym, p, rows, g, a3, fm)
+            att.attitude_rhs_nb(t, yp, p, rows, g, sun, work, fp)
+            att.attitude_rhs_nb(t, ym, p, rows, g, sun, work, fm)
             Jd[:, j] = (fp - fm) / (2 * d)
         worst = max(worst, (np.max(np.abs(J - Jd), axis=1) / np.max(np.abs(Jd), axis=1)).max())
     assert worst < 1e-7
@@ -174,22 +174,22 @@ def test_turned_law_rests_at_the_turned_attitude(mode):
     from workbench.environment.sun import sun_unit_G
     run = simulate(preset("I", mode, duration_s=600.0, step_first_rev_s=10.0))
     ang = 0.3 if mode == "solar" else 0.02
-    p = _turned_p(run, ang)
-    p[att.P_GRAVITY] = p[att.P_AERO] = 0.0
+    from workbench.numerics.kernel_types import replaced
+    p = replaced(_turned_p(run, ang), gravity_on=0.0, aero_on=0.0)
     t = 300.0
     r, v = run.orbit.state(np.array([t]))
     s = sun_unit_G(run.params.initial_state.epoch_utc, np.array([t]))
     B = law.turned(frames.nominal_dcm_GB(mode, r, v, s, (1, 1)), ang, mode)[0]
-    w = np.zeros(att.W_LEN)
+    w = att.new_work()
     om = np.zeros(3) if mode == "solar" else np.array([0.0, run.omega0_rad_s, 0.0])
     y = np.r_[B[0], B[1], om, np.zeros(3)]
     att.attitude_terms_nb(t, y, p, run.orbit.dense.rows, run.orbit.gost_table[None, :], w)
-    m = w[att.W_MC:att.W_MC + 3] / 4500.0
+    m = w[0]["M_c_Nm"] / 4500.0
     # at the turned rest: no restoring torque (orbital: the frame's J2 rate differs from ω0 by ~1e-9 rad/s here)
     assert np.max(np.abs(m)) < 1e-9
     p0 = _turned_p(run, 0.0)
     att.attitude_terms_nb(t, y, p0, run.orbit.dense.rows, run.orbit.gost_table[None, :], w)
-    assert np.max(np.abs(w[att.W_MC:att.W_MC + 3] / 4500.0)) > 1e3 * max(np.max(np.abs(m)), 1e-12)
+    assert np.max(np.abs(w[0]["M_c_Nm"] / 4500.0)) > 1e3 * max(np.max(np.abs(m)), 1e-12)
 
 
 # ---------------------------------------------------------------------------------------

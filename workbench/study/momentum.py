@@ -146,7 +146,7 @@ def secular_H(params, t_start_s, H0_TOD, horizon_s, capacity_Nms=None, sample_s=
     if not tracks:
         tracks.append(track(params, params.initial_state, min(CHUNK_S, t_start_s + horizon_s + 2 * DAY_S),
                             omega0_rad_s, c0_m2_kg))
-    omega0 = float(tracks[0].p[att.P_OMEGA0])
+    omega0 = float(tracks[0].p.omega0_rad_s)
     rev_need = 1.05 * 2 * math.pi / omega0
 
     def where(t):
