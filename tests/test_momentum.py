@@ -8,6 +8,7 @@ import pytest
 from workbench import preset, simulate
 from workbench.study import merit, momentum as mm
 from workbench.study import momentum_law as law
+from workbench.study import wheel_budget as wb
 from workbench.study.simulate import MU_NOMINAL_M3_S2
 
 DAY = 86400.0
@@ -117,7 +118,6 @@ def test_one_accumulation_rate():
 # ---------------------------------------------------------------------------------------
 
 def _turned_p(run, angle, rate=0.0, t0=0.0):
-    from workbench.dynamics import attitude as att
     from workbench.study.simulate import _kernel_params
     from workbench.numerics.kernel_types import replaced
     return replaced(_kernel_params(run.params, run.orbit, run.omega0_rad_s), momentum_on=1.0, cmd_rad=angle,
@@ -261,8 +261,8 @@ def test_managed_run_keeps_b_quasi_static(mode):
     lim = simulate(preset(orbit, mode, momentum="limit", **kw))
     none = simulate(preset(orbit, mode, **kw))
     steady = lim.t_s >= lim.rev_s
-    rot_l = np.linalg.norm(mm.rotational_b(lim, lim.params.points_B_m[0])[steady], axis=1).max()
-    rot_n = np.linalg.norm(mm.rotational_b(none, none.params.points_B_m[0])[steady], axis=1).max()
+    rot_l = np.linalg.norm(wb.rotational_b(lim, lim.params.points_B_m[0])[steady], axis=1).max()
+    rot_n = np.linalg.norm(wb.rotational_b(none, none.params.points_B_m[0])[steady], axis=1).max()
     assert rot_l <= rot_n * 1.01 + law.B_ROT_BUDGET_M_S2
     a = np.radians(lim.df["momentum_angle_deg"].to_numpy())
     rate = np.diff(a) / np.diff(lim.t_s)
@@ -278,8 +278,8 @@ def test_managed_orbital_30_days_bounded():
     """30 days of orbit II, orbital, with the TEA: no secular growth (the fitted slope over days
     20–30 ≤ 5 % of the unmanaged run's) and max|H| well under the capacity."""
     kw = dict(duration_s=30 * DAY)
-    lim = mm.comparison_row(simulate(preset("II", "orbital", momentum="limit", **kw)), grid=False)
-    none = mm.comparison_row(simulate(preset("II", "orbital", **kw)), grid=False)
+    lim = wb.comparison_row(simulate(preset("II", "orbital", momentum="limit", **kw)), grid=False)
+    none = wb.comparison_row(simulate(preset("II", "orbital", **kw)), grid=False)
     assert lim["H_rate_last_Nms_per_day"] <= 0.05 * none["H_rate_last_Nms_per_day"]
     assert lim["H_max_Nms"] < 0.1 * lim_capacity() and lim["unloadings"] == 0
     assert none["unloadings"] >= 4
@@ -293,7 +293,7 @@ def test_unloadings_count():
     """H = s t with |s| = 100 N·m·s/day: 30 days need 3 unloadings of 1000 N·m·s (at 10, 20, 30 d)."""
     t = np.linspace(0, 30 * DAY, 30001)
     H = np.outer(t / DAY, [60.0, 80.0, 0.0])
-    np.testing.assert_allclose(mm.unloadings(t, H, 1000.0) / DAY, [10.0, 20.0, 30.0], atol=1e-3)
+    np.testing.assert_allclose(wb.unloadings(t, H, 1000.0) / DAY, [10.0, 20.0, 30.0], atol=1e-3)
 
 
 def test_none_is_bit_identical_to_the_runs_before_management():

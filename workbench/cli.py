@@ -396,7 +396,7 @@ def momentum(args) -> int:
     """The paper's four runs over ``--days`` with and without momentum management."""
     from workbench import atomic, warmup
     from workbench.output import recording
-    from workbench.study import momentum as mm
+    from workbench.study import wheel_budget as wb
     from workbench.study.simulate import PAPER_RUNS, preset
     import pandas as pd
     if not (args.days > 0 and args.days <= 60 and args.days == args.days):
@@ -415,7 +415,7 @@ def momentum(args) -> int:
             r = step(f"orbit {orbit}, {mode}, momentum {mom}, {args.days:g} days", _simulate, p,
                      f"orbit {orbit}, {mode}, {mom}")
             runs[(orbit, mode, mom)] = r
-            rows.append(mm.comparison_row(r))
+            rows.append(wb.comparison_row(r))
     for mode in ("solar", "orbital"):
         rs = [runs[k] for k in runs if k[1] == mode]
         step(f"recording {out / f'momentum_{mode}.rrd'}", recording.write_recording, out / f"momentum_{mode}.rrd",

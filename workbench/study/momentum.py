@@ -26,7 +26,6 @@ import math
 
 import numpy as np
 
-from workbench.dynamics import attitude as att
 from workbench.dynamics import trajectory as tr
 from workbench.environment.timescales import parse_utc
 from workbench.study.momentum_law import N_QUAD, greenwich_to_tod, orbital_held_mean, revolution_mean
@@ -212,64 +211,3 @@ def days_to_capacity(run, capacity_Nms, horizon_s=HORIZON_MAX_S):
     if len(hit):
         return float(run.t_s[hit[0]] / DAY_S)
     return secular_from_run(run, horizon_s, capacity_Nms).days_to(capacity_Nms)
-
-
-
-
-# ---------------------------------------------------------------------------
-# what management buys: managed against unmanaged runs (docs/model.md §14.6)
-# ---------------------------------------------------------------------------
-
-def unloadings(t_s, H_Nms, capacity_Nms):
-    """Unloadings a run needs: each time the wheels' momentum since the last unloading reaches the
-    capacity, it is dumped to zero (an instant unloading; H does not feed back into the attitude,
-    §6, so the rest of the run is the same).  Returns the times (s) of the unloadings."""
-    out, ref = [], np.zeros(3)
-    H = np.asarray(H_Nms, float)
-    k = 0
-    while True:
-        d = np.linalg.norm(H[k:] - ref, axis=1)
-        hit = np.nonzero(d >= capacity_Nms)[0]
-        if not len(hit):
-            return np.array(out)
-        k += int(hit[0])
-        out.append(float(t_s[k]))
-        ref = H[k].copy()
-
-
-def rotational_b(run, d_m):
-    """The rotational part of b at the body point d, d × ω̇ + (ω × d) × ω (N, 3), m/s²: ω̇ from the
-    antisymmetric part of the affine form's G (G − Gᵀ = −2 [ω̇]×; the other terms are symmetric)."""
-    G = run.G
-    w_dot = 0.5 * np.stack([G[:, 2, 1] - G[:, 1, 2], G[:, 0, 2] - G[:, 2, 0], G[:, 1, 0] - G[:, 0, 1]], axis=1)
-    w = np.radians(run.df[["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]].to_numpy())
-    d = np.asarray(d_m, float)
-    return np.cross(d, w_dot) + np.cross(np.cross(w, d), w)
-
-
-def comparison_row(run, capacity_Nms=None, fit_from_days=20.0, grid=True):
-    """The wheel budget and its cost at P of one run (managed or not): a flat dict."""
-    from workbench.study import merit
-    cap = float(run.params.capacity_Nms if capacity_Nms is None else capacity_Nms)
-    t = run.t_s
-    H = run.df[["H1_Nms", "H2_Nms", "H3_Nms"]].to_numpy()
-    sel = t >= fit_from_days * DAY_S
-    m = merit.run_merit(run, capacity_Nms=cap, grid=grid)
-    steady = t >= run.rev_s
-    b_rot = np.linalg.norm(rotational_b(run, run.params.points_B_m[0])[steady], axis=1)
-    row = {"orbit": run.params.orbit_name, "mode": run.params.mode, "momentum": run.params.momentum,
-           "days": float(t[-1] / DAY_S),
-           "H_rate_last_Nms_per_day": merit.H_rate_Nms_per_day(t[sel], H[sel])[0] if sel.sum() > 2 else math.nan,
-           "H_rate_Nms_per_day": m["H_rate_Nms_per_day"], "H_max_Nms": m["H_max_Nms"],
-           "H_end_Nms": float(np.linalg.norm(H[-1])),
-           "H_days_to_capacity": m["H_days_to_capacity"],
-           "unloadings": len(unloadings(t, H, cap)),
-           "b_max_m_s2": m["pt0_b_max_m_s2"], "perp_max_m_s2": m["pt0_perp_max_m_s2"],
-           "iss_compliant_P": m.get("pt0_iss_compliant", math.nan), "vol_frac_iss": m.get("vol_frac_iss", math.nan),
-           "vol_frac_le_1ug": m.get("vol_frac_le_1ug", math.nan),
-           "b_rot_max_m_s2": float(b_rot.max()),
-           "array_cos_mean": m["array_cos_mean"], "array_power_frac": m["array_power_frac"]}
-    if run.momentum_log is not None:
-        a = run.df["momentum_angle_deg"].to_numpy()[steady]
-        row.update(angle_min_deg=float(a.min()), angle_max_deg=float(a.max()))
-    return row
