@@ -267,6 +267,91 @@ def test_the_campaign_subcommand_is_wired_into_the_cli(capsys):
     assert len(err) == 1 and "--to" in err[0] and "before" in err[0]
 
 
+def test_steps_that_alias_the_beta_cycle_are_named():
+    # φ's cycle: 360°/(|dΩ/dt| + 360°/year) = 59.3 days (docs/model.md §13.1)
+    assert c.beta_cycle_days() == pytest.approx(59.3, abs=0.1)
+    w = c.beta_aliasing_warning(30 * 86400.0, 13)
+    assert w.count("\n") == 0 and "--every 30d" in w and "--every 9d or finer" in w
+    assert c.beta_aliasing_warning(12 * 86400.0, 31) is not None
+    assert c.beta_aliasing_warning(9 * 86400.0, 41) is None
+    assert c.beta_aliasing_warning(86400.0, 366) is None
+    assert c.beta_aliasing_warning(30 * 86400.0, 1) is None        # one epoch: nothing to alias
+    # what the warning is about, from the family itself: 30-day steps through 2004 see
+    # −26.5…+22.9° (the fixed family; the reference's numbers), the step it names nearly all of ±74°
+    import datetime as dt
+    from workbench import orbit_family
+
+    def seen(step, family):
+        ph = [orbit_family.phi_deg(dt.datetime(2004, 1, 1) + dt.timedelta(days=step * k), family)
+              for k in range(int(365 / step) + 1)]
+        return min(ph), max(ph)
+    lo, hi = seen(30, "fixed")
+    assert lo == pytest.approx(-26.5, abs=0.1) and hi == pytest.approx(22.9, abs=0.1)
+    full = [orbit_family.phi_deg(dt.datetime(2004, 1, 1) + dt.timedelta(hours=6 * k)) for k in range(4 * 366)]
+    lo, hi = seen(9, "station")
+    assert lo < min(full) + 5 and hi > max(full) - 5
+
+
+def test_cli_warns_in_one_line_of_an_aliasing_step(tmp_path, capsys, monkeypatch):
+    from workbench.study import campaign as study_campaign
+    monkeypatch.setattr(study_campaign, "run_campaign", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    rc = campaign_cli.campaign_main(["--from", "2004-01-01", "--to", "2004-03-01", "--every", "30d", "--serial",
+                                     "--out", str(tmp_path / "x")])
+    assert rc == 130
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if "aliasing" in ln]
+    assert len(lines) == 1 and "--every 9d or finer" in lines[0]
+
+@pytest.mark.slow
+def test_a_cluster_of_separate_processes_gives_the_serial_table(plist, serial_table, tmp_path):
+    """`dask scheduler` and two `dask worker` processes, started as a user would on several
+    machines (here all on 127.0.0.1), run the campaign to the serial loop's table."""
+    import socket
+    import time
+    from pathlib import Path
+
+    from dask.distributed import Client
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    tree = str(Path(c.__file__).resolve().parents[2])          # the workers import this workbench
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")]))
+    run = [sys.executable, "-m"]      # `dask scheduler`, `dask worker` of this interpreter
+    procs = [subprocess.Popen(run + ["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                     "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        t = time.monotonic()
+        while True:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            assert time.monotonic() - t < 60, "the scheduler did not start listening in 60 s"
+            time.sleep(0.1)
+        for _ in range(2):
+            procs.append(subprocess.Popen(run + ["distributed.cli.dask_worker", address, "--nthreads", "1",
+                                                 "--nworkers", "1", "--host", "127.0.0.1", "--no-dashboard"],
+                                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with Client(address, set_as_default=False, timeout=30) as client:
+            client.wait_for_workers(2, timeout=120)
+            workers = client.run(os.getpid)
+        assert len(workers) == 2 and not set(workers.values()) & {os.getpid()}
+        out = tmp_path / "camp"
+        table = c.run_campaign(plist, out=out, scheduler=address, progress=None)
+    finally:
+        for p in reversed(procs):                                  # the processes this test started
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    same(table, serial_table)
+    same(pd.read_parquet(out / "campaign.parquet"), serial_table)
+
+
 def test_campaign_help_loads_no_model():
     """`campaign --help` answers at once: the parser's defaults are the study's, and building it
     imports neither numba nor the models nor Dask."""

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from workbench.study import analysis, merit
-from workbench.study.simulate import Params, Run, simulate
+from workbench.study.simulate import Params, Run, ox2_facing_sun, simulate
 
 B_LIMIT_M_S2 = 1e-5          # paper, abstract and §§2–3
 FREQ_TOL = 0.03              # relative, on the dominant frequency of b
@@ -76,8 +76,12 @@ def metrics(run: Run, reference: Run | None = None) -> Metrics:
     A run too short for a metric (see STEADY_MIN_REV, FREQUENCY_MIN_REV above) gets NaN for it
     and the reason in ``.missing``; runs of any length are accepted.
     """
-    df = run.df
-    st = run.steady()
+    # only the columns the metrics use (a long, streamed run reads just these from its file)
+    used = ["b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2", "H1_Nms", "H2_Nms", "H3_Nms", "H_norm_Nms",
+            "Hdot_norm_Nm", "theta_deg", "beta_deg"]
+    omega = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
+    t_all = run.t_s
+    st = run.columns(used, int(np.searchsorted(t_all, run.rev_s)))   # the steady part: t >= rev
     steady_rev = max(run.t_s[-1] - run.rev_s, 0.0) / run.rev_s
     missing = {}
     nan = float("nan")
@@ -107,11 +111,11 @@ def metrics(run: Run, reference: Run | None = None) -> Metrics:
     else:
         missing["f_b_over_f_orb"] = f"needs >= {FREQUENCY_MIN_REV:g} revolutions after the first; {have}"
     reference = unperturbed(run) if reference is None else reference
-    cols = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
-    n = min(len(reference.df), len(df))
-    t = df.index.to_numpy()[:n]
-    same = np.isclose(t, reference.df.index.to_numpy()[:n], rtol=0.0, atol=1e-6)  # compare like instants
-    dev = np.linalg.norm(np.radians(df[cols].to_numpy()[:n] - reference.df[cols].to_numpy()[:n]), axis=1)[same]
+    n = min(len(reference.t_s), len(t_all))
+    ref, own = reference.columns(omega, 0, n), run.columns(omega, 0, n)
+    t = t_all[:n]
+    same = np.isclose(t, ref.index.to_numpy(), rtol=0.0, atol=1e-6)  # compare like instants
+    dev = np.linalg.norm(np.radians(own.to_numpy() - ref.to_numpy()), axis=1)[same]
     if len(dev) >= 2 and abs(dev[-1]) <= 0.01 * abs(dev[0]):
         out["transient_s"] = analysis.transient_end(t[same], dev)
         out["transient_rev"] = out["transient_s"] / run.rev_s
@@ -152,13 +156,34 @@ def claims_report(runs: dict, sweeps: dict | None = None, metrics_by_run: dict |
             rows.append(_row("transient shorter than a revolution", name,
                              f"{x['transient_s']:.0f} s = {x['transient_rev']:.3f} rev", "< 1 rev",
                              x["transient_rev"] < 1))
-            target = 90.0 if orbit == "II" else 150.0
-            sign = runs[(orbit, mode)].params.orbital_signs[1]
-            if sign < 0:
-                target = 180.0 - target
-            rows.append(_row(f"ϑ ≈ {target:g}° in orbital mode", name,
-                             f"mean ϑ = {x['theta_mean_deg']:.2f}° (max {x['theta_max_deg']:.2f}°)",
-                             f"{target:g}° ± 5°", abs(x["theta_mean_deg"] - target) <= 5.0))
+            run = runs[(orbit, mode)]
+            sign = run.params.orbital_signs[1]
+            if orbit == "II":
+                target = 90.0
+                rows.append(_row(f"ϑ ≈ {target:g}° in orbital mode", name,
+                                 f"mean ϑ = {x['theta_mean_deg']:.2f}° (max {x['theta_max_deg']:.2f}°)",
+                                 f"{target:g}° ± 5°", abs(x["theta_mean_deg"] - target) <= 5.0))
+            else:
+                # The paper (§3): on orbit I "the normal to the light-sensitive side of the arrays
+                # makes an angle of about 30° with s", power "rather substantial": the variant
+                # whose Ox2 faces the Sun (Ox2 = −OX2 at φ = −64°).  Judged on that variant; a run
+                # of the other one (the back to the Sun, ϑ ≈ 150°) is reported as such.
+                st = run.df[run.df.index >= run.rev_s]
+                cos_p = float(np.clip(np.cos(np.radians(st["theta_deg"].to_numpy())), 0, None).mean())
+                faces = sign == ox2_facing_sun(run.params.initial_state)
+                if faces:
+                    rows.append(_row("ϑ ≈ 30° in orbital mode (light-sensitive side to the Sun, "
+                                     "substantial power)", name,
+                                     f"mean ϑ = {x['theta_mean_deg']:.2f}° (max {x['theta_max_deg']:.2f}°), "
+                                     f"mean cos⁺ϑ = {cos_p:.2f} (Ox2 = {sign:+d}·OX2)",
+                                     "30° ± 5° and mean cos⁺ϑ ≥ 0.5",
+                                     abs(x["theta_mean_deg"] - 30.0) <= 5.0 and cos_p >= 0.5))
+                else:
+                    rows.append(_row("ϑ ≈ 150° in orbital mode (the arrays' back to the Sun: not the "
+                                     "paper's variant, which is Ox2 facing the Sun, --ox2 auto)", name,
+                                     f"mean ϑ = {x['theta_mean_deg']:.2f}° (max {x['theta_max_deg']:.2f}°), "
+                                     f"Ox2 = {sign:+d}·OX2", "150° ± 5°",
+                                     abs(x["theta_mean_deg"] - 150.0) <= 5.0))
     for mode in ("solar", "orbital"):
         if ("I", mode) in m and ("II", mode) in m and mode == "solar":
             a, b = m[("I", mode)], m[("II", mode)]
