@@ -179,9 +179,10 @@ def test_turned_law_rests_at_the_turned_attitude(mode):
     t = 300.0
     r, v = run.orbit.state(np.array([t]))
     s = sun_unit_G(run.params.initial_state.epoch_utc, np.array([t]))
-    B = law.turned(frames.nominal_dcm_GB(mode, r, v, s, (1, 1)), ang, mode)[0]
+    signs = run.params.orbital_signs
+    B = law.turned(frames.nominal_dcm_GB(mode, r, v, s, signs), ang, mode)[0]
     w = att.new_work()
-    om = np.zeros(3) if mode == "solar" else np.array([0.0, run.omega0_rad_s, 0.0])
+    om = np.zeros(3) if mode == "solar" else np.array([0.0, signs[1] * run.omega0_rad_s, 0.0])
     y = np.r_[B[0], B[1], om, np.zeros(3)]
     att.attitude_terms_nb(t, y, p, run.orbit.dense.rows, run.orbit.gost_table[None, :], w)
     m = w[0]["M_c_Nm"] / 4500.0
