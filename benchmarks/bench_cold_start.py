@@ -1,13 +1,15 @@
 """First run against warm run of `python -m workbench reproduce`, in the same benchmark run.
 
-usage: .venv/bin/python benchmarks/bench_cold_start.py [--no-sweep] [--no-figures]
+usage: .venv/bin/python benchmarks/bench_cold_start.py [--no-sweep] [--no-figures] [--base REV]
 
 A fresh clone has no compiled kernels: numba's on-disk cache (and the parsed EGM96 beside it) is
 empty. That is reproduced exactly by pointing NUMBA_CACHE_DIR at an empty temporary folder. The
 script runs `reproduce` there twice — cold, then warm — each in a fresh interpreter, and reports
 wall time, CPU time, the number of numba compilations and the time they took (numba's
 "numba:compile" events, outermost only, so nested compiles are not counted twice). Goal
-(issue on the first run): cold ≤ 2 × warm wall time.
+(issue 22.1): the compilation ≤ 20 s wall on 2 cores and cold ≤ 3 × warm wall time.
+``--base REV``: the same pair of runs in a temporary worktree of REV too (cold and warm of each
+tree, this tree first), and the ratios this / base.
 """
 import json
 import os
@@ -47,12 +49,12 @@ print(json.dumps({"rc": rc, "wall_in_job_s": wall, "compilations": n, "compile_s
 """
 
 
-def run(cache_dir, out_dir, extra):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+def run(cache_dir, out_dir, extra, tree=ROOT):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONPATH=str(tree))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-c", CODE, "reproduce", "--out", str(out_dir), *extra],
-                       cwd=ROOT, env=env, capture_output=True, text=True)
+                       cwd=tree, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if p.returncode != 0:
@@ -63,20 +65,39 @@ def run(cache_dir, out_dir, extra):
     return res
 
 
-def main():
-    extra = [a for a in sys.argv[1:] if a in ("--no-sweep", "--no-figures")]
+def cold_and_warm(tree, extra):
     with tempfile.TemporaryDirectory() as tmp:
         cache, out = Path(tmp) / "cache", Path(tmp) / "out"
         cache.mkdir()
-        cold = run(cache, out, extra)
-        warm = run(cache, out, extra)
+        cold = run(cache, out, extra, tree)
+        warm = run(cache, out, extra, tree)
+    return cold, warm
+
+
+def main():
+    extra = [a for a in sys.argv[1:] if a in ("--no-sweep", "--no-figures")]
+    base = sys.argv[sys.argv.index("--base") + 1] if "--base" in sys.argv else None
+    cold, warm = cold_and_warm(ROOT, extra)
+    trees = [("this", cold, warm)]
+    if base:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from _common import base_tree
+        with base_tree(base) as tree:
+            trees.append((f"base {base}", *cold_and_warm(tree, extra)))
     print(f"reproduce {' '.join(extra)} — cold (empty cache) vs warm, same run:")
-    print("| run | wall, s | CPU, s | compilations | compile time, s | announced |")
-    print("|---|---|---|---|---|---|")
-    for name, r in (("cold", cold), ("warm", warm)):
-        print(f"| {name} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['compilations']} | "
-              f"{r['compile_s']:.1f} | {r['announced']} |")
-    print(f"cold / warm wall time: {cold['wall_s'] / warm['wall_s']:.2f} (goal ≤ 2)")
+    print("| tree | run | wall, s | CPU, s | compilations | compile time, s | announced |")
+    print("|---|---|---|---|---|---|---|")
+    for tname, c, w in trees:
+        for name, r in (("cold", c), ("warm", w)):
+            print(f"| {tname} | {name} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['compilations']} | "
+                  f"{r['compile_s']:.1f} | {r['announced']} |")
+    for tname, c, w in trees:
+        print(f"{tname}: cold / warm wall time {c['wall_s'] / w['wall_s']:.2f} (goal ≤ 3), "
+              f"compilation {c['compile_s']:.1f} s (goal ≤ 20 s)")
+    if base:
+        (_, c0, w0), (_, c1, w1) = trees
+        print(f"this / base: cold wall {c0['wall_s'] / c1['wall_s']:.2f}, warm wall "
+              f"{w0['wall_s'] / w1['wall_s']:.2f}, compilation {c0['compile_s'] / c1['compile_s']:.2f}")
     many = {k: v for k, v in cold["specialisations"].items() if v > 1}
     print("kernels compiled more than once on the cold run:", many or "none")
     top = sorted(cold["outermost_s"].items(), key=lambda kv: -kv[1])

@@ -28,7 +28,7 @@ from workbench.dynamics.control import orbital_control_nb, solar_control_nb
 from numba import types as nt
 
 from workbench.numerics.dense import N_POLY, dense_eval_nb
-from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_array, record_type
+from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_array, record_type, kernel
 from workbench.environment.geodesy import height_one_step_m
 from workbench.environment.sun import sun_ra_dec_nb
 from workbench.environment.timescales import day_of_year_nb, gast_rad, gmst82_rad
@@ -128,7 +128,7 @@ def orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE):
     return r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z
 
 
-@nb.njit(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, F8), cache=True)
+@kernel(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, F8))
 def sun_exact_nb(p, t):
     """(u_x, u_y, u_z, cos GAST, sin GAST) at t: the Sun's unit vector in the true equator and
     equinox of date (Meeus, sun.py) and the Greenwich sidereal angle (timescales.py)."""
@@ -139,7 +139,7 @@ def sun_exact_nb(p, t):
     return cd * math.cos(ra), cd * math.sin(ra), math.sin(dec), math.cos(gst), math.sin(gst)
 
 
-@nb.njit(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, RO2, F8), cache=True)
+@kernel(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, RO2, F8))
 def sun_table_nb(p, sun, t):
     """``sun_exact_nb`` from the knot table ``sun`` (rows [u_x, u_y, u_z, Δψ cos ε] every
     p.sun_dt_s s from p.sun_t0_s, built by ``sun.sun_knots_nb``): cubic Lagrange interpolation of u
@@ -322,14 +322,14 @@ def terms_at_nb(t, y, p, doy, orbit_rows, gost_table, w):
     state_terms_nb(y, p, w)
 
 
-@nb.njit(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, WORK_T), cache=True)
+@kernel(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, WORK_T))
 def attitude_terms_nb(t, y, p, orbit_rows, gost_table, work):
     """Fill work[0] (a ``WORK`` record) with torques, rates and frame quantities at (t, y),
     the Sun and sidereal time evaluated exactly at t."""
     terms_at_nb(t, y, p, p.doy, orbit_rows, gost_table, work[0])
 
 
-@nb.njit(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, RO2, WORK_T, RW1), cache=True)
+@kernel(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, RO2, WORK_T, RW1))
 def attitude_rhs_nb(t, y, p, orbit_rows, density, sun, work, out):
     """dy/dt for y = [b1, b2, ω, h = H/I1].  orbit_rows: the orbit's dense rows; density[0]:
     the packed GOST column (or density_table rows if p.rho_table_on); sun: the Sun's knot table
@@ -465,7 +465,7 @@ def new_work_nb(n=1):
     return np.zeros(n, WORK)
 
 
-@nb.njit(WORK_T(RO1, RO2, ATTITUDE_PARAMS_T, RO2, RO2), cache=True)
+@kernel(WORK_T(RO1, RO2, ATTITUDE_PARAMS_T, RO2, RO2))
 def attitude_terms_many_nb(t, y, p, orbit_rows, gost_table):
     """attitude_terms_nb at every output row: N ``WORK`` records (out["x_m"]: (N, 3), ...); p
     is the epoch's (GOST's d is set to the day of each instant, as in the run)."""

@@ -25,7 +25,7 @@ import numpy as np
 from workbench.environment import atmosphere_gost as gost
 from workbench.environment.atmosphere_gost import density_nb, cos_phi_apex_nb
 from workbench.environment.density_table import table_eval_nb
-from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_type
+from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_type, kernel
 from workbench.dynamics.frames import OMEGA_E_RAD_S
 from workbench.environment.geodesy import WGS84_A_M, WGS84_B_M, geodetic_height_m
 from workbench.environment.geopotential import accel_tables_nb, accel_xyz_nb, potential_nb
@@ -135,7 +135,7 @@ ORBIT_II = InitialState("II", "2004-02-29T02:28:12Z",
 ORBITS = {"I": ORBIT_I, "II": ORBIT_II}
 
 
-@nb.njit(nt.void(F8, RO1, ORBIT_PARAMS_T, RO2, RO2, RO2, RW1), cache=True)
+@kernel(nt.void(F8, RO1, ORBIT_PARAMS_T, RO2, RO2, RO2, RW1))
 def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
     """d(r, v)/dt.  a1 = C_nm, a2 = S_nm (fully normalised), a3[0] = packed GOST column; or
     a1 = ``geopotential.gravity_tables`` of the model (not square; a2 unused): the

@@ -35,7 +35,7 @@ from numba import njit
 
 from numba import types as nt
 
-from workbench.numerics.kernel_types import F8, I8, RO1
+from workbench.numerics.kernel_types import F8, I8, RO1, kernel
 from workbench.environment.geodesy import geodetic_height_m
 
 # --- constants (docs/model.md §9; tables §4) ---
@@ -299,7 +299,7 @@ def ap_from_kp(kp):
 # One compiled version (the offsets and degrees are compile-time constants at the call sites,
 # which would otherwise give one specialisation per literal); any C-contiguous table, read-only
 # or not, converts to the read-only type.
-@njit(F8(RO1, I8, I8, F8), cache=True)
+@kernel(F8(RO1, I8, I8, F8))
 def _poly(t, off, n, x):
     """sum_{k<n} t[off+k] x^k (Horner)."""
     s = t[off + n - 1]
@@ -308,7 +308,7 @@ def _poly(t, off, n, x):
     return s
 
 
-@njit(nt.UniTuple(F8, 6)(F8, RO1), cache=True)
+@kernel(nt.UniTuple(F8, 6)(F8, RO1))
 def height_polys_nb(h_km, table):
     """Height polynomials (K0', K1', K2', K3', K4', n) at h_km for one column (docs/model.md §9.2-§3.8).
 
@@ -323,7 +323,7 @@ def height_polys_nb(h_km, table):
             _poly(table, off_b, 5, h), _poly(table, off_e, 5, h), _poly(table, OFF_N, 3, h))
 
 
-@njit(nt.UniTuple(F8, 6)(F8, F8, F8, F8, F8, F8, F8, RO1), cache=True)
+@kernel(nt.UniTuple(F8, 6)(F8, F8, F8, F8, F8, F8, F8, RO1))
 def factors_nb(h_km, cos_phi, doy, F107, F81, Kp, F0, table):
     """(rho_n kg/m^3, K0, K1, K2, K3, K4) of docs/model.md §9.3-§3.8; all NaN outside 120..1500 km."""
     nan = np.nan
@@ -348,14 +348,14 @@ def factors_nb(h_km, cos_phi, doy, F107, F81, Kp, F0, table):
     return rho_n, K0, K1, K2, K3, K4
 
 
-@njit(F8(F8, F8, F8, F8, F8, F8, F8, RO1), cache=True)
+@kernel(F8(F8, F8, F8, F8, F8, F8, F8, RO1))
 def density_nb(h_km, cos_phi, doy, F107, F81, Kp, F0, table):
     """Density, kg/m^3 (docs/model.md §9.9); NaN outside 120..1500 km."""
     rho_n, K0, K1, K2, K3, K4 = factors_nb(h_km, cos_phi, doy, F107, F81, Kp, F0, table)
     return rho_n * K0 * (1.0 + K1 + K2 + K3 + K4)
 
 
-@njit(F8(RO1, F8, F8, F8, F8), cache=True)
+@kernel(F8(RO1, F8, F8, F8, F8))
 def cos_phi_apex_nb(r_G, sun_ra_rad, sun_dec_rad, gst_rad, phi1):
     """cos of the angle between Greenwich position r_G (3,) and the bulge apex (docs/model.md §9.5).
 

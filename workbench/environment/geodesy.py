@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from workbench.numerics.kernel_types import F8, RO1
+from workbench.numerics.kernel_types import F8, RO1, kernel
 
 # --- WGS-84 (NIMA TR8350.2, Table 3.1) ---
 WGS84_A_M = 6378137.0  # semi-major axis a, m
@@ -100,7 +100,7 @@ def height_one_step_m(x, y, z):
     return p * cl + z * sl - a * np.sqrt(1.0 - WGS84_E2 * sl * sl)
 
 
-@njit(F8(RO1), cache=True)
+@kernel(F8(RO1))
 def geodetic_height_m(r_G):
     """Height above the WGS-84 ellipsoid, m, of Earth-fixed position r_G (3,) in m (one Bowring
     step: within 4e-9 m of the converged height from 0 to 2000 km)."""

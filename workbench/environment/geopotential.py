@@ -46,7 +46,7 @@ import numpy as np
 from numba import njit
 from numba import types as nt
 
-from workbench.numerics.kernel_types import F8, I8, RO1, RO2, RW1, RW2
+from workbench.numerics.kernel_types import F8, I8, RO1, RO2, RW1, RW2, kernel
 
 _XYZ = nt.UniTuple(F8, 3)
 
@@ -307,7 +307,7 @@ def _potential_from_vw(V, W, mu, R, C, S, n_max):
     return mu / R * u
 
 
-@njit(_XYZ(F8, F8, F8, F8, F8, RO2, RO2, I8), cache=True)
+@kernel(_XYZ(F8, F8, F8, F8, F8, RO2, RO2, I8))
 def accel_xyz_nb(x, y, z, mu, R, C, S, n_max):
     """(ax, ay, az) m/s^2 of ``accel_nb`` without any array: the hot path of the orbit RHS.
 
@@ -451,7 +451,7 @@ def gravity_tables(model: GravityModel) -> np.ndarray:
     return hit[1]
 
 
-@njit(_XYZ(F8, F8, F8, F8, F8, RO2, I8), cache=True)
+@kernel(_XYZ(F8, F8, F8, F8, F8, RO2, I8))
 def accel_tables_nb(x, y, z, mu, R, T, n_max):
     """``accel_xyz_nb`` from the precomputed ``gravity_tables`` T: the same recursion and terms,
     each V/W value entering ax, ay, az through two products (rounding-level differences)."""
@@ -496,7 +496,7 @@ def accel_tables_nb(x, y, z, mu, R, T, n_max):
     return g * ax, g * ay, g * az
 
 
-@njit(RW1(RO1, F8, F8, RO2, RO2, I8), cache=True)
+@kernel(RW1(RO1, F8, F8, RO2, RO2, I8))
 def accel_nb(r_G, mu, R, C, S, n_max):
     """Gravitational acceleration (3,) [m/s^2], Earth-fixed frame of ``r_G`` (3,) [m].
 
@@ -507,20 +507,20 @@ def accel_nb(r_G, mu, R, C, S, n_max):
     return out
 
 
-@njit(F8(RO1, F8, F8, RO2, RO2, I8), cache=True)
+@kernel(F8(RO1, F8, F8, RO2, RO2, I8))
 def potential_nb(r_G, mu, R, C, S, n_max):
     """Gravitational potential U [m^2/s^2], positive convention (U = mu/r + ..., a = +grad U)."""
     V, W = _vw(r_G[0], r_G[1], r_G[2], R, n_max)
     return _potential_from_vw(V, W, mu, R, C, S, n_max)
 
 
-@njit(nt.Tuple((RW1, F8))(RO1, F8, F8, RO2, RO2, I8), cache=True)
+@kernel(nt.Tuple((RW1, F8))(RO1, F8, F8, RO2, RO2, I8))
 def accel_and_potential_nb(r_G, mu, R, C, S, n_max):
     """``(accel_nb(...), potential_nb(...))``."""
     return accel_nb(r_G, mu, R, C, S, n_max), potential_nb(r_G, mu, R, C, S, n_max)
 
 
-@njit(RW2(RO2, F8, F8, RO2, RO2, I8), cache=True)
+@kernel(RW2(RO2, F8, F8, RO2, RO2, I8))
 def _accel_batch(r, mu, R, C, S, n_max):
     out = np.empty((r.shape[0], 3))
     for i in range(r.shape[0]):
@@ -528,7 +528,7 @@ def _accel_batch(r, mu, R, C, S, n_max):
     return out
 
 
-@njit(RW1(RO2, F8, F8, RO2, RO2, I8), cache=True)
+@kernel(RW1(RO2, F8, F8, RO2, RO2, I8))
 def _potential_batch(r, mu, R, C, S, n_max):
     out = np.empty(r.shape[0])
     for i in range(r.shape[0]):

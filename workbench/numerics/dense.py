@@ -12,12 +12,12 @@ import numba as nb
 import numpy as np
 from numba import types as nt
 
-from workbench.numerics.kernel_types import F8, I8, RO1, RO2, RW1, RW2  # explicit signatures: see kernel_types
+from workbench.numerics.kernel_types import F8, I8, RO1, RO2, RW1, RW2, kernel  # explicit signatures: see kernel_types
 
 N_POLY = 7  # degree of DOP853's continuous extension (SciPy dop853_coefficients.INTERPOLATOR_POWER)
 
 
-@nb.njit(nt.void(RO1, I8, F8, RW1), cache=True)
+@kernel(nt.void(RO1, I8, F8, RW1))
 def dense_eval_row_nb(row, n, t, out):
     """State at t from one row (SciPy's nested evaluation in x and 1 − x)."""
     h = row[1]
@@ -38,7 +38,7 @@ def dense_eval_row_nb(row, n, t, out):
         out[j] += row[2 + j]
 
 
-@nb.njit(I8(RO2, F8), cache=True)
+@kernel(I8(RO2, F8))
 def find_row_nb(rows, t):
     """Index of the row whose step contains t (binary search; clamped to the ends)."""
     lo = 0
@@ -52,13 +52,13 @@ def find_row_nb(rows, t):
     return lo
 
 
-@nb.njit(nt.void(RO2, I8, F8, RW1), cache=True)
+@kernel(nt.void(RO2, I8, F8, RW1))
 def dense_eval_nb(rows, n, t, out):
     """State at time t from a run's dense rows."""
     dense_eval_row_nb(rows[find_row_nb(rows, t)], n, t, out)
 
 
-@nb.njit(nt.void(RO2, I8, RO1, RW2), cache=True)
+@kernel(nt.void(RO2, I8, RO1, RW2))
 def dense_many_nb(rows, n, t, out):
     for k in range(t.size):
         dense_eval_nb(rows, n, t[k], out[k])

@@ -4,7 +4,9 @@ The kernels that are also called from Python (tests, notebooks, the numpy wrappe
 declared with explicit signatures: inputs as read-only C arrays (a writable array converts to
 that type, a read-only one is accepted as it is), outputs writable.  Every caller then shares
 one compiled version, and the test suite and the main job one cache (a read-only argument would
-otherwise be another numba type and another compilation).
+otherwise be another numba type and another compilation).  ``kernel(signature)`` compiles (or
+loads from the cache) that one version when the kernel is first called, from Python or from
+another kernel, not when its module is imported: a first run compiles only what it uses.
 
 Inputs with names are numpy structured records (``numba.from_dtype``), read by field name in
 a kernel (``p.xi_1_s``: a load at a fixed offset, as fast as the flat index vectors they
@@ -61,3 +63,23 @@ def replaced(rec, **changes):
 def record_array(dtype):
     """numba type of a one-dimensional C array of ``dtype`` records (a work area)."""
     return nt.Array(nb.from_dtype(dtype), 1, "C")
+
+
+def kernel(signature):
+    """``numba.njit(signature, cache=True)``, compiled at the first call instead of at import.
+
+    Whatever argument types the first caller has, the declared signature is what is compiled;
+    afterwards compilation is disabled, so other argument types convert to it (as with an
+    explicit signature) and there is one version of the kernel."""
+    def decorate(func):
+        dispatcher = nb.njit(cache=True)(func)
+        compile_signature = dispatcher.compile
+
+        def compile_declared(_requested):
+            entry = compile_signature(signature)
+            dispatcher.disable_compile()
+            return entry
+
+        dispatcher.compile = compile_declared
+        return dispatcher
+    return decorate
