@@ -267,6 +267,41 @@ def test_the_campaign_subcommand_is_wired_into_the_cli(capsys):
     assert len(err) == 1 and "--to" in err[0] and "before" in err[0]
 
 
+def test_steps_that_alias_the_beta_cycle_are_named():
+    # φ's cycle: 360°/(|dΩ/dt| + 360°/year) = 59.3 days (docs/model.md §13.1)
+    assert c.beta_cycle_days() == pytest.approx(59.3, abs=0.1)
+    w = c.beta_aliasing_warning(30 * 86400.0, 13)
+    assert w.count("\n") == 0 and "--every 30d" in w and "--every 9d or finer" in w
+    assert c.beta_aliasing_warning(12 * 86400.0, 31) is not None
+    assert c.beta_aliasing_warning(9 * 86400.0, 41) is None
+    assert c.beta_aliasing_warning(86400.0, 366) is None
+    assert c.beta_aliasing_warning(30 * 86400.0, 1) is None        # one epoch: nothing to alias
+    # what the warning is about, from the family itself: 30-day steps through 2004 see
+    # −26.5…+22.9° (the fixed family; the reference's numbers), the step it names nearly all of ±74°
+    import datetime as dt
+    from workbench import orbit_family
+
+    def seen(step, family):
+        ph = [orbit_family.phi_deg(dt.datetime(2004, 1, 1) + dt.timedelta(days=step * k), family)
+              for k in range(int(365 / step) + 1)]
+        return min(ph), max(ph)
+    lo, hi = seen(30, "fixed")
+    assert lo == pytest.approx(-26.5, abs=0.1) and hi == pytest.approx(22.9, abs=0.1)
+    full = [orbit_family.phi_deg(dt.datetime(2004, 1, 1) + dt.timedelta(hours=6 * k)) for k in range(4 * 366)]
+    lo, hi = seen(9, "station")
+    assert lo < min(full) + 5 and hi > max(full) - 5
+
+
+def test_cli_warns_in_one_line_of_an_aliasing_step(tmp_path, capsys, monkeypatch):
+    from workbench.study import campaign as study_campaign
+    monkeypatch.setattr(study_campaign, "run_campaign", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    rc = campaign_cli.campaign_main(["--from", "2004-01-01", "--to", "2004-03-01", "--every", "30d", "--serial",
+                                     "--out", str(tmp_path / "x")])
+    assert rc == 130
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if "aliasing" in ln]
+    assert len(lines) == 1 and "--every 9d or finer" in lines[0]
+
 @pytest.mark.slow
 def test_a_cluster_of_separate_processes_gives_the_serial_table(plist, serial_table, tmp_path):
     """`dask scheduler` and two `dask worker` processes, started as a user would on several
@@ -340,3 +375,17 @@ def test_orbits_help_has_a_description(capsys):
         cli.main(["orbits", "--help"])
     out = capsys.readouterr().out
     assert "nodal period" in out and "density" in out
+
+
+def test_campaign_names_runs_near_a_gost_column_boundary():
+    # orbit II's epoch day, observed indices: F81 111.87, 0.63 sfu below the 112.5 boundary
+    import pandas as pd
+    t = pd.DataFrame([{"status": "ok", "epoch_utc": "2004-02-29T02:28:12Z", "gost_near_boundary": 1.0},
+                      {"status": "ok", "epoch_utc": "2004-06-01T00:00:00Z", "gost_near_boundary": 0.0}])
+    line = campaign_cli.boundary_line(t)
+    assert line.count("\n") == 0 and "1 of 2 runs (2004-02-29)" in line
+    assert campaign_cli.boundary_line(t.assign(gost_near_boundary=0.0)) is None
+    row = c.run_one(c.campaign_params(["2004-02-29T02:28:12Z"], modes=("solar",), space_weather="observed",
+                                      duration_s=SHORT_S)[0])
+    assert row["status"] == "ok" and row["gost_near_boundary"] == 1.0
+    assert row["gost_f81_boundary_sfu"] == 112.5 and -0.64 < row["gost_f81_margin_sfu"] < -0.55

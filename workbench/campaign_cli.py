@@ -52,6 +52,8 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         "or fixed (orbit I's 367 km all year)")
     p.add_argument("--height-km", type=float, nargs="+", default=None, dest="height_km",
                    help="mean height(s), km, each with every epoch (a campaign axis; default the family's own)")
+    p.add_argument("--ox2", default="auto", choices=["auto", "+1", "-1"],
+                   help="orbital mode: Ox2 = ±OX2; auto (default) the side facing the Sun at each epoch")
     p.add_argument("--duration", type=float, default=None, help="run length, s (default one revolution + 2 days)")
     p.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
                    help="density model (default: gost)")
@@ -116,7 +118,7 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
         _check_out(args.out)
         epochs = epoch_range(args.start, args.stop, args.every)
         plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
-                                heights_km=args.height_km or (None,), family=args.family,
+                                heights_km=args.height_km or (None,), family=args.family, ox2=args.ox2,
                                 duration_s=args.duration, atmosphere=args.atmosphere,
                                 space_weather=args.space_weather)
         if not args.serial and args.scheduler is None:
@@ -164,7 +166,10 @@ def _check_out(out):
 
 def _run_locked(args, prog, epochs, plist) -> int:
     from workbench import warmup
-    from workbench.study.campaign import run_campaign
+    from workbench.study.campaign import beta_aliasing_warning, parse_every, run_campaign
+    alias = beta_aliasing_warning(parse_every(args.every), len(epochs))
+    if alias:
+        print(f"campaign: {alias}", file=sys.stderr, flush=True)
     warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
     print(f"campaign: {len(epochs)} epochs × {len(args.height_km or [None])} heights × {len(args.mode)} modes "
           f"× {len(args.xi or [None])} ξ = {len(plist)} runs ({args.family} family) → {args.out}",
@@ -178,6 +183,9 @@ def _run_locked(args, prog, epochs, plist) -> int:
           f"table {Path(args.out) / 'campaign.parquet'}", file=sys.stderr)
     if n_failed < len(table):
         print(summary_text(table))
+        near = boundary_line(table)
+        if near:
+            print(near)
     if n_failed < len(table):
         from workbench.output import recording
         rrd = recording.write_campaign_recording(Path(args.out) / "campaign.rrd", table)
@@ -239,6 +247,19 @@ def summary_text(table) -> str:
     return ("\n## Campaign summary (after the first revolution of each run)\n\n" + "\n".join(lines)
             + "\n\nISS-compliant: |b| ≤ 1 µg and the part perpendicular to each revolution's average "
               "≤ 0.2 µg (docs/model.md §13).")
+
+
+def boundary_line(table):
+    """One line when runs have GOST's F81 within 2 sfu of a column boundary (density jumps 6–14 %
+    there; the columns ``gost_near_boundary``, ``gost_f81_margin_sfu`` of the table), else None."""
+    ok = table[table["status"] == "ok"]
+    if "gost_near_boundary" not in ok or not (ok["gost_near_boundary"] == 1).any():
+        return None
+    near = ok[ok["gost_near_boundary"] == 1]
+    days = sorted({e[:10] for e in near["epoch_utc"]})
+    shown = ", ".join(days[:4]) + (f", … ({len(days)} days)" if len(days) > 4 else "")
+    return (f"  GOST F81 within 2 sfu of a column boundary in {len(near)} of {len(ok)} runs ({shown}): "
+            "their density may jump 6–14 % for a small change of F81 (gost_f81_margin_sfu)")
 
 
 def write_figures(table, plist, out_dir):

@@ -247,6 +247,11 @@ def orbits(args) -> int:
     return 0
 
 
+def _after_compile(compiled_s) -> str:
+    """' (and 52 s compiling the kernels before)' when this run compiled them, else ''."""
+    return "" if compiled_s is None else f" (and {compiled_s:.0f} s compiling the kernels before)"
+
+
 def reproduce(args, figure_pool=None) -> int:
     """The paper's four runs, both recordings, the figures, the summary and the claims.  The
     PNGs are drawn by ``figure_pool`` (a ``figure_worker.FigurePool``, started by ``main``
@@ -273,7 +278,7 @@ def reproduce(args, figure_pool=None) -> int:
         figure_pool = FigurePool()
     work = ThreadPoolExecutor(max_workers=2)
     try:
-        warmup.finish()
+        compiled_s = warmup.finish()
         t0 = time.perf_counter()
         steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
         step = _Progress(steps)
@@ -337,7 +342,7 @@ def reproduce(args, figure_pool=None) -> int:
     print(f"{n_ok} of {len(report)} claims hold (see {out / 'summary.md'}, {out / 'claims.csv'}).")
     for _, row in report[~report.holds].iterrows():
         print(f"    does not hold: {row['claim']} ({row['run']}): {row['measured']}, wanted {row['criterion']}")
-    print(f"done in {time.perf_counter() - t0:.1f} s. Look at the runs with:")
+    print(f"done in {time.perf_counter() - t0:.1f} s{_after_compile(compiled_s)}. Look at the runs with:")
     print(f"    rerun {solar}\n    rerun {orbital}")
     if args.spawn:
         _spawn([solar, orbital])
@@ -352,7 +357,7 @@ def atmosphere(args) -> int:
     out = check_output_folder("--out", args.out)
     for name in ("atmosphere_solar.rrd", "atmosphere_orbital.rrd", "atmosphere.csv", "atmosphere.md"):
         check_output_file("--out", str(out / name))
-    warmup.finish()
+    compiled_s = warmup.finish()
     t0 = time.perf_counter()
     step = _Progress(5)
     runs = step("12 runs: 4 cases × 3 atmospheres", sensitivity.run_variants)
@@ -371,7 +376,7 @@ def atmosphere(args) -> int:
     atomic.write_text(out / "atmosphere.md", text)
     print()
     print(_plain(text))
-    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'atmosphere.csv'}")
+    print(f"done in {time.perf_counter() - t0:.1f} s{_after_compile(compiled_s)}; table {out / 'atmosphere.csv'}")
     return 0
 
 
@@ -387,6 +392,9 @@ def _run_params(args):
               space_weather=args.space_weather)
     if points:
         kw["points_B_m"] = points
+    if getattr(args, "ox2", None) is not None:
+        from workbench.study.simulate import resolve_ox2
+        kw["orbital_signs"] = (kw["orbital_signs"][0], resolve_ox2(args.ox2, Params(orbit=args.orbit).initial_state))
     return Params(**kw)
 
 
@@ -430,7 +438,7 @@ def run_one(args) -> int:
         if args.csv:
             staged[args.csv] = atomic.temporary_name(args.csv)
             with _writing(args.csv):
-                write_csv(staged[args.csv], r.df, args.csv)
+                write_csv(staged[args.csv], r, args.csv)
         with _sigint_deferred(), _writing(", ".join(staged)):
             for final, tmp in staged.items():
                 os.replace(tmp, final)
@@ -453,10 +461,21 @@ CSV_CHUNK_ROWS = 50_000       # a large table is written in pieces, with a progr
 CSV_SECONDS_PER_ROW = 40e-6   # pandas' to_csv of a run's ~40 float columns, measured (one core)
 
 
-def write_csv(path, df, label):
-    """A run's table as CSV at ``path``, in chunks (the same text as one ``to_csv``), with a bar on
-    a terminal and a line first when it takes long (a year at 10 s: 3·10⁶ rows, minutes)."""
-    n = len(df)
+def write_csv(path, run, label):
+    """A run's table (``run.df``, or a DataFrame) as CSV at ``path``, in pieces read from the run
+    (a long, streamed run's table is never whole in memory), with a bar on a terminal and a line
+    first when it takes long (a year at 10 s: 3·10⁶ rows, minutes).  The same text as one
+    ``to_csv``: pandas formats a datetime column per internal chunk of rows (100 000 cells), so
+    the pieces are whole numbers of those chunks."""
+    from workbench.dynamics.attitude import OUT_COLUMNS
+    if hasattr(run, "iloc"):                          # a DataFrame
+        n, cols = len(run), list(run.columns)
+        part = lambda a, b: run.iloc[a:b]
+    else:
+        n, cols = len(run.t_s), ["utc", *OUT_COLUMNS]
+        part = lambda a, b: run.columns(OUT_COLUMNS, a, b, utc=True)
+    chunk = max(100_000 // max(len(cols), 1), 1)       # pandas' own (csvs.CSVFormatter)
+    piece = max(CSV_CHUNK_ROWS // chunk, 1) * chunk
     expected_s = n * CSV_SECONDS_PER_ROW
     if expected_s > PROGRESS_MIN_S:
         print(f"writing the table {label}: {n} rows, about {expected_s:.0f} s …", flush=True)
@@ -464,9 +483,9 @@ def write_csv(path, df, label):
     with open(path, "w", encoding="utf-8", newline="") as f, \
             tqdm(total=n, desc=f"table {label}", unit="rows", file=sys.stderr, leave=False,
                  disable=not (sys.stderr.isatty() and expected_s > PROGRESS_MIN_S)) as bar:
-        for i in range(0, max(n, 1), CSV_CHUNK_ROWS):
-            df.iloc[i:i + CSV_CHUNK_ROWS].to_csv(f, header=i == 0)
-            bar.update(min(CSV_CHUNK_ROWS, n - i))
+        for i in range(0, max(n, 1), piece):
+            part(i, i + piece).to_csv(f, header=i == 0, chunksize=chunk)
+            bar.update(min(piece, n - i))
 
 
 class OutputError(RuntimeError):
@@ -555,6 +574,8 @@ def build_parser():
     ru.add_argument("--c0", type=float, default=None, help="orbit ballistic coefficient, m²/kg (default: S_v/m of the nominal attitude)")
     ru.add_argument("--signs", type=_signed, nargs=2, default=[1, 1], metavar=("S1", "S2"),
                     help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2 (default: 1 1)")
+    ru.add_argument("--ox2", default=None, choices=["auto", "+1", "-1"],
+                    help="orbital mode: Ox2 = ±OX2, overriding S2; auto: the side facing the Sun at the epoch")
     ru.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
                     help="density model (default: %(default)s, GOST R 25645.166-2004)")
     ru.add_argument("--space-weather", default="paper", choices=["paper", "observed"],

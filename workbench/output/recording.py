@@ -65,7 +65,7 @@ RED, BLUE, GREEN, PURPLE = [255, 90, 90], [90, 165, 255], [100, 220, 100], [200,
 BRIGHT = [255, 225, 60]     # magnitudes |b|, |H|, |Ḣ|: bright on the viewer's dark background
 XYZ = [RED, BLUE, GREEN]
 KEY_IN_TITLE_MAX = 2   # more runs of one mode: their colours go to a key view, not the titles
-GRID_COLUMNS = 4       # the whole-run grid: four views a row in the 1800-px window
+GRID_CELL_PX = 450     # the whole-run grid: views this wide (four a row in the 1800-px window)
 FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.infinite(),
                                                   end=rr.TimeRangeBoundary.infinite()))
 
@@ -166,14 +166,25 @@ _unwrap_180 = unwrap_deg     # the PNG figures' rule (figures.unwrap_deg): no ±
 
 def entity_values(run) -> dict[str, np.ndarray]:
     """entity (under the prefix) -> (N, k) float64 in the logged units (b in µm/s²)."""
-    df = run.df
     cols = [DF_COLUMNS.get(s.key) or ("delta_prime_deg" if run.params.mode == "solar" else "delta_deg")
             for s in series_of(run.params.mode)]
-    v = df[cols].to_numpy(dtype=np.float64, copy=True)
+    v = run.columns(cols).to_numpy(dtype=np.float64, copy=True)   # only these (a long run: from disk)
     for k in range(4):                  # γ, δ′/δ, β, ϑ: no square waves from the ±180° wrap
         v[:, k] = _unwrap_180(v[:, k])
     v[:, 7:11] *= UM_S2_PER_M_S2
     return {"series": v}
+
+
+SERIES_CHUNK_ROWS = 32768   # rows per Rerun chunk of a run's series
+
+
+def _run_column(run, name):
+    """One column of the run's table (a long, streamed run reads only it)."""
+    return run.columns([name])[name].to_numpy()
+
+
+def _b_columns(run):
+    return run.columns(["b1_m_s2", "b2_m_s2", "b3_m_s2"]).to_numpy()
 
 
 def _every(t_s, step_s):
@@ -278,12 +289,16 @@ def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: 
     path = f"{prefix}/series"
     rec.log(path, rr.SeriesLines(names=[f"{s.label}, {s.unit}" for s in series], colors=SERIES_COLORS),
             static=True)
-    rec.send_columns(path, indexes=[_t_col(run.t_s), rr.TimeColumn("utc", timestamp=run.df["utc"].to_numpy())],
-                     columns=rr.Scalars.columns(scalars=entity_values(run)["series"]))
+    t_s, utc, v = run.t_s, run.utc, entity_values(run)["series"]
+    for a in range(0, len(t_s), SERIES_CHUNK_ROWS):   # one Rerun chunk per piece: no second whole copy
+        b = a + SERIES_CHUNK_ROWS
+        rec.send_columns(path, indexes=[_t_col(t_s[a:b]), rr.TimeColumn("utc", timestamp=utc[a:b])],
+                         columns=rr.Scalars.columns(scalars=v[a:b]))
+    del v
     slow = _every(run.t_s, SLOW_STEP_S)
     rec.log(f"{prefix}/phi", rr.SeriesLines(names=["φ, deg"], colors=[BRIGHT]), static=True)
     rec.send_columns(f"{prefix}/phi", indexes=[_t_col(run.t_s[slow])],
-                     columns=rr.Scalars.columns(scalars=run.df["phi_deg"].to_numpy()[slow]))
+                     columns=rr.Scalars.columns(scalars=_run_column(run, "phi_deg")[slow]))
     k, drag = drag_values(run)
     rec.log(f"{prefix}/drag", rr.SeriesLines(names=[f"{q[1]}, {q[2]}" for q in RATIO_QUANTITIES],
                                              colors=[BRIGHT, RED, BLUE, GREEN]), static=True)
@@ -299,7 +314,7 @@ def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: 
 def _log_phases(rec, run, prefix, transient):
     """Two state lanes: transient/steady, and first revolution/the following days."""
     end = float(run.t_s[-1])
-    epoch = run.df["utc"].to_numpy()[0]
+    epoch = run.utc[0]
     lanes = {"motion": [(0.0, "transient"), (transient, "steady")],
              "window": [(0.0, "first revolution (а, б)"), (run.rev_s, "following days (в, г)")]}
     colors = {"transient": [230, 120, 0], "steady": [60, 160, 60],
@@ -368,7 +383,7 @@ def _log_scene(rec, run, prefix):
     k = _every(run.t_s, SCENE_STEP_S)
     t_col = _t_col(run.t_s[k])
     rec.send_columns(body, indexes=[t_col], columns=rr.Transform3D.columns(quaternion=_quat_xyzw(run.dcm_OB[k])))
-    b_um = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()[k] * UM_S2_PER_M_S2
+    b_um = _b_columns(run)[k] * UM_S2_PER_M_S2
     P = np.asarray(run.params.points_B_m[0], float)
     # 1 µm/s² of b is drawn as 0.5 m of arrow at P
     rec.log(f"{body}/b_at_P", rr.Arrows3D.from_fields(origins=[P], colors=[[255, 140, 0]]), static=True)
@@ -397,7 +412,7 @@ def _log_hodograph(rec, run, prefix, half=None):
     """The tip of b in body axes (µm/s²): the steady part as one static line, a box with
     numbered ticks around it, and the current tip (every SCENE_STEP_S)."""
     hod = f"{prefix}/hodograph"
-    b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy() * UM_S2_PER_M_S2
+    b = _b_columns(run) * UM_S2_PER_M_S2
     steady = b[run.t_s >= run.rev_s]
     if len(steady) > 1:
         step = max(1, -(-len(steady) // TRAIL_POINTS))
@@ -539,6 +554,7 @@ class _Layout:
         self.rev = min(r.rev_s for r in self.runs)
         self.end = max(float(r.t_s[-1]) for r in self.runs)
         self.mixed_modes = len({r.params.mode for r in self.runs}) > 1
+        self.grid_cols = max(2, min(4, int(width_px // GRID_CELL_PX)))   # 2 in the 1100-px notebook viewer
         self._cache: dict = {}
         # one hodograph box size per mode (the same scale for the orbits)
         self.hod_half = {}
@@ -716,6 +732,32 @@ def _transient_column(lay, i, cell_px):
     return rrb.Vertical(*views, row_shares=[0.45, 2.0 if cols == 2 else 3.2, 1, 1, 1], name=lay.titles[i])
 
 
+TRANSIENT_KEYS = ("gamma", "delta", "beta", "theta", "b_norm", "omega1", "omega2", "omega3", "Hdot_norm")
+
+
+def _transient_overlay(lay, members):
+    """More runs than fit side by side: each quantity of the transient on one axis, every run of
+    the mode in its colour (automatic ranges), over the longest of their transient windows."""
+    mode = lay.runs[members[0]].params.mode
+    series = {s.key: s for s in series_of(mode)}
+    end = max(transient_window_s(lay.runs[j], lay.transients[j])[1] for j in members)
+    span = (0.0, end)
+    length = f"{end:.0f} s" if end < 180 else f"{end / 60:.0f} min"
+    cell = lay.width / 3
+    views = []
+    for k in TRANSIENT_KEYS:
+        s = series[k]
+        ov = {f"{lay.prefixes[j]}/series": _only(list(series.values()), {k}, lay.colors[j], lay.titles[j])
+              for j in members}
+        views.append(rrb.TimeSeriesView(
+            name=_fit([f"{s.label} ({s.unit})", f" — first {length}", "; colours: see the key"], cell), origin="/",
+            contents=[f"+ {lay.prefixes[j]}/series" for j in members], overrides=ov, axis_x=_x_axis(span),
+            plot_legend=rrb.PlotLegend(visible=False)))
+    key = rrb.TextDocumentView(name="colour key", origin=key_entity(mode))
+    name = "transient" if not lay.mixed_modes else f"transient, {mode}"
+    return rrb.Horizontal(rrb.Grid(*views, grid_columns=3), key, column_shares=[4, 1], name=name)
+
+
 def _key_text(lay, members):
     return "  \n".join(f"**{lay.words[j]}**: {lay.titles[j]} (transient {lay.transients[j]:.0f} s)" for j in members)
 
@@ -734,7 +776,7 @@ def _comparison(lay, members, title=""):
     mode = lay.runs[members[0]].params.mode
     series = series_of(mode)
     pooled = lay.data(members[0], "whole", members)
-    cell = lay.width / GRID_COLUMNS
+    cell = lay.width / lay.grid_cols
     longest = max(len(f"{s.label} ({s.unit}) — ") for s in series)
     names = _colour_names(lay, members, style.title_chars(cell) - longest)
     suffix = f" — {names}" if names else " — colours: see the key"
@@ -743,7 +785,7 @@ def _comparison(lay, members, title=""):
     views = [rrb.StateTimelineView(name=phase_title, origin="/",
                                    contents=[f"+ {lay.prefixes[j]}/phases/**" for j in members], time_view=FULL_RANGE)]
     if not names:
-        views.append(rrb.TextDocumentView(name="key: the runs' colours", origin=key_entity(mode)))
+        views.append(rrb.TextDocumentView(name="colour key", origin=key_entity(mode)))
     # a legend here would list every hidden series of the runs' entities and cover the data
     legend = rrb.PlotLegend(visible=False)
     for s in series:
@@ -762,7 +804,7 @@ def _comparison(lay, members, title=""):
         axis_y=rrb.ScalarAxis(range=y_range(phi)), plot_legend=legend,
         overrides={f"{lay.prefixes[j]}/phi": rr.SeriesLines(colors=[lay.colors[j]], names=[lay.titles[j]])
                    for j in members}))
-    return rrb.Grid(*views, grid_columns=GRID_COLUMNS, name=f"whole run, {mode}")
+    return rrb.Grid(*views, grid_columns=lay.grid_cols, name=f"whole run, {mode}")
 
 
 def variant_groups(runs) -> list[tuple[int, list[int]]]:
@@ -789,10 +831,10 @@ NG_M3_PER_KG_M3 = 1e12      # ρ is logged in ng/m³ (1e-12 kg/m³): 1–10 at t
 def drag_values(run):
     """(indices of the slow grid, (n, 4): ρ (ng/m³), |b_drag| (µm/s²), |b| at P (µm/s²), |H| (N·m·s))."""
     k = _every(run.t_s, SLOW_STEP_S)
-    rho = run.df["rho_kg_m3"].to_numpy()[k] * NG_M3_PER_KG_M3
+    rho = _run_column(run, "rho_kg_m3")[k] * NG_M3_PER_KG_M3
     drag = np.linalg.norm(run.b_drag[k], axis=1) * UM_S2_PER_M_S2
-    return k, np.column_stack([rho, drag, run.df["b_norm_m_s2"].to_numpy()[k] * UM_S2_PER_M_S2,
-                               run.df["H_norm_Nms"].to_numpy()[k]])
+    return k, np.column_stack([rho, drag, _run_column(run, "b_norm_m_s2")[k] * UM_S2_PER_M_S2,
+                               _run_column(run, "H_norm_Nms")[k]])
 
 
 def ratio_values(run, base):
@@ -809,7 +851,7 @@ def ratio_values(run, base):
 def _variant_tabs(lay, groups):
     """The atmosphere variants overlaid, one axis per quantity, and their ratios to the paper's run."""
     members = sorted({i for b, o in groups for i in [b, *o]})
-    cell = lay.width / 2
+    cell = lay.width * 4 / 5 / 2                 # a 2-column grid in 4/5 of the width, the key beside
     over, ratio = [], []
     for c, (key, label, unit) in enumerate(RATIO_QUANTITIES):
         vals = [drag_values(lay.runs[j])[1][:, c][lay.runs[j].t_s[_every(lay.runs[j].t_s, SLOW_STEP_S)]
@@ -832,18 +874,20 @@ def _variant_tabs(lay, groups):
             axis_y=rrb.ScalarAxis(range=y_range(rv + [np.array([1.0])]), zoom_lock=False),
             plot_legend=rrb.PlotLegend(visible=False)))
     modes = list(dict.fromkeys(lay.runs[j].params.mode for j in members))
-    key = [rrb.TextDocumentView(name="key: the runs' colours", origin=key_entity(m)) for m in modes]
-    return [rrb.Horizontal(rrb.Grid(*over, grid_columns=2), *key, column_shares=[4, 1], name="atmosphere: variants"),
-            rrb.Horizontal(rrb.Grid(*ratio, grid_columns=2), *key, column_shares=[4, 1], name="variant ÷ paper")]
+    def key():     # a view sits in one place only: each tab gets its own key view
+        return [rrb.TextDocumentView(name="colour key", origin=key_entity(m)) for m in modes]
+    return [rrb.Horizontal(rrb.Grid(*over, grid_columns=2), *key(), column_shares=[4, 1], name="atmosphere: variants"),
+            rrb.Horizontal(rrb.Grid(*ratio, grid_columns=2), *key(), column_shares=[4, 1], name="variant ÷ paper")]
 
 
 def hodograph_box(run, half=None):
     """(lower, upper) corners (µm/s²) of the cube drawn around the steady hodograph of b; ``half``:
     the cube's half side (default: 0.55 × the hodograph's largest extent; a recording gives the
     runs of one mode one size, so that the orbits compare on one scale)."""
-    b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
+    b_all = _b_columns(run)
+    b = b_all[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
     if len(b) == 0:
-        b = run.df[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy() * UM_S2_PER_M_S2
+        b = b_all * UM_S2_PER_M_S2
     lo, hi = b.min(axis=0), b.max(axis=0)
     if half is None:   # a cube (true proportions; ticks on all three edges spread alike) around the steady tip
         half = 0.55 * max(float((hi - lo).max()), 1e-6)
@@ -898,8 +942,12 @@ def blueprint_for(runs, title="", transients=None, width_px=style.WINDOW_PX) -> 
             tabs.append(rrb.Horizontal(_column(lay, i, "ав", "first", cell), _column(lay, i, "бг", "first", cell),
                                        _column(lay, i, "ав", "after", cell), _column(lay, i, "бг", "after", cell),
                                        name=lay.tab_name(i)))
-        cell = lay.width / 3
-        tabs.append(rrb.Grid(*[_transient_column(lay, i, cell) for i in n], grid_columns=3, name="transient"))
+        done = []
+        for i in n:                          # the transient: the runs of one mode overlaid
+            members = lay.same_mode(i)
+            if members not in done:
+                done.append(members)
+                tabs.append(_transient_overlay(lay, members))
     cols = min(len(lay.runs), 3)
     cell = lay.width / cols
     scenes = [rrb.Vertical(rrb.Spatial3DView(name=_fit([lay.titles[i], ": attitude in the orbital frame",
@@ -1208,12 +1256,17 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
     ok = table[table["status"] == "ok"]
     cols = [s for s in CAMPAIGN_SERIES if s[0] in ok.columns and ok[s[0]].notna().any()]
     when = np.sort(np.concatenate([_epochs_ns(g) for _, g in modes.values()]))
+    # the whole campaign on the x axis, with room so that the first and last markers are whole
+    w_ns = when.astype(np.int64)
+    pad = max(int(0.03 * (w_ns[-1] - w_ns[0])), 6 * 3600 * 10**9)
+    x_axis = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.absolute(nanos=int(w_ns[0] - pad)),
+                                                  end=rr.TimeRangeBoundary.absolute(nanos=int(w_ns[-1] + pad))))
     shades = {m: k for m, k in zip(modes, style.shades_in_order([m for m, _ in modes.values()]))}
 
     def view(col, name, label, scale, cell_px):
         vals = [ok[col].to_numpy(np.float64) / scale] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
         rng = y_range(vals)
-        return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=FULL_RANGE,
+        return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=x_axis,
                                   axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
                                   plot_legend=rrb.PlotLegend(corner="RightBottom", visible=True))
     key = [view(*c, style.WINDOW_PX / 2) for k in CAMPAIGN_KEY for c in cols if c[0] == k]
