@@ -32,7 +32,8 @@ REPRODUCE_PRODUCTS = ("solar_orientation.rrd", "orbital_orientation.rrd", "summa
 # options of `run` and the Params fields they set, so an error names both
 OPTION_OF_FIELD = {"step_first_rev_s": "--step-first", "step_after_s": "--step", "duration_s": "--duration",
                    "xi_1_s": "--xi", "points_B_m": "--point", "c0_m2_kg": "--c0", "n_max": "--n-max",
-                   "orbital_signs": "--signs"}
+                   "orbital_signs": "--signs", "capacity_Nms": "--capacity", "momentum_tau_s": "--momentum-tau",
+                   "momentum_angle_max_deg": "--momentum-angle-max", "momentum": "--momentum"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -349,6 +350,56 @@ def reproduce(args, figure_pool=None) -> int:
     return 0
 
 
+MOMENTUM_COLUMNS = {"H_max_Nms": "max|H|, N·m·s", "H_rate_last_Nms_per_day": "rate days 20–30, N·m·s/day",
+                    "H_days_to_capacity": "days to capacity", "unloadings": "unloadings",
+                    "b_max_m_s2": "max|b| at P, m/s²", "perp_max_m_s2": "max perp at P, m/s²",
+                    "iss_compliant_P": "ISS-compliant at P", "vol_frac_iss": "compartment ISS-compliant",
+                    "b_rot_max_m_s2": "rotational part of b at P, m/s²", "array_cos_mean": "mean cos (array)",
+                    "array_power_frac": "array power fraction", "angle_min_deg": "angle min, deg",
+                    "angle_max_deg": "angle max, deg"}
+
+
+def momentum(args) -> int:
+    """The paper's four runs over ``--days`` with and without momentum management."""
+    from workbench import atomic, warmup
+    from workbench.output import recording
+    from workbench.study import wheel_budget as wb
+    from workbench.study.simulate import PAPER_RUNS, preset
+    import pandas as pd
+    if not (args.days > 0 and args.days <= 60 and args.days == args.days):
+        raise ValueError(f"--days={args.days} must be within 0 < days <= 60")
+    preset("I", "solar", capacity_Nms=args.capacity)   # refuses a bad --capacity before any work
+    out = check_output_folder("--out", args.out)
+    for name in ("momentum_solar.rrd", "momentum_orbital.rrd", "momentum.csv", "momentum.md"):
+        check_output_file("--out", str(out / name))
+    warmup.finish()
+    t0 = time.perf_counter()
+    step = _Progress(2 * len(PAPER_RUNS) + 3)
+    runs, rows = {}, []
+    for orbit, mode in PAPER_RUNS:
+        for mom in ("none", "limit"):
+            p = preset(orbit, mode, momentum=mom, capacity_Nms=args.capacity, duration_s=args.days * 86400.0)
+            r = step(f"orbit {orbit}, {mode}, momentum {mom}, {args.days:g} days", _simulate, p,
+                     f"orbit {orbit}, {mode}, {mom}")
+            runs[(orbit, mode, mom)] = r
+            rows.append(wb.comparison_row(r))
+    for mode in ("solar", "orbital"):
+        rs = [runs[k] for k in runs if k[1] == mode]
+        step(f"recording {out / f'momentum_{mode}.rrd'}", recording.write_recording, out / f"momentum_{mode}.rrd",
+             rs, f"momentum_{mode}", title=f"{mode} orientation: momentum none and limit")
+    table = pd.DataFrame(rows).set_index(["orbit", "mode", "momentum"])
+    atomic.write_text(out / "momentum.csv", table.to_csv())
+    shown = table[[c for c in MOMENTUM_COLUMNS if c in table]].rename(columns=MOMENTUM_COLUMNS)
+    text = (f"# Momentum management over {args.days:g} days (capacity {args.capacity:g} N·m·s)\n\n"
+            + _markdown(shown.set_axis([f"orbit {o}, {m}, {mo}" for o, m, mo in shown.index]).rename_axis("run"))
+            + "\n")
+    atomic.write_text(out / "momentum.md", text)
+    print()
+    print(_plain(text))
+    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'momentum.csv'}")
+    return 0
+
+
 def atmosphere(args) -> int:
     """The paper's four runs under three atmospheres: two recordings and the comparison table."""
     from workbench import atomic, warmup
@@ -389,7 +440,8 @@ def _run_params(args):
               step_after_s=args.step, step_first_rev_s=args.step_first, c0_m2_kg=args.c0,
               indices=AtmosphereIndices(F107=args.F107, F81=args.F81, Ap=args.Ap),
               orbital_signs=tuple(args.signs), n_max=args.n_max, atmosphere=args.atmosphere,
-              space_weather=args.space_weather)
+              space_weather=args.space_weather, momentum=args.momentum, capacity_Nms=args.capacity,
+              momentum_tau_s=args.momentum_tau, momentum_angle_max_deg=args.momentum_angle_max)
     if points:
         kw["points_B_m"] = points
     if getattr(args, "ox2", None) is not None:
@@ -582,6 +634,14 @@ def build_parser():
                     help="indices: the paper's constant --F107/--F81/--Ap, or the observed ones of each "
                          "day (CelesTrak SW-All.csv) (default: %(default)s)")
     ru.add_argument("--n-max", type=int, default=16, help="geopotential degree and order (default: %(default)s)")
+    ru.add_argument("--momentum", default="none", choices=["none", "limit"],
+                    help="momentum management: none (the paper) or limit (docs/model.md §14) (default: %(default)s)")
+    ru.add_argument("--capacity", type=float, default=1000.0,
+                    help="wheel capacity, N·m·s, a parameter of the run (default: %(default)s)")
+    ru.add_argument("--momentum-tau", type=float, default=None,
+                    help="limit: time constant of the momentum feedback, s (default 1 day; 4 revolutions … 30 days)")
+    ru.add_argument("--momentum-angle-max", type=float, default=None,
+                    help="limit: bound of the turn ψ (solar, <= 45) or the pitch bias (orbital, <= 10), deg")
     ru.add_argument("--out", default=None, help="write a Rerun recording here (.rrd; default: none)")
     ru.add_argument("--csv", default=None, help="write the run's table here (.csv; default: none)")
     ap = sub.add_parser("atmosphere", help="the paper's four runs under GOST (paper and observed indices) "
@@ -592,6 +652,14 @@ def build_parser():
                                     "Writes atmosphere_solar.rrd, atmosphere_orbital.rrd (the variants "
                                     "overlaid), atmosphere.csv and atmosphere.md.")
     ap.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
+    mp = sub.add_parser("momentum", help="the paper's four runs over 30 days with and without momentum "
+                                         "management: recordings and the wheel budget",
+                        description="The four paper cases, each over --days with momentum none and limit "
+                                    "(docs/model.md §14). Writes momentum_solar.rrd, momentum_orbital.rrd "
+                                    "(managed against unmanaged), momentum.csv and momentum.md.")
+    mp.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
+    mp.add_argument("--days", type=float, default=30.0, help="run length, days (default: %(default)s)")
+    mp.add_argument("--capacity", type=float, default=1000.0, help="wheel capacity, N·m·s (default: %(default)s)")
     # listed here; `main` hands `campaign ...` to campaign_cli.campaign_main, which has the options
     sub.add_parser("campaign", help="many runs over the orbit family, reduced to figures of merit, on Dask "
                                     "(see `python -m workbench campaign --help`)")
@@ -621,7 +689,7 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 def _error_line(prog, command, exc):
     """One line naming the parameter; for `run`, also the option that set it."""
     text = str(exc).replace("\n", " ")
-    if command == "run":
+    if command in ("run", "momentum"):
         for name, option in OPTION_OF_FIELD.items():
             if text.startswith(name):
                 text = f"{option}: {text}"
@@ -691,6 +759,8 @@ def _main(parser, args, figure_pool) -> int:
                 return atmosphere(args)
             if args.command == "orbits":
                 return orbits(args)
+            if args.command == "momentum":
+                return momentum(args)
             return run_one(args)
     except BaseException as exc:
         warmup.interrupted_line()

@@ -24,11 +24,11 @@ import numpy as np
 
 from workbench.environment.atmosphere_gost import density_nb
 from workbench.environment.density_table import table_eval_nb
-from workbench.dynamics.control import orbital_control_nb, solar_control_nb
+from workbench.dynamics.control import orbital_control_nb, solar_control_nb, solar_control_turned_nb
 from numba import types as nt
 
 from workbench.numerics.dense import N_POLY, dense_eval_nb
-from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_array, record_type
+from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_array, record_type, kernel
 from workbench.environment.geodesy import height_one_step_m
 from workbench.environment.sun import sun_ra_dec_nb
 from workbench.environment.timescales import day_of_year_nb, gast_rad, gmst82_rad
@@ -72,6 +72,13 @@ ATTITUDE_PARAMS = param_dtype(
     "rho_table_on",         # 1: the density along the orbit comes from a table of time (the
                             # gost_table argument then holds density_table rows: NRLMSIS 2.1 or
                             # observed indices, docs/model.md §12.4)
+    "momentum_on",          # 1: momentum management (docs/model.md §14.3–14.4): the target of law
+                            # (8) or (14) turned by the commanded angle cmd_rad + cmd_rate_rad_s (t −
+                            # cmd_t0_s) (solar: ψ about the array normal Ox2; orbital: the pitch bias
+                            # about Ox2); 0: the paper's laws, untouched
+    "cmd_rad",
+    "cmd_rate_rad_s",
+    "cmd_t0_s",
 )
 ATTITUDE_PARAMS_T = record_type(ATTITUDE_PARAMS)
 MODE_SOLAR = 0
@@ -128,7 +135,7 @@ def orbital_frame_nb(rx, ry, rz, vx, vy, vz, wE):
     return r, X1x, X1y, X1z, X2x, X2y, X2z, X3x, X3y, X3z
 
 
-@nb.njit(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, F8), cache=True)
+@kernel(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, F8))
 def sun_exact_nb(p, t):
     """(u_x, u_y, u_z, cos GAST, sin GAST) at t: the Sun's unit vector in the true equator and
     equinox of date (Meeus, sun.py) and the Greenwich sidereal angle (timescales.py)."""
@@ -139,7 +146,7 @@ def sun_exact_nb(p, t):
     return cd * math.cos(ra), cd * math.sin(ra), math.sin(dec), math.cos(gst), math.sin(gst)
 
 
-@nb.njit(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, RO2, F8), cache=True)
+@kernel(nt.UniTuple(F8, 5)(ATTITUDE_PARAMS_T, RO2, F8))
 def sun_table_nb(p, sun, t):
     """``sun_exact_nb`` from the knot table ``sun`` (rows [u_x, u_y, u_z, Δψ cos ε] every
     p.sun_dt_s s from p.sun_t0_s, built by ``sun.sun_knots_nb``): cubic Lagrange interpolation of u
@@ -281,12 +288,22 @@ def state_terms_nb(y, p, w):
     m1 = m2 = m3 = 0.0
     if p.control_on != 0.0:
         xi = p.xi_1_s
-        if p.mode == MODE_SOLAR:
-            m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
-                                          p.law8_n1n2)
-        else:
-            m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, a32, a33,
-                                            g2 * p.omega0_rad_s, xi, lam, mu_)
+        if p.momentum_on == 0.0:
+            if p.mode == MODE_SOLAR:
+                m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
+                                              p.law8_n1n2)
+            else:
+                m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, a32, a33,
+                                                g2 * p.omega0_rad_s, xi, lam, mu_)
+        else:   # the target turned by the commanded angle (w.t_key_s is this t)
+            ang = p.cmd_rad + p.cmd_rate_rad_s * (w.t_key_s - p.cmd_t0_s)
+            ca, sa = math.cos(ang), math.sin(ang)
+            if p.mode == MODE_SOLAR:
+                m1, m2, m3 = solar_control_turned_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
+                                                     ca, sa)
+            else:   # X3'' = cos θ X3' + sin θ X1': a''_3j = cos θ a_3j + sin θ a_1j (X2'' = X2')
+                m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, ca * a32 + sa * a12,
+                                                ca * a33 + sa * a13, g2 * p.omega0_rad_s, xi, lam, mu_)
     Mc1, Mc2, Mc3 = I1 * m1, I1 * m2, I1 * m3
     # (7): I dω/dt = −ω × Iω + M_g + M_a + M_c;  (6): dH/dt = −ω × H − M_c
     dw, dH, A = w.domega_rad_s2, w.dH_Nm, w.A
@@ -322,14 +339,14 @@ def terms_at_nb(t, y, p, doy, orbit_rows, gost_table, w):
     state_terms_nb(y, p, w)
 
 
-@nb.njit(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, WORK_T), cache=True)
+@kernel(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, WORK_T))
 def attitude_terms_nb(t, y, p, orbit_rows, gost_table, work):
     """Fill work[0] (a ``WORK`` record) with torques, rates and frame quantities at (t, y),
     the Sun and sidereal time evaluated exactly at t."""
     terms_at_nb(t, y, p, p.doy, orbit_rows, gost_table, work[0])
 
 
-@nb.njit(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, RO2, WORK_T, RW1), cache=True)
+@kernel(nt.void(F8, RO1, ATTITUDE_PARAMS_T, RO2, RO2, RO2, WORK_T, RW1))
 def attitude_rhs_nb(t, y, p, orbit_rows, density, sun, work, out):
     """dy/dt for y = [b1, b2, ω, h = H/I1].  orbit_rows: the orbit's dense rows; density[0]:
     the packed GOST column (or density_table rows if p.rho_table_on); sun: the Sun's knot table
@@ -465,7 +482,7 @@ def new_work_nb(n=1):
     return np.zeros(n, WORK)
 
 
-@nb.njit(WORK_T(RO1, RO2, ATTITUDE_PARAMS_T, RO2, RO2), cache=True)
+@kernel(WORK_T(RO1, RO2, ATTITUDE_PARAMS_T, RO2, RO2))
 def attitude_terms_many_nb(t, y, p, orbit_rows, gost_table):
     """attitude_terms_nb at every output row: N ``WORK`` records (out["x_m"]: (N, 3), ...); p
     is the epoch's (GOST's d is set to the day of each instant, as in the run)."""
