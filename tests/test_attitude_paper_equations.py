@@ -228,7 +228,7 @@ def test_kernel_matches_paper_equations(case, flags):
         rho = w["rho_kg_m3"]
         if a:
             assert 1e-14 < rho < 1e-9, rho          # a real thermosphere at ~350 km
-        args = paper_of_kernel_state(run, p, t, y)
+        args = paper_of_kernel_state(run, p, t, y, signs=params.orbital_signs)
         db_p, dk_p, dh_p, m_p = paper_rhs(rho=rho, gravity=bool(g), aero=bool(a),
                                           control=bool(c), **args)
         I1, I2, I3 = args["I"]
@@ -257,7 +257,7 @@ def test_each_torque_really_enters(case):
     rng = np.random.default_rng(7)
     y = random_states(rng, 2)[1]        # small ω, random h
     t = 1234.5
-    args = paper_of_kernel_state(run, p0, t, y)
+    args = paper_of_kernel_state(run, p0, t, y, signs=params.orbital_signs)
     _, w = kernel_eval(run, p0, t, y)
     dk_g = paper_rhs(rho=w["rho_kg_m3"], gravity=True, aero=False, control=False, **args)[1]
     dk_a = paper_rhs(rho=w["rho_kg_m3"], gravity=False, aero=True, control=False, **args)[1]
@@ -273,7 +273,7 @@ def test_scale_factor_E_is_consistent(case):
     rng = np.random.default_rng(99)
     for t, y in zip(rng.uniform(0, 6000, 10), random_states(rng, 10)):
         _, w = kernel_eval(run, p0, t, y)
-        args = paper_of_kernel_state(run, p0, t, y)
+        args = paper_of_kernel_state(run, p0, t, y, signs=params.orbital_signs)
         I1 = args["I"][0]
         _, _, g1, g2, g3 = paper_constants(*args["I"], *args["geom"])
         vb = w["v_m_s"] / V_U
