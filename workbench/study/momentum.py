@@ -26,7 +26,6 @@ import math
 
 import numpy as np
 
-from workbench.dynamics import attitude as att
 from workbench.dynamics import trajectory as tr
 from workbench.environment.timescales import parse_utc
 from workbench.study.momentum_law import N_QUAD, greenwich_to_tod, orbital_held_mean, revolution_mean
@@ -212,5 +211,3 @@ def days_to_capacity(run, capacity_Nms, horizon_s=HORIZON_MAX_S):
     if len(hit):
         return float(run.t_s[hit[0]] / DAY_S)
     return secular_from_run(run, horizon_s, capacity_Nms).days_to(capacity_Nms)
-
-

@@ -36,7 +36,7 @@ from workbench.dynamics import trajectory as tr
 from workbench.study import runstore
 from workbench.dynamics.orbit import MU_NOMINAL_M3_S2, ORBITS, InitialState
 from workbench.environment.sun import sun_knots_nb, sun_unit_G
-from workbench.numerics.kernel_types import make
+from workbench.numerics.kernel_types import make, replaced
 from workbench.environment.timescales import EPOCH_MAX_UTC, parse_utc
 
 DEG = math.pi / 180.0
@@ -429,6 +429,7 @@ class Run:
     @property
     def streamed(self) -> bool:
         return self.store is not None
+    momentum_log: pd.DataFrame | None = field(repr=False, default=None)  # limit: one row per update
 
     @property
     def t_s(self) -> np.ndarray:
@@ -567,7 +568,8 @@ def _kernel_params(params: Params, orbit: tr.OrbitSolution, omega0) -> np.record
         gravity_on=params.gravity_gradient, aero_on=params.aero, control_on=params.control,
         law8_n1n2=2.0 if params.printed_law_8 else 1.0,  # paperfix (8), see control.py
         year=op.year, cos_phi1=math.cos(phi1), sin_phi1=math.sin(phi1),
-        sun_t0_s=-SUN_KNOT_S, sun_dt_s=SUN_KNOT_S, rho_table_on=params.tabulated_density)
+        sun_t0_s=-SUN_KNOT_S, sun_dt_s=SUN_KNOT_S, rho_table_on=params.tabulated_density,
+        momentum_on=0.0, cmd_rad=0.0, cmd_rate_rad_s=0.0, cmd_t0_s=0.0)  # the driver sets these (limit)
 
 
 SUN_KNOT_S = 3600.0  # spacing of the Sun table's knots (bound: attitude.sun_table_nb)
@@ -1016,6 +1018,8 @@ def _simulate(params: Params, progress, keep_dense, stiff, stiff_tolerances=None
         attitude_progress = lambda t, total: progress(f_orbit * duration + f_att * t, duration)
     prob = attitude_problem(params, orbit_progress)
     y0, t_out, p, arrays, segments = prob["y0"], prob["t_out"], prob["p"], prob["arrays"], prob["segments"]
+    if params.momentum == "limit":   # one update interval at a time, the law between them
+        return _simulate_managed(params, prob, stiff, stiff_tolerances, attitude_progress, progress)
     if stiff:   # the stiff closed loop of the solar mode: Rodas5P
         status, t_reached, y, n_out, dense, nfev = _solve_stiff(
             params, y0, t_out, p, arrays, duration, segments, attitude_progress, keep_dense,
@@ -1088,11 +1092,21 @@ def _assemble_rows(params, orbit, t, y, p, gost_table):
     return cols, arrays
 
 
-def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev, writer=None):
+def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev, writer=None, pieces=None):
     """The run's table and arrays from the states at the output times; the DataFrame wraps the
     kernel's block without a copy.  With a ``writer`` (runstore.RowWriter) the rows go to disk
-    a row group at a time and the Run reads them back (streamed)."""
+    a row group at a time and the Run reads them back (streamed).  ``pieces``: [(first row, end
+    row, p), ...] when the kernel's parameters change along the run (momentum management: dω/dt,
+    hence b, depends on the commanded target; not streamed)."""
     t, y = integrator._writable(t), integrator._writable(y)
+    if pieces is not None:
+        parts = [_assemble_rows(params, orbit, np.ascontiguousarray(t[a:b]), np.ascontiguousarray(y[a:b]),
+                                pk, gost_table) for a, b, pk in pieces if b > a]
+        cols = np.concatenate([c for c, _ in parts], axis=1)
+        a = {name: np.concatenate([x[name] for _, x in parts]) for name in parts[0][1]}
+        df = _frame(t, cols.T, att.OUT_COLUMNS, _utc(orbit, t))
+        return Run(params, df, orbit, dense, omega0, rev_s, c0, a["G"], a["b_drag"], a["dcm_GB"],
+                   a["dcm_OB"], a["s_B"], nfev)
     if writer is None:
         cols, a = _assemble_rows(params, orbit, t, y, p, gost_table)
         df = _frame(t, cols.T, att.OUT_COLUMNS, _utc(orbit, t))
@@ -1109,6 +1123,133 @@ def _assemble(params, orbit, dense, t, y, p, gost_table, omega0, rev_s, c0, nfev
         writer.discard()
         raise
     return Run(params, None, orbit, dense, omega0, rev_s, c0, nfev=nfev, store=store)
+
+
+# --- momentum management (Params.momentum = "limit"; docs/model.md §14.3–14.5) -----------------
+
+def _commanded(p, angle_rad, rate_rad_s, t0_s):
+    """The kernel's parameters with the target turned by angle + rate (t − t0) (p.cmd_rad…)."""
+    return replaced(p, momentum_on=1.0, cmd_rad=angle_rad, cmd_rate_rad_s=rate_rad_s, cmd_t0_s=t0_s)
+
+
+def _solve_span(params, stiff, tolerances, y0, t_out, ps, bounds, arrays):
+    """The attitude over [bounds[0], bounds[-1]], the kernel's parameters ps[j] on
+    [bounds[j], bounds[j+1]] (GOST's days): (y at t_out, y at the end, nfev)."""
+    y_out = np.full((t_out.size, y0.size), np.nan)
+    y_out[t_out == bounds[0]] = y0
+    nfev, y = 0, y0
+    if stiff:
+        rtol, atol = (attitude_stiff.attitude_tolerances(params.rtol, params.satellite.I1_kg_m2, strict=True)
+                      if tolerances is None else tolerances)
+    else:
+        rtol, atol = params.rtol, attitude_atol(params.rtol, params.satellite.I1_kg_m2)
+    for j, pj in enumerate(ps):
+        t0, t1 = bounds[j], bounds[j + 1]
+        take = np.nonzero((t_out > t0) & (t_out < t1))[0]
+        tj = np.append(t_out[take], t1)
+        if stiff:
+            status, t_r, yj, nj, _, fj = attitude_stiff.solve(
+                y, tj, pj, arrays, t0=t0, t_end=t1, rtol=rtol, atol=atol)
+        else:
+            status, t_r, yj, nj, _, fj = integrator.solve(
+                y, tj, pj, arrays, t0=t0, t_end=t1, rtol=rtol, atol=atol, keep_dense=False)
+        nfev += fj
+        if status != integrator.STATUS_OK:
+            raise RuntimeError(f"attitude integration stopped at t = {t_r:.1f} s: "
+                               f"{attitude_stiff.STATUS_TEXT.get(status, integrator.STATUS_TEXT.get(status))}")
+        y_out[take] = yj[:-1]
+        y = yj[-1]
+        if np.any(t_out == t1):
+            y_out[np.nonzero(t_out == t1)[0]] = y
+    return y_out, y, nfev
+
+
+def _simulate_managed(params, prob, stiff, tolerances, attitude_progress, progress):
+    """The run with momentum management: the attitude integrated one update interval (a
+    revolution) at a time with the commanded angle a ramp θ_k + θ̇_k (t − t_k); at the end of
+    each, the law (momentum_law: ψ of the solar turn, or the orbital pitch bias held at the
+    torque-equilibrium attitude by a PI feedback on H·x2) gives the next interval's rate, within
+    the rate bounds that keep b quasi-static.  The first revolution (the transient) is flown
+    with the paper's target.  A managed run is held in memory (not streamed: ~1.2 kB a row, 0.3 GB
+    for 30 days)."""
+    from workbench.environment.sun import sun_unit_G as _sun
+    y0, t_out, p, arrays, segments = prob["y0"], prob["t_out"], prob["p"], prob["arrays"], prob["segments"]
+    orbit, duration, T = prob["orbit"], prob["duration"], prob["rev_s"]
+    sat, I1 = params.satellite, params.satellite.I1_kg_m2
+    mu = float(p.mu_m3_s2)
+    day_t = [0.0] + [float(tb) for tb, _ in segments]
+    day_p = [p] + [pb for _, pb in segments]
+    rmax, drmax = momentum_law.rate_bounds(params, params.points_B_m[0])
+    tau, amax = momentum_law.tau_s(params), momentum_law.angle_max_rad(params)
+    orbital = params.mode == "orbital"
+    if orbital:   # the torque-equilibrium attitude from the orbit-mean torques of the first revolution
+        o_tea, p_tea = orbit, p
+        if duration < 1.05 * T:   # a run shorter than that: the revolution propagated on its own
+            o_tea = tr.propagate(params.initial_state, 1.05 * T, t_out=np.array([0.0, 1.05 * T]),
+                                 n_max=params.n_max, c0_m2_kg=prob["c0"], indices=params.indices)
+            p_tea = _kernel_params(params.replace(atmosphere="gost", space_weather="paper"), o_tea, prob["omega0"])
+        theta_c0, theta_s, rv = momentum_law.tea_bias(params, o_tea, p_tea, 0.0)
+        kp, ki = momentum_law.orbital_gains(params, rv["r_m"], mu)
+    edges = list(np.arange(0.0, duration, T)) + [duration]
+    if len(edges) > 2 and edges[-1] - edges[-2] < 1e-6 * T:
+        edges.pop(-2)
+    y_out = np.full((t_out.size, y0.size), np.nan)
+    angle = rate = z = 0.0
+    log, pieces, nfev, y = [], [], 0, np.asarray(y0, float)
+    epoch = params.initial_state.epoch_utc
+    for k in range(len(edges) - 1):
+        ta, tb = edges[k], edges[k + 1]
+        inside = [d for d in day_t[1:] if ta < d < tb]
+        j0 = int(np.searchsorted(day_t, ta, side="right")) - 1
+        ps = [_commanded(day_p[j0 + i], angle, rate, ta) for i in range(len(inside) + 1)]
+        sel = np.nonzero((t_out > ta) & (t_out <= tb) | ((k == 0) & (t_out == ta)))[0]
+        yk, y, fk = _solve_span(params, stiff, tolerances, y, t_out[sel], ps, [ta] + inside + [tb], arrays)
+        y_out[sel] = yk
+        nfev += fk
+        pieces.append((int(sel[0]) if len(sel) else 0, int(sel[-1]) + 1 if len(sel) else 0,
+                       _commanded(p, angle, rate, ta)))
+        angle_end = angle + rate * (tb - ta)
+        # the law, on the mean H of the interval (body axes) and the interval's geometry
+        ti = t_out[sel]
+        H_B = y_out[sel, 9:12] * I1
+        H_mean = (np.trapezoid(H_B, ti, axis=0) / (ti[-1] - ti[0]) if len(ti) > 1 else y[9:12] * I1)
+        tm = 0.5 * (ta + tb)
+        r_G, v_G = orbit.state(np.array([tm]))
+        r_m = float(np.linalg.norm(orbit.state(ti)[0], axis=1).mean()) if len(ti) else float(np.linalg.norm(r_G))
+        if orbital:
+            h2 = float(H_mean[1])
+            want = theta_c0 + kp * h2 + ki * (z + h2 * (tb - ta))
+            if abs(want) <= amax:   # conditional integration: no wind-up against the bound
+                z += h2 * (tb - ta)
+            desired = float(np.clip(theta_c0 + kp * h2 + ki * z, -amax, amax))
+            phi = float("nan")
+        else:
+            s = _sun(epoch, np.array([tm]))[0]
+            N = frames.orbit_normal_G(r_G[0], v_G[0])
+            phi = math.asin(max(-1.0, min(1.0, float(s @ N))))
+            desired = momentum_law.solar_turn_law(H_mean, 0.5 * (angle + angle_end), phi, r_m, sat.inertia,
+                                                  mu, tau, amax)
+        log.append((ta, tb, angle, rate, desired, *H_mean, phi))
+        if k >= 1 or tb >= T * (1 - 1e-9):   # from the end of the first revolution on
+            T_next = (edges[k + 2] - tb) if k + 2 < len(edges) else T
+            rate = momentum_law.next_rate(angle_end, rate, desired, max(T_next, 1.0), rmax, drmax)
+        angle = angle_end
+        if attitude_progress is not None:
+            attitude_progress(tb, duration)
+    run = _assemble(params, orbit, None, t_out, y_out, p, prob["gost_table"], prob["omega0"],
+                    prob["rev_s"], prob["c0"], nfev, pieces=pieces)
+    logdf = pd.DataFrame(log, columns=["t_start_s", "t_end_s", "angle_rad", "rate_rad_s", "desired_rad",
+                                       "H1_mean_Nms", "H2_mean_Nms", "H3_mean_Nms", "phi_rad"])
+    # the commanded angle at every output time (piecewise linear)
+    idx = np.clip(np.searchsorted(logdf["t_start_s"].to_numpy(), t_out, side="right") - 1, 0, len(logdf) - 1)
+    ang = logdf["angle_rad"].to_numpy()[idx] + logdf["rate_rad_s"].to_numpy()[idx] * (t_out - logdf["t_start_s"].to_numpy()[idx])
+    run.df["momentum_angle_deg"] = np.degrees(ang)
+    object.__setattr__(run, "momentum_log", logdf)
+    if orbital:
+        run.momentum_log.attrs.update(theta_tea_rad=theta_s, theta_c0_rad=theta_c0, kp=kp, ki=ki)
+    if progress is not None:
+        progress(duration, duration)
+    return run
 
 
 # --- the attitude by either integrator, whatever the mode: the two compared run for run ---------
