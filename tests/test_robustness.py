@@ -752,8 +752,7 @@ def test_memory_available_takes_the_cgroup_limit(layout, tmp_path):
     (tmp_path / "cgroup_of_self").write_text(proc)
     room, which = sim.memory_available(str(root), str(tmp_path / "cgroup_of_self"))
     assert which == "the memory cgroup's limit" and room == 1.5e9   # the parent's 2 GB less its 0.5 GB
-    # a year at 1-s steps: 6 GB even with its rows streamed to disk (at 10 s it fits streamed)
-    p = Params(orbit="II", mode="orbital", duration_s=365 * 86400.0, step_after_s=1.0)
+    p = Params(step_after_s=1e-3)     # ~1.7e8 output rows: more than 1.5 GB however it is stored
     with pytest.raises(sim.DoesNotFitError, match="set by the memory cgroup's limit"):
         sim.check_fits(p, available_bytes=room, source=which)
 
@@ -766,7 +765,7 @@ def test_run_under_ulimit_v_is_refused_before_it_starts():
         resource.setrlimit(resource.RLIMIT_AS, (3_000_000 * 1024, resource.RLIM_INFINITY))
 
     try:
-        # a year at 1-s steps: 6 GB even streamed (at the default 10 s it fits, streamed)
+        # a year at 1-s steps: 6 GB even streamed (at the default 10 s its rows stream to disk and it fits)
         p = subprocess.run([sys.executable, "-m", "workbench", "run", "--orbit", "II", "--mode", "orbital",
                             "--duration", "31536000", "--step", "1"], capture_output=True, text=True, env=_env(),
                            preexec_fn=limit, timeout=120)

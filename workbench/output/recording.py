@@ -65,7 +65,7 @@ RED, BLUE, GREEN, PURPLE = [255, 90, 90], [90, 165, 255], [100, 220, 100], [200,
 BRIGHT = [255, 225, 60]     # magnitudes |b|, |H|, |Ḣ|: bright on the viewer's dark background
 XYZ = [RED, BLUE, GREEN]
 KEY_IN_TITLE_MAX = 2   # more runs of one mode: their colours go to a key view, not the titles
-GRID_COLUMNS = 4       # the whole-run grid: four views a row in the 1800-px window
+GRID_CELL_PX = 450     # the whole-run grid: views this wide (four a row in the 1800-px window)
 FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.infinite(),
                                                   end=rr.TimeRangeBoundary.infinite()))
 
@@ -88,6 +88,8 @@ def run_prefix(run) -> str:
         tags.append("no_" + "_".join(off))
     if p.tabulated_density:   # the paper's GOST with constant indices carries no tag
         tags.append(f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}")
+    if getattr(p, "momentum", "none") != "none":
+        tags.append(f"momentum_{p.momentum}")
     return prefix + "".join("/" + t for t in tags)
 
 
@@ -111,6 +113,8 @@ def variant_words(run) -> list[str]:
     if p.tabulated_density:
         out.append(("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST") + ", observed"
                    if p.space_weather == "observed" else ("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"))
+    if getattr(p, "momentum", "none") != "none":
+        out.append(f"momentum {p.momentum}")
     return out
 
 
@@ -475,7 +479,7 @@ def y_range(arrays, margin=MARGIN, max_ticks=None):
     lo, hi = float(vals.min()), float(vals.max())
     span = hi - lo
     if span <= 1e-9 * max(abs(lo), abs(hi)) or span == 0.0:      # a constant: a small band around it
-        span = max(abs(hi) * 1e-3, 1e-9)
+        span = abs(hi) * 1e-3 if hi != 0 else 1.0     # exactly 0 (a flag, a share): ±0.5, not ±1e-9
         lo, hi = lo - span / 2, hi + span / 2
     pad = margin * (hi - lo)
     lo, hi = lo - pad, hi + pad
@@ -554,6 +558,7 @@ class _Layout:
         self.rev = min(r.rev_s for r in self.runs)
         self.end = max(float(r.t_s[-1]) for r in self.runs)
         self.mixed_modes = len({r.params.mode for r in self.runs}) > 1
+        self.grid_cols = max(2, min(4, int(width_px // GRID_CELL_PX)))   # 2 in the 1100-px notebook viewer
         self._cache: dict = {}
         # one hodograph box size per mode (the same scale for the orbits)
         self.hod_half = {}
@@ -731,6 +736,32 @@ def _transient_column(lay, i, cell_px):
     return rrb.Vertical(*views, row_shares=[0.45, 2.0 if cols == 2 else 3.2, 1, 1, 1], name=lay.titles[i])
 
 
+TRANSIENT_KEYS = ("gamma", "delta", "beta", "theta", "b_norm", "omega1", "omega2", "omega3", "Hdot_norm")
+
+
+def _transient_overlay(lay, members):
+    """More runs than fit side by side: each quantity of the transient on one axis, every run of
+    the mode in its colour (automatic ranges), over the longest of their transient windows."""
+    mode = lay.runs[members[0]].params.mode
+    series = {s.key: s for s in series_of(mode)}
+    end = max(transient_window_s(lay.runs[j], lay.transients[j])[1] for j in members)
+    span = (0.0, end)
+    length = f"{end:.0f} s" if end < 180 else f"{end / 60:.0f} min"
+    cell = lay.width / 3
+    views = []
+    for k in TRANSIENT_KEYS:
+        s = series[k]
+        ov = {f"{lay.prefixes[j]}/series": _only(list(series.values()), {k}, lay.colors[j], lay.titles[j])
+              for j in members}
+        views.append(rrb.TimeSeriesView(
+            name=_fit([f"{s.label} ({s.unit})", f" — first {length}", "; colours: see the key"], cell), origin="/",
+            contents=[f"+ {lay.prefixes[j]}/series" for j in members], overrides=ov, axis_x=_x_axis(span),
+            plot_legend=rrb.PlotLegend(visible=False)))
+    key = rrb.TextDocumentView(name="colour key", origin=key_entity(mode))
+    name = "transient" if not lay.mixed_modes else f"transient, {mode}"
+    return rrb.Horizontal(rrb.Grid(*views, grid_columns=3), key, column_shares=[4, 1], name=name)
+
+
 def _key_text(lay, members):
     return "  \n".join(f"**{lay.words[j]}**: {lay.titles[j]} (transient {lay.transients[j]:.0f} s)" for j in members)
 
@@ -749,7 +780,7 @@ def _comparison(lay, members, title=""):
     mode = lay.runs[members[0]].params.mode
     series = series_of(mode)
     pooled = lay.data(members[0], "whole", members)
-    cell = lay.width / GRID_COLUMNS
+    cell = lay.width / lay.grid_cols
     longest = max(len(f"{s.label} ({s.unit}) — ") for s in series)
     names = _colour_names(lay, members, style.title_chars(cell) - longest)
     suffix = f" — {names}" if names else " — colours: see the key"
@@ -758,7 +789,7 @@ def _comparison(lay, members, title=""):
     views = [rrb.StateTimelineView(name=phase_title, origin="/",
                                    contents=[f"+ {lay.prefixes[j]}/phases/**" for j in members], time_view=FULL_RANGE)]
     if not names:
-        views.append(rrb.TextDocumentView(name="key: the runs' colours", origin=key_entity(mode)))
+        views.append(rrb.TextDocumentView(name="colour key", origin=key_entity(mode)))
     # a legend here would list every hidden series of the runs' entities and cover the data
     legend = rrb.PlotLegend(visible=False)
     for s in series:
@@ -777,7 +808,7 @@ def _comparison(lay, members, title=""):
         axis_y=rrb.ScalarAxis(range=y_range(phi)), plot_legend=legend,
         overrides={f"{lay.prefixes[j]}/phi": rr.SeriesLines(colors=[lay.colors[j]], names=[lay.titles[j]])
                    for j in members}))
-    return rrb.Grid(*views, grid_columns=GRID_COLUMNS, name=f"whole run, {mode}")
+    return rrb.Grid(*views, grid_columns=lay.grid_cols, name=f"whole run, {mode}")
 
 
 def variant_groups(runs) -> list[tuple[int, list[int]]]:
@@ -824,7 +855,7 @@ def ratio_values(run, base):
 def _variant_tabs(lay, groups):
     """The atmosphere variants overlaid, one axis per quantity, and their ratios to the paper's run."""
     members = sorted({i for b, o in groups for i in [b, *o]})
-    cell = lay.width / 2
+    cell = lay.width * 4 / 5 / 2                 # a 2-column grid in 4/5 of the width, the key beside
     over, ratio = [], []
     for c, (key, label, unit) in enumerate(RATIO_QUANTITIES):
         vals = [drag_values(lay.runs[j])[1][:, c][lay.runs[j].t_s[_every(lay.runs[j].t_s, SLOW_STEP_S)]
@@ -847,9 +878,10 @@ def _variant_tabs(lay, groups):
             axis_y=rrb.ScalarAxis(range=y_range(rv + [np.array([1.0])]), zoom_lock=False),
             plot_legend=rrb.PlotLegend(visible=False)))
     modes = list(dict.fromkeys(lay.runs[j].params.mode for j in members))
-    key = [rrb.TextDocumentView(name="key: the runs' colours", origin=key_entity(m)) for m in modes]
-    return [rrb.Horizontal(rrb.Grid(*over, grid_columns=2), *key, column_shares=[4, 1], name="atmosphere: variants"),
-            rrb.Horizontal(rrb.Grid(*ratio, grid_columns=2), *key, column_shares=[4, 1], name="variant ÷ paper")]
+    def key():     # a view sits in one place only: each tab gets its own key view
+        return [rrb.TextDocumentView(name="colour key", origin=key_entity(m)) for m in modes]
+    return [rrb.Horizontal(rrb.Grid(*over, grid_columns=2), *key(), column_shares=[4, 1], name="atmosphere: variants"),
+            rrb.Horizontal(rrb.Grid(*ratio, grid_columns=2), *key(), column_shares=[4, 1], name="variant ÷ paper")]
 
 
 def hodograph_box(run, half=None):
@@ -914,8 +946,12 @@ def blueprint_for(runs, title="", transients=None, width_px=style.WINDOW_PX) -> 
             tabs.append(rrb.Horizontal(_column(lay, i, "ав", "first", cell), _column(lay, i, "бг", "first", cell),
                                        _column(lay, i, "ав", "after", cell), _column(lay, i, "бг", "after", cell),
                                        name=lay.tab_name(i)))
-        cell = lay.width / 3
-        tabs.append(rrb.Grid(*[_transient_column(lay, i, cell) for i in n], grid_columns=3, name="transient"))
+        done = []
+        for i in n:                          # the transient: the runs of one mode overlaid
+            members = lay.same_mode(i)
+            if members not in done:
+                done.append(members)
+                tabs.append(_transient_overlay(lay, members))
     cols = min(len(lay.runs), 3)
     cell = lay.width / cols
     scenes = [rrb.Vertical(rrb.Spatial3DView(name=_fit([lay.titles[i], ": attitude in the orbital frame",
@@ -1224,12 +1260,17 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
     ok = table[table["status"] == "ok"]
     cols = [s for s in CAMPAIGN_SERIES if s[0] in ok.columns and ok[s[0]].notna().any()]
     when = np.sort(np.concatenate([_epochs_ns(g) for _, g in modes.values()]))
+    # the whole campaign on the x axis, with room so that the first and last markers are whole
+    w_ns = when.astype(np.int64)
+    pad = max(int(0.03 * (w_ns[-1] - w_ns[0])), 6 * 3600 * 10**9)
+    x_axis = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.absolute(nanos=int(w_ns[0] - pad)),
+                                                  end=rr.TimeRangeBoundary.absolute(nanos=int(w_ns[-1] + pad))))
     shades = {m: k for m, k in zip(modes, style.shades_in_order([m for m, _ in modes.values()]))}
 
     def view(col, name, label, scale, cell_px):
         vals = [ok[col].to_numpy(np.float64) / scale] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
         rng = y_range(vals)
-        return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=FULL_RANGE,
+        return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=x_axis,
                                   axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
                                   plot_legend=rrb.PlotLegend(corner="RightBottom", visible=True))
     key = [view(*c, style.WINDOW_PX / 2) for k in CAMPAIGN_KEY for c in cols if c[0] == k]
