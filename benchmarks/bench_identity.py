@@ -3,7 +3,8 @@
 Run: python benchmarks/bench_identity.py [--base ad8aed6]
 
 The baseline is checked out into a temporary git worktree; each tree computes preset('I',
-'solar'), ('II', 'solar'), ('II', 'orbital') and ('I', 'orbital') in a fresh interpreter and
+'solar'), ('II', 'solar'), ('II', 'orbital') and ('I', 'orbital') (the orbital runs with the
+base's orbital_signs = (1, 1)) in a fresh interpreter and
 stores every column of ``run.df`` (and its index) in a temporary .npz, deleted afterwards.  For
 every column it prints whether the two are bit-identical (``np.array_equal``) and, if not, the
 largest difference relative to the column's largest magnitude.  Exit status 1 if any column
@@ -34,7 +35,10 @@ except ImportError:
     from workbench.simulate import preset, simulate   # the flat layout of the early commits
 out = {}
 for orbit, mode in %r:
-    df = simulate(preset(orbit, mode)).df
+    # the base's parameters: orbit I's orbital preset now picks the Ox2 sign facing the Sun
+    # (a model choice, 85430f0), the base's default was (1, 1)
+    pin = dict(orbital_signs=(1, 1)) if mode == "orbital" else {}
+    df = simulate(preset(orbit, mode, **pin)).df
     key = f"{orbit}_{mode}"
     out[key + "/t_s"] = df.index.to_numpy()
     out[key + "/utc"] = df["utc"].to_numpy().astype("int64")
