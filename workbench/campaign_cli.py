@@ -60,7 +60,9 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--space-weather", default="paper", choices=["paper", "observed"],
                    help="the paper's constant indices or the observed ones of each day (default: paper)")
     p.add_argument("--capacity", type=float, default=DEFAULT_H_CAPACITY_NMS,
-                   help=f"wheel capacity, N·m·s (default {DEFAULT_H_CAPACITY_NMS:g})")
+                   help=f"wheel capacity, N·m·s (default {DEFAULT_H_CAPACITY_NMS:g}; a parameter of each run)")
+    p.add_argument("--momentum", nargs="+", default=["none"], choices=["none", "limit"],
+                   help="momentum management, a campaign axis: none (the paper) and/or limit (docs/model.md §14)")
     p.add_argument("--out", default="recordings/campaign", help="results folder (default recordings/campaign)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="an existing Dask scheduler (e.g. tcp://10.0.0.5:8786); default a local cluster")
@@ -117,10 +119,11 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
             raise ValueError(f"--u={args.u_deg:g} must be within -360..360 deg")
         _check_out(args.out)
         epochs = epoch_range(args.start, args.stop, args.every)
-        plist = campaign_params(epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
-                                heights_km=args.height_km or (None,), family=args.family, ox2=args.ox2,
-                                duration_s=args.duration, atmosphere=args.atmosphere,
-                                space_weather=args.space_weather)
+        plist = [p for m in dict.fromkeys(args.momentum) for p in campaign_params(
+            epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
+            heights_km=args.height_km or (None,), family=args.family, ox2=args.ox2,
+            duration_s=args.duration, atmosphere=args.atmosphere, space_weather=args.space_weather,
+            momentum=m, capacity_Nms=args.capacity)]
         if not args.serial and args.scheduler is None:
             campaign.check_loopback()
     except (ValueError, campaign.ClusterError) as exc:
@@ -172,7 +175,7 @@ def _run_locked(args, prog, epochs, plist) -> int:
         print(f"campaign: {alias}", file=sys.stderr, flush=True)
     warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
     print(f"campaign: {len(epochs)} epochs × {len(args.height_km or [None])} heights × {len(args.mode)} modes "
-          f"× {len(args.xi or [None])} ξ = {len(plist)} runs ({args.family} family) → {args.out}",
+          f"× {len(args.xi or [None])} ξ × {len(set(args.momentum))} momentum = {len(plist)} runs ({args.family} family) → {args.out}",
           file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     table = run_campaign(plist, out=args.out, scheduler=args.scheduler, n_workers=args.workers,

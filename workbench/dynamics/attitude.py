@@ -24,7 +24,7 @@ import numpy as np
 
 from workbench.environment.atmosphere_gost import density_nb
 from workbench.environment.density_table import table_eval_nb
-from workbench.dynamics.control import orbital_control_nb, solar_control_nb
+from workbench.dynamics.control import orbital_control_nb, solar_control_nb, solar_control_turned_nb
 from numba import types as nt
 
 from workbench.numerics.dense import N_POLY, dense_eval_nb
@@ -72,6 +72,13 @@ ATTITUDE_PARAMS = param_dtype(
     "rho_table_on",         # 1: the density along the orbit comes from a table of time (the
                             # gost_table argument then holds density_table rows: NRLMSIS 2.1 or
                             # observed indices, docs/model.md §12.4)
+    "momentum_on",          # 1: momentum management (docs/model.md §14.3–14.4): the target of law
+                            # (8) or (14) turned by the commanded angle cmd_rad + cmd_rate_rad_s (t −
+                            # cmd_t0_s) (solar: ψ about the array normal Ox2; orbital: the pitch bias
+                            # about Ox2); 0: the paper's laws, untouched
+    "cmd_rad",
+    "cmd_rate_rad_s",
+    "cmd_t0_s",
 )
 ATTITUDE_PARAMS_T = record_type(ATTITUDE_PARAMS)
 MODE_SOLAR = 0
@@ -281,12 +288,22 @@ def state_terms_nb(y, p, w):
     m1 = m2 = m3 = 0.0
     if p.control_on != 0.0:
         xi = p.xi_1_s
-        if p.mode == MODE_SOLAR:
-            m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
-                                          p.law8_n1n2)
-        else:
-            m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, a32, a33,
-                                            g2 * p.omega0_rad_s, xi, lam, mu_)
+        if p.momentum_on == 0.0:
+            if p.mode == MODE_SOLAR:
+                m1, m2, m3 = solar_control_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
+                                              p.law8_n1n2)
+            else:
+                m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, a32, a33,
+                                                g2 * p.omega0_rad_s, xi, lam, mu_)
+        else:   # the target turned by the commanded angle (w.t_key_s is this t)
+            ang = p.cmd_rad + p.cmd_rate_rad_s * (w.t_key_s - p.cmd_t0_s)
+            ca, sa = math.cos(ang), math.sin(ang)
+            if p.mode == MODE_SOLAR:
+                m1, m2, m3 = solar_control_turned_nb(om1, om2, om3, s1, s3, n1, n2, n3, xi, lam, mu_,
+                                                     ca, sa)
+            else:   # X3'' = cos θ X3' + sin θ X1': a''_3j = cos θ a_3j + sin θ a_1j (X2'' = X2')
+                m1, m2, m3 = orbital_control_nb(om1, om2, om3, a21, a23, ca * a32 + sa * a12,
+                                                ca * a33 + sa * a13, g2 * p.omega0_rad_s, xi, lam, mu_)
     Mc1, Mc2, Mc3 = I1 * m1, I1 * m2, I1 * m3
     # (7): I dω/dt = −ω × Iω + M_g + M_a + M_c;  (6): dH/dt = −ω × H − M_c
     dw, dH, A = w.domega_rad_s2, w.dH_Nm, w.A

@@ -88,6 +88,8 @@ def run_prefix(run) -> str:
         tags.append("no_" + "_".join(off))
     if p.tabulated_density:   # the paper's GOST with constant indices carries no tag
         tags.append(f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}")
+    if getattr(p, "momentum", "none") != "none":
+        tags.append(f"momentum_{p.momentum}")
     return prefix + "".join("/" + t for t in tags)
 
 
@@ -111,6 +113,8 @@ def variant_words(run) -> list[str]:
     if p.tabulated_density:
         out.append(("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST") + ", observed"
                    if p.space_weather == "observed" else ("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"))
+    if getattr(p, "momentum", "none") != "none":
+        out.append(f"momentum {p.momentum}")
     return out
 
 
@@ -475,7 +479,7 @@ def y_range(arrays, margin=MARGIN, max_ticks=None):
     lo, hi = float(vals.min()), float(vals.max())
     span = hi - lo
     if span <= 1e-9 * max(abs(lo), abs(hi)) or span == 0.0:      # a constant: a small band around it
-        span = max(abs(hi) * 1e-3, 1e-9)
+        span = abs(hi) * 1e-3 if hi != 0 else 1.0     # exactly 0 (a flag, a share): ±0.5, not ±1e-9
         lo, hi = lo - span / 2, hi + span / 2
     pad = margin * (hi - lo)
     lo, hi = lo - pad, hi + pad
