@@ -1202,7 +1202,12 @@ def _display_once(viewer):
     if any(p is None for p in parts):
         viewer.display()
         return
-    display(VBox(parts))
+    try:
+        box = VBox(parts)
+    except Exception:   # a part that is not an ipywidgets Widget (rerun's ErrorWidget is not in every set-up)
+        viewer.display()
+        return
+    display(box)
 
 
 # --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
