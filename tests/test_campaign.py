@@ -2,6 +2,7 @@
 the command line's errors, and a local cluster that listens on 127.0.0.1 only."""
 import dataclasses
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -389,3 +390,111 @@ def test_campaign_names_runs_near_a_gost_column_boundary():
                                       duration_s=SHORT_S)[0])
     assert row["status"] == "ok" and row["gost_near_boundary"] == 1.0
     assert row["gost_f81_boundary_sfu"] == 112.5 and -0.64 < row["gost_f81_margin_sfu"] < -0.55
+
+
+# --- the momentum axis (issue 19): days to capacity with and without management ------------------
+
+WHEEL_DAYS = 3.0   # three days: the TEA's feedback (τ = 1 day) has settled in the second half
+
+
+@pytest.fixture(scope="module")
+def momentum_table():
+    pl = c.campaign_params(["2004-03-01", "2004-08-20"], modes=("orbital",), momenta=("none", "limit"),
+                           duration_s=WHEEL_DAYS * 86400.0)
+    return c.run_campaign(pl, serial=True, progress=None)
+
+
+def test_momentum_axis_expands_and_keeps_the_unmanaged_keys():
+    eps = ["2004-03-01", "2004-03-02"]
+    pl = c.campaign_params(eps, modes=("solar", "orbital"), momenta=("none", "limit"), xis=(None, 0.01),
+                           duration_s=SHORT_S)
+    assert len(pl) == 2 * 2 * 2 * 2 and len({c.params_key(p) for p in pl}) == 16
+    assert [p.momentum for p in pl[:4]] == ["none", "none", "limit", "limit"]   # momentum, then ξ
+    assert {(p.initial_state.epoch_utc[:10], p.mode, p.momentum) for p in pl} == {
+        (e, m, mm) for e in eps for m in ("solar", "orbital") for mm in ("none", "limit")}
+    # the unmanaged runs are the campaign without the axis: the same keys, so a store made before
+    # the axis is resumed, not recomputed
+    before = c.campaign_params(eps, modes=("solar", "orbital"), xis=(None, 0.01), duration_s=SHORT_S)
+    assert [c.params_key(p) for p in pl if p.momentum == "none"] == [c.params_key(p) for p in before]
+    assert c.campaign_params(eps[:1], modes=("solar",), momentum="limit")[0].momentum == "limit"
+    assert len(c.campaign_params(eps[:1], modes=("solar",), momenta=("limit", "limit"))) == 1
+
+
+def test_momentum_axis_bad_values_refused_before_any_work(monkeypatch, tmp_path, capsys):
+    def no_work(*a, **k):
+        raise AssertionError("an orbit was built before the momentum values were checked")
+    monkeypatch.setattr(orbit_family, "family_state", no_work)
+    for bad, text in ((("none", "manage"), "momentum='manage' is not one of"), ((), "momenta=() is empty")):
+        with pytest.raises(ValueError, match=re.escape(text)):
+            c.campaign_params(["2004-03-01"], momenta=bad)
+    with pytest.raises(ValueError, match="not also momentum="):
+        c.campaign_params(["2004-03-01"], momenta=("none",), momentum="limit")
+    with pytest.raises(ValueError, match="days=0 must be"):
+        c.days_to_capacity_year(days=0)
+    from workbench.study.simulate import MOMENTUM_MODES
+    assert campaign_cli.MOMENTUM_MODES == MOMENTUM_MODES
+    rc = campaign_cli.campaign_main(["--from", "2004-01-01", "--to", "2004-01-02", "--momentum", "none", "manage",
+                                     "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "--momentum" in err and "'manage'" in err, err
+    assert not (tmp_path / "x").exists()
+
+
+def test_managed_orbital_runs_take_longer_to_fill_the_wheels(momentum_table):
+    """The torque-equilibrium attitude (docs/model.md §14.4) cancels the orbit-mean torque about
+    Ox2 that fills the unmanaged wheels at ~160 N·m·s/day: at the same epoch the managed run's
+    wheels hold a fraction of the momentum and take many times longer to reach the capacity."""
+    t = momentum_table
+    assert (t["status"] == "ok").all() and len(t) == 4
+    for epoch, g in t.groupby("epoch_utc"):
+        none, limit = (g[g["momentum"] == m].iloc[0] for m in ("none", "limit"))
+        # unmanaged: a 3-day run does not get there, the secular model of §14.2 says 5–8 days
+        assert none["H_max_Nms"] < 1000 and 5.0 < none["H_days_to_capacity"] < 8.0
+        assert limit["H_days_to_capacity"] > 10 * none["H_days_to_capacity"], (epoch, limit, none)
+        assert limit["H_max_Nms"] < none["H_max_Nms"] / 3
+        assert limit["H_rate_Nms_per_day"] < none["H_rate_Nms_per_day"] / 3
+        # no unloading in three days either way; the count per 30 days needs a 30-day run
+        assert none["H_unloadings"] == limit["H_unloadings"] == 0
+        assert np.isnan(none["H_unloadings_per_30d"]) and np.isnan(limit["H_unloadings_per_30d"])
+
+
+def test_unloadings_per_30_days_of_a_steady_ramp(monkeypatch):
+    """H = s t along a fixed axis, capacity C: an unloading at every C/s; in 30 days floor(30 s / C)."""
+    import types
+    from workbench.study import momentum
+    s_day, cap = 170.0, 1000.0
+    t = np.arange(0.0, 31 * 86400.0 + 1, 600.0)
+    H = np.column_stack([s_day * t / 86400.0, np.zeros_like(t), np.zeros_like(t)])
+    monkeypatch.setattr(momentum, "H_tod", lambda run: H[:len(run.t_s)])
+    run = types.SimpleNamespace(t_s=t, df=pd.DataFrame({"H_norm_Nms": np.linalg.norm(H, axis=1)}))
+    u = merit.unloading_stats(run, cap)
+    assert u["H_unloadings_per_30d"] == np.floor(30 * s_day / cap) == 5
+    assert u["H_unloadings"] == np.floor(31 * s_day / cap)
+    short = types.SimpleNamespace(t_s=t[t <= 10 * 86400.0], df=run.df.iloc[:int((t <= 10 * 86400.0).sum())])
+    u = merit.unloading_stats(short, cap)
+    assert u["H_unloadings"] == 1 and np.isnan(u["H_unloadings_per_30d"])   # 10 days do not tell
+
+
+def test_momentum_axis_in_the_summary_recording_and_png(momentum_table, tmp_path):
+    t = momentum_table
+    s = campaign_cli.summary_table(t)
+    assert list(s["momentum"]) == ["none", "limit"] and list(s.index) == ["orbital", "orbital"]
+    text = campaign_cli.summary_text(t)
+    assert "| orbital | none |" in text and "| orbital | limit |" in text
+    # the recording: one series per momentum value, days to capacity drawn at most at 60
+    rrd = recording.write_campaign_recording(tmp_path / "c.rrd", t)
+    assert set(recording.campaign_modes(t)) == {"orbital, momentum none", "orbital, momentum limit"}
+    got = {}
+    for mm in ("none", "limit"):
+        _, v = recording.read_scalars(rrd, f"campaign/H_days_to_capacity/orbital__momentum_{mm}", timeline="epoch")
+        got[mm] = v[:, 0]
+    rows = {mm: t[t["momentum"] == mm].sort_values("epoch_utc") for mm in ("none", "limit")}
+    np.testing.assert_array_equal(got["none"], rows["none"]["H_days_to_capacity"])
+    assert (got["limit"] == 60.0).all() and (rows["limit"]["H_days_to_capacity"] > 60).all()
+    # the PNG: a line per momentum value, the managed one dashed
+    from workbench.output import campaign_figures
+    fig = campaign_figures.merit_vs_date(t)
+    lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
+    assert lines["orbital, momentum none"].get_linestyle() == "-"
+    assert lines["orbital, momentum limit"].get_linestyle() == "--"
+    assert lines["orbital, momentum none"].get_color() != lines["orbital, momentum limit"].get_color()

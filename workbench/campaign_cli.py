@@ -16,6 +16,7 @@ import numpy as np
 MODES = ("solar", "orbital")
 DEFAULT_H_CAPACITY_NMS = 1000.0
 FAMILIES = ("station", "fixed")
+MOMENTUM_MODES = ("none", "limit")   # equals simulate.MOMENTUM_MODES (a test checks)
 WORKER_WAIT_S = 120.0   # equals campaign.WORKER_WAIT_S (a test checks)
 
 _SCHEDULER = re.compile(r"^((tcp|tls|ucx|ws|wss)://)?(\[[0-9A-Fa-f:]+\]|[A-Za-z0-9_.\-]+):\d{1,5}$")
@@ -61,8 +62,9 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    help="the paper's constant indices or the observed ones of each day (default: paper)")
     p.add_argument("--capacity", type=float, default=DEFAULT_H_CAPACITY_NMS,
                    help=f"wheel capacity, N·m·s (default {DEFAULT_H_CAPACITY_NMS:g}; a parameter of each run)")
-    p.add_argument("--momentum", nargs="+", default=["none"], choices=["none", "limit"],
-                   help="momentum management, a campaign axis: none (the paper) and/or limit (docs/model.md §14)")
+    p.add_argument("--momentum", nargs="+", default=["none"], choices=list(MOMENTUM_MODES),
+                   help="momentum management, a campaign axis: none (the paper's wheels, default) and/or "
+                        "limit (the solar turn ψ, the orbital torque-equilibrium attitude; docs/model.md §14)")
     p.add_argument("--out", default="recordings/campaign", help="results folder (default recordings/campaign)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="an existing Dask scheduler (e.g. tcp://10.0.0.5:8786); default a local cluster")
@@ -119,11 +121,11 @@ def run_from_args(args, prog="python -m workbench campaign") -> int:
             raise ValueError(f"--u={args.u_deg:g} must be within -360..360 deg")
         _check_out(args.out)
         epochs = epoch_range(args.start, args.stop, args.every)
-        plist = [p for m in dict.fromkeys(args.momentum) for p in campaign_params(
+        plist = campaign_params(
             epochs, modes=args.mode, xis=args.xi or (None,), u_deg=args.u_deg,
             heights_km=args.height_km or (None,), family=args.family, ox2=args.ox2,
-            duration_s=args.duration, atmosphere=args.atmosphere, space_weather=args.space_weather,
-            momentum=m, capacity_Nms=args.capacity)]
+            momenta=args.momentum, duration_s=args.duration, atmosphere=args.atmosphere,
+            space_weather=args.space_weather, capacity_Nms=args.capacity)
         if not args.serial and args.scheduler is None:
             campaign.check_loopback()
     except (ValueError, campaign.ClusterError) as exc:
@@ -175,7 +177,7 @@ def _run_locked(args, prog, epochs, plist) -> int:
         print(f"campaign: {alias}", file=sys.stderr, flush=True)
     warmup.finish()   # compiled once here, so that the workers load the kernels from the cache
     print(f"campaign: {len(epochs)} epochs × {len(args.height_km or [None])} heights × {len(args.mode)} modes "
-          f"× {len(args.xi or [None])} ξ × {len(set(args.momentum))} momentum = {len(plist)} runs ({args.family} family) → {args.out}",
+          f"× {len(set(args.momentum))} momentum × {len(args.xi or [None])} ξ = {len(plist)} runs ({args.family} family) → {args.out}",
           file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     table = run_campaign(plist, out=args.out, scheduler=args.scheduler, n_workers=args.workers,
@@ -207,19 +209,24 @@ UG_M_S2 = 9.80665e-6   # 1 µg (standard gravity, CGPM 1901)
 
 
 def summary_table(table):
-    """One row per mode (and ξ where a mode holds several) over its runs with status ok: max|b| at P
+    """One row per mode and momentum value (and ξ where a mode holds several) over its runs with
+    status ok, the momentum value in its own column: max|b| at P
     (the worst run) and its time-weighted median and 95th percentile (the runs' median, the worst
     run) in µg, the share of time at or below 1 µg at P (the runs' mean), the ISS quasi-steady
     compliance (both criteria: the compartment's share, min–max over the runs; the runs in which P
-    complies) and the days to the wheels' capacity (the fewest)."""
+    complies), the days to the wheels' capacity (the fewest, and the runs' median), max|H| (the largest) and, for runs of
+    30 days or more, the unloadings in 30 days (the most)."""
     import pandas as pd
     ok = table[table["status"] == "ok"]
-    keys = ["mode"] + (["xi_1_s"] if "xi_1_s" in ok and ok.groupby("mode")["xi_1_s"].nunique().max() > 1 else [])
-    rows = {}
+    if "momentum" not in ok:   # a table from before the momentum axis: the paper's wheels
+        ok = ok.assign(momentum="none")
+    several_xi = "xi_1_s" in ok and ok.groupby("mode")["xi_1_s"].nunique().max() > 1
+    keys = ["mode", "momentum"] + (["xi_1_s"] if several_xi else [])
+    names, rows = [], []
     for key, g in ok.groupby(keys, sort=False):
-        key = key if isinstance(key, tuple) else (key,)
-        name = key[0] + (f", ξ = {key[1]:g} 1/s" if len(key) > 1 else "")
-        row = {"runs": len(g), "epochs": f"{g['epoch_utc'].min()[:10]} to {g['epoch_utc'].max()[:10]}",
+        names.append(key[0] + (f", ξ = {key[2]:g} 1/s" if len(key) > 2 else ""))
+        row = {"momentum": key[1], "runs": len(g),
+               "epochs": f"{g['epoch_utc'].min()[:10]} to {g['epoch_utc'].max()[:10]}",
                "max|b| at P, µg": g["pt0_b_max_m_s2"].max() / UG_M_S2}
         if "pt0_b_median_m_s2" in g:
             row["median |b| at P, µg"] = g["pt0_b_median_m_s2"].median() / UG_M_S2
@@ -233,9 +240,13 @@ def summary_table(table):
             row["P ISS-compliant"] = f"{int((g['pt0_iss_compliant'] == 1).sum())} of {len(g)} runs"
         if "H_days_to_capacity" in g:
             row["days to wheel capacity"] = g["H_days_to_capacity"].min()
-        rows[name] = row
-    out = pd.DataFrame(rows).T
-    out.index.name = "mode"
+            row["median days to capacity"] = g["H_days_to_capacity"].median()
+        if "H_max_Nms" in g:
+            row["max|H|, N·m·s"] = g["H_max_Nms"].max()
+        if "H_unloadings_per_30d" in g and g["H_unloadings_per_30d"].notna().any():
+            row["unloadings per 30 days"] = g["H_unloadings_per_30d"].max()
+        rows.append(row)
+    out = pd.DataFrame(rows, index=pd.Index(names, name="mode"))
     return out
 
 

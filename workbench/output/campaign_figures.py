@@ -29,8 +29,24 @@ PANELS = (
     ("pt0_perp_max_m_s2", "max perp part at P (µg)", UG, (0.2, "ISS limit 0.2 µg")),
     ("pt0_b_p95_m_s2", "95th percentile |b| at P (µg)", UG, (1.0, "ISS limit 1 µg")),
     ("H_rate_Nms_per_day", "H accumulation (N·m·s/day)", 1.0, None),
+    ("H_days_to_capacity", f"days to wheel capacity\n(over {style.DAYS_SHOWN_MAX:g}: at {style.DAYS_SHOWN_MAX:g})", 1.0, None),
+    ("H_max_Nms", "max|H| (N·m·s)", 1.0, None),
     ("array_power_frac", "array power fraction", 1.0, None),
 )
+CLIPPED = {"H_days_to_capacity": style.DAYS_SHOWN_MAX}
+DASHES = {"none": "-", "limit": "--"}   # the momentum axis: the managed runs dashed
+
+
+def _series(ok):
+    """[(label, mode, momentum, rows)]: one line per mode, and per momentum value where the
+    campaign holds several (the recording's ``campaign_modes`` labels), a darker shade for the
+    second value of a mode."""
+    several = "momentum" in ok and ok["momentum"].nunique() > 1
+    out = []
+    for mode, g in ok.groupby("mode"):
+        for k, (mm, gm) in enumerate(g.groupby("momentum", sort=False) if several else [("none", g)]):
+            out.append((mode + (f", momentum {mm}" if several else ""), mode, mm, k, gm))
+    return out
 PAPER_EPOCHS = {"orbit I": ORBIT_I.epoch_utc, "orbit II": ORBIT_II.epoch_utc}
 
 
@@ -40,7 +56,7 @@ def _dates(table):
 
 def merit_vs_date(table: pd.DataFrame, panels=PANELS) -> Figure:
     """One axis per (column, label, divisor, line) against the epoch's date, one line per mode
-    (the runs with status 'ok', in date order; the recording's colours, ``style.MODE_COLORS``)
+    and momentum value (the managed runs dashed and darker; the runs with status 'ok', in date order; the recording's colours, ``style.MODE_COLORS``)
     over the campaign's span only; the paper's epochs dotted where they fall in it, reference
     lines dashed; every line labelled in a legend; a title naming the span."""
     ok = table[table["status"] == "ok"].assign(date=lambda t: _dates(t)).sort_values("date")
@@ -56,9 +72,12 @@ def merit_vs_date(table: pd.DataFrame, panels=PANELS) -> Figure:
     first, last = ok["date"].min(), ok["date"].max()
     pad = max((last - first) * 0.03, pd.Timedelta(hours=12))
     for ax, (col, label, scale, line) in zip(axs, panels):
-        for mode, g in ok.groupby("mode"):
-            ax.plot(g["date"], g[col] / scale, ".-" if len(g) < 40 else "-", lw=1, ms=4, label=mode,
-                    color=style.mpl_color(style.mode_color(mode)))
+        for name, mode, mm, k, g in _series(ok):
+            y = g[col].to_numpy(np.float64) / scale
+            if col in CLIPPED:
+                y = np.minimum(y, CLIPPED[col])
+            ax.plot(g["date"], y, DASHES.get(mm, "-"), marker="." if len(g) < 40 else None, lw=1, ms=4,
+                    label=name, color=style.mpl_color(style._shade(style.mode_color(mode), style.SHADES[k][0])))
         if line is not None:
             ax.axhline(line[0], ls="--", lw=0.8, color="k", label=line[1])
         for name, t in PAPER_EPOCHS.items():

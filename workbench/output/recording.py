@@ -1211,6 +1211,8 @@ def _display_once(viewer):
 
 
 # --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
+DAYS_SHOWN_MAX = style.DAYS_SHOWN_MAX
+CAMPAIGN_CLIPPED = {"H_days_to_capacity": DAYS_SHOWN_MAX}
 CAMPAIGN_SERIES = (  # (table column, entity name, title: quantity first, short; divisor)
     # the ISS quasi-steady requirement, both criteria (|b| ≤ 1 µg and perp ≤ 0.2 µg), leads;
     # the magnitude-only share beside it ("perp", not the glyph: the viewer's font lacks it)
@@ -1222,7 +1224,9 @@ CAMPAIGN_SERIES = (  # (table column, entity name, title: quantity first, short;
     ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", UG_M_S2),
     ("pt0_frac_le_1ug", "time_le_1ug_at_P", "time with |b| ≤ 1 µg at P (share)", 1.0),
     ("H_rate_Nms_per_day", "H_rate_Nms_per_day", "H accumulation (N·m·s/day)", 1.0),
-    ("H_days_to_capacity", "H_days_to_capacity", "days to wheel capacity", 1.0),
+    ("H_days_to_capacity", "H_days_to_capacity", f"days to wheel capacity (over {DAYS_SHOWN_MAX:g}: at {DAYS_SHOWN_MAX:g})", 1.0),
+    ("H_max_Nms", "H_max_Nms", "max|H| (N·m·s)", 1.0),
+    ("H_unloadings_per_30d", "H_unloadings_per_30d", "unloadings in 30 days", 1.0),
     ("array_power_frac", "array_power_frac", "array power fraction", 1.0),
     ("shadow_frac", "shadow_frac", "time in shadow (share)", 1.0),
     ("phi0_deg", "phi0_deg", "φ at the epoch (deg)", 1.0),
@@ -1236,17 +1240,21 @@ CAMPAIGN_LIMITS = (("pt0_b_max_m_s2", 1.0, "ISS limit 1 µg"), ("pt0_b_p95_m_s2"
 
 
 def campaign_modes(table):
-    """{label: rows} of the table's runs with status ok, one entry per mode (and ξ where a mode
-    holds several), in date order."""
+    """{label: rows} of the table's runs with status ok, one entry per mode (and momentum value
+    where the campaign holds several, ξ where a mode holds several), in date order: "solar",
+    "solar, momentum limit", "orbital, ξ = 0.01 1/s"."""
     ok = table[table["status"] == "ok"]
+    several_momenta = "momentum" in ok and ok["momentum"].nunique() > 1
     out = {}
     for mode, g in ok.groupby("mode", sort=False):
-        xis = g["xi_1_s"].dropna().unique() if "xi_1_s" in g else []
-        if len(xis) > 1:
-            for xi, gx in g.groupby("xi_1_s"):
-                out[f"{mode}, ξ = {xi:g} 1/s"] = (mode, gx.sort_values("epoch_utc"))
-        else:
-            out[mode] = (mode, g.sort_values("epoch_utc"))
+        for mm, gm in (g.groupby("momentum", sort=False) if several_momenta else [(None, g)]):
+            label = mode + (f", momentum {mm}" if mm is not None else "")
+            xis = gm["xi_1_s"].dropna().unique() if "xi_1_s" in gm else []
+            if len(xis) > 1:
+                for xi, gx in gm.groupby("xi_1_s"):
+                    out[f"{label}, ξ = {xi:g} 1/s"] = (mode, gx.sort_values("epoch_utc"))
+            else:
+                out[label] = (mode, gm.sort_values("epoch_utc"))
     return out
 
 
@@ -1273,7 +1281,7 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
     shades = {m: k for m, k in zip(modes, style.shades_in_order([m for m, _ in modes.values()]))}
 
     def view(col, name, label, scale, cell_px):
-        vals = [ok[col].to_numpy(np.float64) / scale] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
+        vals = [_campaign_values(ok, col, scale)] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
         rng = y_range(vals)
         return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=x_axis,
                                   axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
@@ -1298,7 +1306,7 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
                     rec.log(ent, rr.SeriesPoints(names=[label], colors=[rgb], markers=["circle"],
                                                  marker_sizes=[3.0]), static=True)
                     rec.send_columns(ent, indexes=idx, columns=rr.Scalars.columns(
-                        scalars=np.ascontiguousarray(g[col].to_numpy(np.float64) / scale)))
+                        scalars=np.ascontiguousarray(_campaign_values(g, col, scale))))
             ends = [rr.TimeColumn("epoch", timestamp=when[[0, -1]])]
             for col, value, label in CAMPAIGN_LIMITS:
                 name = next((c[1] for c in cols if c[0] == col), None)
@@ -1308,6 +1316,12 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
                 rec.log(ent, rr.SeriesLines(names=[label], colors=[[235, 235, 235]], widths=[1.0]), static=True)
                 rec.send_columns(ent, indexes=ends, columns=rr.Scalars.columns(scalars=np.array([value, value])))
     return Path(path)
+
+
+def _campaign_values(rows, col, scale):
+    """A column of the table in its plotted unit, clipped where ``CAMPAIGN_CLIPPED`` says."""
+    v = rows[col].to_numpy(np.float64) / scale
+    return np.minimum(v, CAMPAIGN_CLIPPED[col]) if col in CAMPAIGN_CLIPPED else v
 
 
 def _shade_mode(mode, k):

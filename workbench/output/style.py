@@ -23,6 +23,10 @@ OTHER_COLOR, OTHER_WORD = (200, 130, 255), "violet"                  # an orbit 
 SHADES = ((1.0, ""), (0.55, "dark "), (1.6, "light "), (0.35, "deep "), (2.2, "pale "))
 MODE_COLORS = {"solar": (228, 26, 28), "orbital": (55, 126, 184)}   # campaigns: red, blue
 MODE_COLOR_WORDS = {"solar": "red", "orbital": "blue"}
+# a campaign's momentum axis (docs/model.md §14): its second value a darker shade of the mode's
+# colour, dashed in the PNG; days to capacity over one cycle of φ (60 days, the secular model's
+# horizon; a managed orbital run: thousands, or inf) drawn at it, so the unmanaged 5–15 stay readable
+DAYS_SHOWN_MAX = 60.0
 
 WINDOW_PX = 1800          # the window the layouts are drawn for (the screenshot tool's, a laptop's)
 PX_PER_CHAR = 6.5         # the viewer's title font, measured on its screenshots

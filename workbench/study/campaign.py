@@ -170,8 +170,11 @@ def check_size(axes: dict, examples=(), max_runs=None, cores=None) -> int:
 
 
 def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None, u_deg=0.0,
-                    heights_km=(None,), family="station", ox2="auto", **changes) -> list[Params]:
-    """The product epochs × mean heights × modes × ξ: one Params per combination, the orbit of
+                    heights_km=(None,), family="station", ox2="auto", momenta=None,
+                    **changes) -> list[Params]:
+    """The product epochs × mean heights × modes × momentum × ξ: one Params per combination
+    (``momenta``: the values of ``Params.momentum``, "none" the paper's unmanaged wheels, "limit"
+    momentum management, docs/model.md §14; default the base's; each checked first), the orbit of
     each epoch from the orbit family (``orbit_family.family_state``: ``family`` "station" — the
     real ISS's mean height and node through 2004 — or "fixed", orbit I's mean orbit; a mean height
     of ``heights_km`` in place of the family's own, None: the family's; u_deg along the track
@@ -182,19 +185,33 @@ def campaign_params(epochs, modes=MODES, xis=(None,), base: Params | None = None
     from workbench.study.simulate import OX2_CHOICES, resolve_ox2
     if ox2 not in OX2_CHOICES:
         raise ValueError(f"ox2={ox2!r} is not one of {OX2_CHOICES}")
+    from workbench.study.simulate import MOMENTUM_MODES
     base = base or Params()
     for m in modes:
         if m not in MODES:
             raise ValueError(f"mode={m!r} is not one of {MODES}")
-    check_size({"epochs": len(epochs), "heights": len(heights_km), "modes": len(modes), "ξ": len(xis)},
+    if momenta is None:
+        momenta = (changes.pop("momentum", base.momentum),)
+    elif "momentum" in changes:
+        raise ValueError("give the momentum axis as momenta=(...), not also momentum=")
+    momenta = tuple(dict.fromkeys(momenta))
+    if not momenta:
+        raise ValueError(f"momenta=() is empty; give one or more of {MOMENTUM_MODES}")
+    for mm in momenta:
+        if mm not in MOMENTUM_MODES:
+            raise ValueError(f"momentum={mm!r} is not one of {MOMENTUM_MODES}")
+    check_size({"epochs": len(epochs), "heights": len(heights_km), "modes": len(modes),
+                "momentum": len(momenta), "ξ": len(xis)},
                [base.replace(mode=m, epoch_utc=None, **changes) for m in modes])
     states = [orbit_family.family_state(e, u_deg, family=family, height_km=h) for e in epochs for h in heights_km]
     out = []
     for s in states:
         for m in modes:
             signs = ({"orbital_signs": (base.orbital_signs[0], resolve_ox2(ox2, s))} if m == "orbital" else {})
-            for xi in xis:
-                out.append(base.replace(orbit=s, mode=m, xi_1_s=xi, epoch_utc=None, **signs, **changes))
+            for mm in momenta:
+                for xi in xis:
+                    out.append(base.replace(orbit=s, mode=m, xi_1_s=xi, epoch_utc=None, momentum=mm,
+                                            **signs, **changes))
     return out
 
 
@@ -559,8 +576,33 @@ def _run_dask(pending, todo, scheduler, n_workers, merit_kwargs, finish, say, wo
 
 
 # ---------------------------------------------------------------------------
-# command line: python -m workbench campaign …
+# the wheels over a year, with and without momentum management
 # ---------------------------------------------------------------------------
+
+WHEEL_COLUMNS = ["epoch_utc", "phi0_deg", "mode", "momentum", "status", "H_days_to_capacity",
+                 "H_max_Nms", "H_rate_Nms_per_day", "H_unloadings_per_30d", "H_unloadings", "duration_s"]
+
+
+def days_to_capacity_year(start="2004-01-01", stop="2004-12-31", every="1d", days=10.0,
+                          modes=MODES, momenta=("none", "limit"), out=None, serial=False,
+                          n_workers=None, scheduler=None, progress=None, **changes) -> pd.DataFrame:
+    """Days to the wheels' capacity over a period with and without momentum management
+    (docs/model.md §14): the campaign epochs (``epoch_range(start, stop, every)``) × modes ×
+    ``momenta`` of ``days``-long runs (``changes`` go into every Params, e.g. capacity_Nms), on
+    Dask (or ``serial``), resumable in ``out``.  Returns one row per run, ``WHEEL_COLUMNS``:
+    ``H_days_to_capacity`` (an unmanaged run: its crossing, else the secular model; a managed one:
+    its crossing, else the line of the second half of its steady part), max|H| over the steady
+    part, the fitted rate, and the unloadings (per 30 days for runs of 30 days or more).  For the
+    side-by-side view: ``.pivot_table(index="epoch_utc", columns=["mode", "momentum"],
+    values="H_days_to_capacity")``."""
+    if not (isinstance(days, (int, float)) and math.isfinite(days) and days > 0):
+        raise ValueError(f"days={days!r} must be a finite number of days > 0")
+    plist = campaign_params(epoch_range(start, stop, every), modes=modes, momenta=momenta,
+                            duration_s=float(days) * 86400.0, **changes)
+    table = run_campaign(plist, out=out, serial=serial, n_workers=n_workers, scheduler=scheduler,
+                         progress=progress)
+    return table[[c for c in WHEEL_COLUMNS if c in table.columns]].reset_index(drop=True)
+
 
 # ---------------------------------------------------------------------------
 # one run of a campaign opened in full

@@ -384,6 +384,45 @@ def wheel_stats(t_s, H_Nms, capacity_Nms=DEFAULT_H_CAPACITY_NMS, t_fit_from_s=No
             "H_days_to_capacity": days, "H_capacity_Nms": float(capacity_Nms)}
 
 
+def unloadings(t_s, H_Nms, capacity_Nms):
+    """Unloadings a run needs: each time the wheels' momentum since the last unloading reaches the
+    capacity, it is dumped to zero (an instant unloading; H does not feed back into the attitude,
+    §6, so the rest of the run is the same).  H_Nms (N, 3) in inertial components (``H_tod``: in
+    orbital mode the body turns once a revolution, and body components of a fixed H swing by
+    2|H|).  Returns the times (s) of the unloadings."""
+    out, ref = [], np.zeros(3)
+    H = np.asarray(H_Nms, float)
+    k = 0
+    while True:
+        d = np.linalg.norm(H[k:] - ref, axis=1)
+        hit = np.nonzero(d >= capacity_Nms)[0]
+        if not len(hit):
+            return np.array(out)
+        k += int(hit[0])
+        out.append(float(t_s[k]))
+        ref = H[k].copy()
+
+
+UNLOADING_WINDOW_DAYS = 30.0   # unloadings are counted per 30 days (issue 19), in runs that long
+
+
+def unloading_stats(run, capacity_Nms):
+    """The unloadings a run needs (``unloadings``: an instant dump to zero each time
+    the momentum since the last reaches the capacity), from t = 0: ``H_unloadings`` in the whole
+    run and ``H_unloadings_per_30d``, the count in its first 30 days when it lasts that long (NaN
+    otherwise: a shorter run does not tell).  A run whose |H| stays below the capacity needs none
+    (its H is not turned to inertial axes then)."""
+    t = np.asarray(run.t_s, dtype=np.float64)
+    span_ok = t[-1] >= UNLOADING_WINDOW_DAYS * DAY_S * (1 - 1e-9)
+    if float(run.df["H_norm_Nms"].max()) < capacity_Nms:
+        times = np.zeros(0)
+    else:
+        from workbench.study import momentum   # the frames; it propagates sample revolutions
+        times = unloadings(t, momentum.H_tod(run), capacity_Nms)
+    n30 = int(np.sum(times <= UNLOADING_WINDOW_DAYS * DAY_S)) if span_ok else math.nan
+    return {"H_unloadings": float(len(times)), "H_unloadings_per_30d": float(n30)}
+
+
 def in_shadow_cylindrical(r_m, s_unit, radius_m=EARTH_RADIUS_M):
     """True where the point r (N, 3) is in the Earth's cylindrical shadow: behind the Earth
     (r·s < 0) and within radius_m of the Earth–Sun line.  s: Earth→Sun unit vectors (N, 3).
@@ -437,7 +476,9 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
     The wheels: ``capacity_Nms`` (default the run's ``params.capacity_Nms``); ``H_days_to_capacity``
     from the run if it gets there, otherwise from the secular model of H along φ(t)
     (``momentum.days_to_capacity``, docs/model.md §14.2) for an unmanaged run (``days_model``;
-    False, or a managed run: the fitted line, ``H_days_to_capacity_line``, always given beside it).
+    False: the fitted line, ``H_days_to_capacity_line``, always given beside it); a managed run
+    (``momentum = "limit"``) that does not get there: the line of the second half of its steady
+    part.  ``H_unloadings``, ``H_unloadings_per_30d``: ``unloading_stats``.
     """
     t = np.asarray(run.t_s, dtype=np.float64)
     first = int(np.searchsorted(t, run.rev_s))
@@ -473,9 +514,17 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
     cap = float(run.params.capacity_Nms if capacity_Nms is None else capacity_Nms)
     wheels = wheel_stats(t[first:], H[first:], cap)
     wheels["H_days_to_capacity_line"] = wheels["H_days_to_capacity"]
-    if days_model and getattr(run.params, "momentum", "none") == "none":
+    managed = getattr(run.params, "momentum", "none") != "none"
+    if days_model and not managed:
         from workbench.study import momentum   # the model propagates sample revolutions
         wheels["H_days_to_capacity"] = momentum.days_to_capacity(run, cap)
+    elif managed and wheels["H_max_Nms"] < cap:
+        # the secular model is the paper's attitude: a managed run that does not get there is
+        # judged by the line of the second half of its steady part, its feedback settled (the
+        # line of the whole steady part counts the feedback's first days of growth)
+        half = first + (len(t) - first) // 2
+        wheels["H_days_to_capacity"] = wheel_stats(t, H, cap, t_fit_from_s=t[half])["H_days_to_capacity"]
+    wheels.update(unloading_stats(run, cap))
     out.update(wheels)
     s_B = run.s_B[lo:]
     s_G = np.einsum("nij,nj->ni", run.dcm_GB[lo:], s_B)

@@ -8,27 +8,9 @@ import math
 import numpy as np
 
 from workbench.study import merit
+from workbench.study.merit import unloadings  # noqa: F401  (here since issue 19's campaign axis counts them)
 from workbench.study.momentum import DAY_S, H_tod
 
-
-
-def unloadings(t_s, H_Nms, capacity_Nms):
-    """Unloadings a run needs: each time the wheels' momentum since the last unloading reaches the
-    capacity, it is dumped to zero (an instant unloading; H does not feed back into the attitude,
-    §6, so the rest of the run is the same).  H_Nms (N, 3) in inertial components (``H_tod``: in
-    orbital mode the body turns once a revolution, and body components of a fixed H swing by
-    2|H|).  Returns the times (s) of the unloadings."""
-    out, ref = [], np.zeros(3)
-    H = np.asarray(H_Nms, float)
-    k = 0
-    while True:
-        d = np.linalg.norm(H[k:] - ref, axis=1)
-        hit = np.nonzero(d >= capacity_Nms)[0]
-        if not len(hit):
-            return np.array(out)
-        k += int(hit[0])
-        out.append(float(t_s[k]))
-        ref = H[k].copy()
 
 
 def rotational_b(run, d_m):
