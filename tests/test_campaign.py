@@ -60,6 +60,8 @@ def test_serial_table_is_tidy_and_records_the_failure(serial_table, plist):
     assert np.isnan(t["pt0_b_max_m_s2"].iloc[-1])
 
 
+# 35 s alone (quiet 2-core machine), a third of the default run's wall time: CI runs it.
+@pytest.mark.slow
 def test_dask_interrupted_and_resumed_with_a_killed_worker_gives_the_serial_table(plist, serial_table, tmp_path):
     from dask.distributed import Client, LocalCluster
 
