@@ -433,3 +433,18 @@ def test_titles_fit_the_notebook_viewer_too(runs, three, tmp_path):
         assert len(views) > 30
         for v in views:
             assert len(v["name"]) <= style.title_chars(v["width_px"]), (v["name"], v["width_px"])
+
+
+def test_no_view_is_placed_twice(rrd, three, tmp_path):
+    """The viewer rejects a blueprint that places one view in two containers (and shows its automatic
+    layout instead): none of the project's layouts does, and such a layout is caught."""
+    assert recording.blueprint_reused(rrd) == [] and recording.blueprint_reused(three[1]) == []
+    import rerun.blueprint as rrb
+    view = rrb.TimeSeriesView(name="a", origin="/x")
+    bad = tmp_path / "shared.rrd"
+    with rr.RecordingStream("shared_test", recording_id="shared") as rec:
+        rec.save(str(bad), default_blueprint=rrb.Blueprint(rrb.Tabs(rrb.Horizontal(view, name="one"),
+                                                                    rrb.Horizontal(view, name="two"))))
+        rec.send_columns("/x", indexes=[rr.TimeColumn("t", duration=np.arange(3.0))],
+                         columns=rr.Scalars.columns(scalars=np.arange(3.0)))
+    assert recording.blueprint_reused(bad) == [f"view/{view.id}"]

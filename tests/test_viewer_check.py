@@ -55,8 +55,9 @@ def test_the_viewer_check_tells_good_from_broken_recordings(tmp_path):
         rec.send_columns("/x", indexes=[rr.TimeColumn("t", duration=np.arange(10.0))],
                          columns=rr.Scalars.columns(scalars=np.arange(10.0)))
     assert vc.check_file(good) == []
-    # (a blueprint the viewer rejects, `shared`, is reported in the viewer's log only on some runs:
-    #  not asserted, see the closing note of 18 December)
+    # a blueprint the viewer rejects: its log says so only on some runs, the blueprint always
+    assert any("more than once" in p for p in vc.check_file(shared))
+    assert vc.reused_views(good) == []
     assert vc.check_file(glyph), "a title the viewer cannot draw passed"
     assert any("matches no entity" in p for p in vc.empty_views(empty))
     assert any("hides every series" in p for p in vc.empty_views(hidden))

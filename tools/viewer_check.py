@@ -8,7 +8,7 @@ For each file: start the viewer (``rerun_cli``'s binary, ``--headless`` on 127.0
 Vulkan where there is no GPU: Debian's ``mesa-vulkan-drivers``), wait until the file is loaded,
 then show each top-level tab in turn and wait until the picture settles.  A file fails when the
 viewer exits (it panics, e.g., on a glyph its font lacks, such as U+22A5), logs an error, or a
-view reports an error, or a view of the tab shows nothing: no coloured pixel (every series, state
+view reports an error, or the blueprint places a view twice (the viewer rejects it), or a view of the tab shows nothing: no coloured pixel (every series, state
 lane and 3D object of the project is drawn in colour; axes, grids and text are grey) or, for a
 text view, no text.  With ``--shots`` the PNGs of every tab are kept for a person to look at.
 
@@ -157,7 +157,15 @@ def check_file(path, shots=None) -> list[str]:
     finally:
         v.close()
     problems += _log_problems(path, v.log_path)
-    return sorted(set(problems)) + empty_views(path)
+    return sorted(set(problems)) + empty_views(path) + reused_views(path)
+
+
+def reused_views(path) -> list[str]:
+    """A view or container placed twice: the viewer rejects the blueprint and shows its automatic
+    layout, logging it only at some verbosity, so this is read from the blueprint itself."""
+    from workbench.output.recording import blueprint_reused
+    return [f"{pathlib.Path(path).name}: the blueprint places {k} more than once (the viewer rejects it)"
+            for k in blueprint_reused(path)]
 
 
 ANSI = re.compile(r"\x1b\[[0-9;]*m")

@@ -1053,17 +1053,7 @@ def blueprint_views(path, window_px=style.WINDOW_PX) -> list[dict]:
     top-level tab it sits in (``tab``, and its place ``tab_index``; the views come in tab order)
     and the width of its cell in a ``window_px`` window
     (``width_px``, from the containers' kinds, shares and grid columns)."""
-    reader = rr.chunk.RrdReader(str(path))
-    comps: dict[str, dict] = {}
-    for bp in reader.blueprints():
-        for chunk in reader.stream(store=bp):
-            rb = chunk.to_record_batch()
-            entity = str(chunk.entity_path)
-            d = comps.setdefault(entity, {})
-            for col in rb.schema.names:
-                vals = [v for v in rb.column(col).to_pylist() if v is not None]
-                if vals:
-                    d[col] = vals[-1]
+    comps = _blueprint_components(path)
     place = _places(comps, window_px)
     views = []
     for entity, d in comps.items():
@@ -1099,6 +1089,32 @@ def blueprint_views(path, window_px=style.WINDOW_PX) -> list[dict]:
                       "_key": entity.strip("/")})
     order = {k: v[3] for k, v in place.items()}
     return sorted(views, key=lambda v: order.get(v.pop("_key"), 1 << 30))
+
+
+def _blueprint_components(path) -> dict[str, dict]:
+    """Blueprint entity -> {component column: its last value}, from a recording's blueprint store."""
+    reader = rr.chunk.RrdReader(str(path))
+    comps: dict[str, dict] = {}
+    for bp in reader.blueprints():
+        for chunk in reader.stream(store=bp):
+            rb = chunk.to_record_batch()
+            d = comps.setdefault(str(chunk.entity_path), {})
+            for col in rb.schema.names:
+                vals = [v for v in rb.column(col).to_pylist() if v is not None]
+                if vals:
+                    d[col] = vals[-1]
+    return comps
+
+
+def blueprint_reused(path) -> list[str]:
+    """Views or containers of the embedded blueprint placed more than once (in two containers, or
+    twice in one): the viewer rejects such a blueprint and falls back to its automatic layout,
+    and says so only in its log."""
+    seen: dict[str, int] = {}
+    for d in _blueprint_components(path).values():
+        for kid in d.get("ContainerBlueprint:contents") or []:
+            seen[kid] = seen.get(kid, 0) + 1
+    return sorted(k for k, n in seen.items() if n > 1)
 
 
 def _places(comps, window_px):
