@@ -16,6 +16,13 @@ PROBE = ('{"n": len(table), "not_ok": int((table["status"] != "ok").sum()),'
 def test_campaign_notebook(tmp_path, pytestconfig):
     c = execute("campaign_2004.ipynb", PROBE, tmp_path, _full(pytestconfig))
     assert c["not_ok"] == 0 and c["n"] >= 6
+    # a progress line per run, rewritten in place ("\r"), the last one saying all are done; and the
+    # campaign recording written where the notebook says
+    runs = c["n"]
+    progress = [o for o in c["_stdout"] if f"[{runs}/{runs}] done {runs}" in o]
+    assert len(progress) == 1 and progress[0].count("\r") == runs, c["_stdout"]
+    assert (tmp_path / "campaign_2004.rrd").stat().st_size > 0
+    assert any("campaign_2004.rrd" in o for o in c["_stdout"])
     # φ over the year: bounded by ±(i + ε), and it nearly reaches the bound both ways
     bound = c["inc_deg"] + 23.44
     assert -bound <= c["phi_min"] < -(bound - 3) and bound - 3 < c["phi_max"] <= bound

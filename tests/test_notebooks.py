@@ -41,7 +41,11 @@ def execute(name, probe, tmp_path, full):
                 os.environ[k] = v
     for out in nb.cells[-1].outputs:
         if out.get("name") == "stdout" and MARK in out.get("text", ""):
-            return json.loads(out["text"].split(MARK, 1)[1])
+            probed = json.loads(out["text"].split(MARK, 1)[1])
+            # what the reader saw printed, cell by cell (progress lines, saved files)
+            probed["_stdout"] = ["".join(o.get("text", "") for o in c.get("outputs", []) if o.get("name") == "stdout")
+                                 for c in nb.cells[:-1] if c.cell_type == "code"]
+            return probed
     raise AssertionError(f"{name}: the probe cell printed nothing")
 
 
