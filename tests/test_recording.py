@@ -448,3 +448,31 @@ def test_no_view_is_placed_twice(rrd, three, tmp_path):
         rec.send_columns("/x", indexes=[rr.TimeColumn("t", duration=np.arange(3.0))],
                          columns=rr.Scalars.columns(scalars=np.arange(3.0)))
     assert recording.blueprint_reused(bad) == [f"view/{view.id}"]
+
+
+def test_show_puts_nothing_visible_above_the_viewer(runs, monkeypatch):
+    """The real inline viewer (rerun-notebook): what show() displays holds one visible widget, the
+    viewer; rerun's empty loading line above it (an HTML widget, a line high even empty) is hidden."""
+    ipywidgets = pytest.importorskip("ipywidgets")
+    import IPython.display
+    shown = []
+
+    def display(*objs, **kw):                       # IPython's display, outside a kernel
+        for o in objs:
+            if isinstance(o, ipywidgets.Widget):
+                shown.append(o)
+            elif hasattr(o, "_ipython_display_"):
+                o._ipython_display_()
+
+    monkeypatch.setattr(IPython.display, "display", display)
+    monkeypatch.setenv("WORKBENCH_VIEWER", "on")
+    monkeypatch.setenv("RERUN_NOTEBOOK_ASSET", "inline")
+    viewer = recording.show(runs[:1], title="one", width=1100)
+
+    def visible_leaves(w):
+        if w.layout.display == "none":
+            return []
+        kids = getattr(w, "children", None)
+        return [w] if not kids else [leaf for k in kids for leaf in visible_leaves(k)]
+    leaves = [leaf for w in shown for leaf in visible_leaves(w)]
+    assert leaves == [viewer._viewer], [type(w).__name__ for w in leaves]

@@ -1207,23 +1207,14 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
 
 
 def _display_once(viewer):
-    """The viewer in one output: rerun's ``Viewer.display`` shows an (empty) error widget of its
-    own first, a stray line above every viewer; here it shares one box with the viewer."""
-    parts = [getattr(viewer, a, None) for a in ("_error_widget", "_loading_widget", "_viewer")]
-    try:
-        from IPython.display import display
-        from ipywidgets import VBox
-    except ImportError:
-        parts = [None]
-    if any(p is None for p in parts):
-        viewer.display()
-        return
-    try:
-        box = VBox(parts)
-    except Exception:   # a part that is not an ipywidgets Widget (rerun's ErrorWidget is not in every set-up)
-        viewer.display()
-        return
-    display(box)
+    """The viewer alone in its output.  rerun's ``display`` puts its loading spinner above the
+    viewer: an ipywidgets HTML, one line high (28 px in JupyterLab) even when empty — the stray
+    line above every viewer.  It only shows for table queries, which the workbench makes none of:
+    hidden.  (The error widget beside it displays nothing with the inline asset.)"""
+    layout = getattr(getattr(viewer, "_loading_widget", None), "layout", None)
+    if layout is not None:
+        layout.display = "none"
+    viewer.display()
 
 
 # --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
