@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from workbench.dynamics import attitude as att
 from workbench.dynamics import attitude_stiff as st
 from workbench.study import simulate as sim
 from workbench import theory
 from workbench.study.simulate import _kernel_params, preset, simulate
+
+from fd_jacobian import worst_row_error
 
 DAY = 86400.0
 HOURS_AFTER_REV = 3 * 3600.0
@@ -117,28 +118,7 @@ def test_attitude_jacobian_matches_central_differences(orbit, mode, law):
     run = simulate(preset(orbit, mode, duration_s=2000.0, printed_law_8=(law == 2.0),
                           step_first_rev_s=10.0))
     p = _kernel_params(run.params, run.orbit, run.omega0_rad_s)
-    g = run.orbit.gost_table[None, :]
-    rows = run.orbit.dense.rows
-    sun, work = att.NO_SUN_TABLE, att.new_work()
-    worst = 0.0
-    for t in (50.0, 1200.0):
-        y = run.dense(t).copy()
-        y[6:9] += 2e-3                     # away from rest: the gyroscopic terms count too
-        y[9:] += 0.05
-        J = np.zeros((12, 12))
-        st.attitude_jacobian_nb(t, y, p, rows, g, att.new_work(), J)
-        Jd = np.zeros((12, 12))
-        fp, fm = np.zeros(12), np.zeros(12)
-        for j in range(12):
-            d = 1e-6 * max(abs(y[j]), 1e-3)
-            yp, ym = y.copy(), y.copy()
-            yp[j] += d
-            ym[j] -= d
-            att.attitude_rhs_nb(t, yp, p, rows, g, sun, work, fp)
-            att.attitude_rhs_nb(t, ym, p, rows, g, sun, work, fm)
-            Jd[:, j] = (fp - fm) / (2 * d)
-        rel = np.max(np.abs(J - Jd), axis=1) / np.max(np.abs(Jd), axis=1)
-        worst = max(worst, rel.max())
+    worst = worst_row_error(run, p)
     print(f"{orbit}-{mode}: max row-relative |J − J_fd| = {worst:.1e}")
     assert worst < 1e-7                    # central differences are good to ~1e-10 here
 

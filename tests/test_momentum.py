@@ -11,6 +11,8 @@ from workbench.study import momentum_law as law
 from workbench.study import wheel_budget as wb
 from workbench.study.simulate import MU_NOMINAL_M3_S2
 
+from fd_jacobian import worst_row_error
+
 DAY = 86400.0
 
 
@@ -138,30 +140,9 @@ def test_turned_solar_law_at_zero_is_law_8():
 def test_turned_law_jacobian_matches_central_differences(orbit, mode):
     """attitude_stiff's analytic Jacobian of the right-hand side with the turned target (an angle
     and a rate), against central differences of attitude_rhs_nb."""
-    from workbench.dynamics import attitude as att, attitude_stiff as st
     run = simulate(preset(orbit, mode, duration_s=2000.0, step_first_rev_s=10.0))
     p = _turned_p(run, 0.35, 2e-5, 100.0)
-    g = run.orbit.gost_table[None, :]
-    rows = run.orbit.dense.rows
-    sun, work = att.NO_SUN_TABLE, att.new_work()
-    worst = 0.0
-    for t in (50.0, 1200.0):
-        y = run.dense(t).copy()
-        y[6:9] += 2e-3
-        y[9:] += 0.05
-        J = np.zeros((12, 12))
-        st.attitude_jacobian_nb(t, y, p, rows, g, att.new_work(), J)
-        Jd = np.zeros((12, 12))
-        fp, fm = np.zeros(12), np.zeros(12)
-        for j in range(12):
-            d = 1e-6 * max(abs(y[j]), 1e-3)
-            yp, ym = y.copy(), y.copy()
-            yp[j] += d
-            ym[j] -= d
-            att.attitude_rhs_nb(t, yp, p, rows, g, sun, work, fp)
-            att.attitude_rhs_nb(t, ym, p, rows, g, sun, work, fm)
-            Jd[:, j] = (fp - fm) / (2 * d)
-        worst = max(worst, (np.max(np.abs(J - Jd), axis=1) / np.max(np.abs(Jd), axis=1)).max())
+    worst = worst_row_error(run, p)
     assert worst < 1e-7
 
 

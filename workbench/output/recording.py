@@ -70,52 +70,43 @@ FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.inf
                                                   end=rr.TimeRangeBoundary.infinite()))
 
 
-def run_prefix(run) -> str:
-    """/orbit_<I|II>/<mode>[/<variant>]: the entity root of a run."""
+def _variants(run) -> list[tuple[str, str]]:
+    """What sets a run apart from the paper's run of its orbit and mode: (ASCII tag for the entity
+    path, the same in words), in one fixed order."""
     p = run.params
-    prefix = f"/orbit_{p.orbit_name}/{p.mode}"
-    tags = []
+    out = []
     if p.mode == "orbital" and tuple(p.orbital_signs) != (1, 1):
         s1, s2 = p.orbital_signs
-        tags.append(f"x1_{'plus' if s1 > 0 else 'minus'}X3_x2_{'plus' if s2 > 0 else 'minus'}X2")
+        ox2 = f"Ox2 = {'' if s2 > 0 else '−'}OX2"
+        out.append((f"x1_{'plus' if s1 > 0 else 'minus'}X3_x2_{'plus' if s2 > 0 else 'minus'}X2",
+                    f"Ox1 = −OX3, {ox2}" if s1 < 0 else ox2))
     if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
-        tags.append(f"xi_{p.xi:g}")
+        out.append((f"xi_{p.xi:g}", f"ξ = {p.xi:g} 1/s"))
     if p.printed_law_8 and p.mode == "solar":
-        tags.append("printed_law_8")
+        out.append(("printed_law_8", "law (8) as printed"))
     off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
            if not flag]
     if off:
-        tags.append("no_" + "_".join(off))
+        out.append(("no_" + "_".join(off), "no " + ", no ".join(off)))
     if p.tabulated_density:   # the paper's GOST with constant indices carries no tag
-        tags.append(f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}")
+        model = "NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"
+        out.append((f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}",
+                    model + (", observed" if p.space_weather == "observed" else "")))
     if getattr(p, "momentum", "none") != "none":
-        tags.append(f"momentum_{p.momentum}")
-    return prefix + "".join("/" + t for t in tags)
+        out.append((f"momentum_{p.momentum}", f"momentum {p.momentum}"))
+    return out
+
+
+def run_prefix(run) -> str:
+    """/orbit_<I|II>/<mode>[/<variant>]: the entity root of a run."""
+    p = run.params
+    return f"/orbit_{p.orbit_name}/{p.mode}" + "".join("/" + tag for tag, _ in _variants(run))
 
 
 def variant_words(run) -> list[str]:
     """What sets a run apart from the paper's run of its orbit and mode, in words (the tags of
     ``run_prefix``, which stay ASCII for the entity paths)."""
-    p = run.params
-    out = []
-    if p.mode == "orbital" and tuple(p.orbital_signs) != (1, 1):
-        s1, s2 = p.orbital_signs
-        out.append(f"Ox1 = {'' if s1 > 0 else '−'}OX3, Ox2 = {'' if s2 > 0 else '−'}OX2" if s1 < 0
-                   else f"Ox2 = {'' if s2 > 0 else '−'}OX2")
-    if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
-        out.append(f"ξ = {p.xi:g} 1/s")
-    if p.printed_law_8 and p.mode == "solar":
-        out.append("law (8) as printed")
-    off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
-           if not flag]
-    if off:
-        out.append("no " + ", no ".join(off))
-    if p.tabulated_density:
-        out.append(("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST") + ", observed"
-                   if p.space_weather == "observed" else ("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"))
-    if getattr(p, "momentum", "none") != "none":
-        out.append(f"momentum {p.momentum}")
-    return out
+    return [words for _, words in _variants(run)]
 
 
 def run_title(run) -> str:
