@@ -94,3 +94,19 @@ def test_interrupted_reproduce_keeps_earlier_results(reproduced, monkeypatch, ca
     assert "interrupted" in capsys.readouterr().err
     assert {p: p.read_bytes() for p in reproduced.glob("*.rrd")} == before
     assert not list(reproduced.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("orbit, mode", [("I", "solar"), ("II", "solar"), ("II", "orbital"), ("I", "orbital")])
+def test_run_without_sign_options_is_the_paper_run_reproduce_makes(orbit, mode):
+    """`run --orbit I --mode orbital` is reproduce's orbit I run (Ox2 = −OX2, the arrays' light side
+    towards the Sun, φ = −64°), not the +OX2 variant; --signs and --ox2 still choose."""
+    from workbench.study.simulate import ORBITS, ox2_facing_sun, preset
+    ap = cli.build_parser()
+    got = cli._run_params(ap.parse_args(["run", "--orbit", orbit, "--mode", mode]))
+    assert got.orbital_signs == preset(orbit, mode).orbital_signs
+    if (orbit, mode) == ("I", "orbital"):
+        assert got.orbital_signs == (1, -1) == (1, ox2_facing_sun(ORBITS["I"]))
+        assert cli._run_params(ap.parse_args(["run", "--orbit", "I", "--mode", "orbital", "--signs", "1", "1"])
+                               ).orbital_signs == (1, 1)
+        assert cli._run_params(ap.parse_args(["run", "--orbit", "I", "--mode", "orbital", "--ox2", "+1"])
+                               ).orbital_signs == (1, 1)

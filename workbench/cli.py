@@ -433,21 +433,24 @@ def atmosphere(args) -> int:
 
 def _run_params(args):
     """The Params of `run`'s arguments."""
-    from workbench.study.simulate import Params
+    from workbench.study.simulate import Params, preset
     from workbench.dynamics.trajectory import AtmosphereIndices
     points = tuple(tuple(p) for p in args.point) if args.point else None
-    kw = dict(orbit=args.orbit, mode=args.mode, xi_1_s=args.xi, duration_s=args.duration,
+    kw = dict(xi_1_s=args.xi, duration_s=args.duration,
               step_after_s=args.step, step_first_rev_s=args.step_first, c0_m2_kg=args.c0,
               indices=AtmosphereIndices(F107=args.F107, F81=args.F81, Ap=args.Ap),
-              orbital_signs=tuple(args.signs), n_max=args.n_max, atmosphere=args.atmosphere,
+              n_max=args.n_max, atmosphere=args.atmosphere,
               space_weather=args.space_weather, momentum=args.momentum, capacity_Nms=args.capacity,
               momentum_tau_s=args.momentum_tau, momentum_angle_max_deg=args.momentum_angle_max)
     if points:
         kw["points_B_m"] = points
+    if args.signs is not None:
+        kw["orbital_signs"] = tuple(args.signs)
     if getattr(args, "ox2", None) is not None:
         from workbench.study.simulate import resolve_ox2
-        kw["orbital_signs"] = (kw["orbital_signs"][0], resolve_ox2(args.ox2, Params(orbit=args.orbit).initial_state))
-    return Params(**kw)
+        kw["orbital_signs"] = (kw.get("orbital_signs", (1, 1))[0],
+                               resolve_ox2(args.ox2, Params(orbit=args.orbit).initial_state))
+    return preset(args.orbit, args.mode, **kw)     # neither given: the paper's run (orbit I: Ox2 = −OX2)
 
 
 def run_one(args) -> int:
@@ -624,8 +627,9 @@ def build_parser():
     ru.add_argument("--F81", type=float, default=150.0, help="81-day mean flux, sfu (default: %(default)s)")
     ru.add_argument("--Ap", type=float, default=12.0, help="daily geomagnetic index (default: %(default)s)")
     ru.add_argument("--c0", type=float, default=None, help="orbit ballistic coefficient, m²/kg (default: S_v/m of the nominal attitude)")
-    ru.add_argument("--signs", type=_signed, nargs=2, default=[1, 1], metavar=("S1", "S2"),
-                    help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2 (default: 1 1)")
+    ru.add_argument("--signs", type=_signed, nargs=2, default=None, metavar=("S1", "S2"),
+                    help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2 (default: the paper's run, as reproduce: "
+                         "1 1, orbit I 1 −1, the arrays' side facing the Sun)")
     ru.add_argument("--ox2", default=None, choices=["auto", "+1", "-1"],
                     help="orbital mode: Ox2 = ±OX2, overriding S2; auto: the side facing the Sun at the epoch")
     ru.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
