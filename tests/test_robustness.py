@@ -333,11 +333,14 @@ def test_cli_bad_input_one_line_exit_2_before_any_work(case, argv, text, tmp_pat
     if "/sys/" in " ".join(argv) and not Path("/sys/kernel").is_dir():
         pytest.skip("no sysfs (a folder nobody may create files in) on this machine")
     _no_simulation(monkeypatch)
-    t0 = time.perf_counter()
+    from workbench import warmup
+
+    def compiled(*a, **k):
+        raise AssertionError("the kernels' compilation started")
+    monkeypatch.setattr(warmup, "finish", compiled)       # "before any work": not even the compile
     assert cli.main(argv) == 2, case
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and text in err[0], (case, err)
-    assert time.perf_counter() - t0 < 5.0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_dir", "a_file"]
 
 
