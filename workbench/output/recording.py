@@ -70,52 +70,43 @@ FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.inf
                                                   end=rr.TimeRangeBoundary.infinite()))
 
 
-def run_prefix(run) -> str:
-    """/orbit_<I|II>/<mode>[/<variant>]: the entity root of a run."""
+def _variants(run) -> list[tuple[str, str]]:
+    """What sets a run apart from the paper's run of its orbit and mode: (ASCII tag for the entity
+    path, the same in words), in one fixed order."""
     p = run.params
-    prefix = f"/orbit_{p.orbit_name}/{p.mode}"
-    tags = []
+    out = []
     if p.mode == "orbital" and tuple(p.orbital_signs) != (1, 1):
         s1, s2 = p.orbital_signs
-        tags.append(f"x1_{'plus' if s1 > 0 else 'minus'}X3_x2_{'plus' if s2 > 0 else 'minus'}X2")
+        ox2 = f"Ox2 = {'' if s2 > 0 else '−'}OX2"
+        out.append((f"x1_{'plus' if s1 > 0 else 'minus'}X3_x2_{'plus' if s2 > 0 else 'minus'}X2",
+                    f"Ox1 = −OX3, {ox2}" if s1 < 0 else ox2))
     if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
-        tags.append(f"xi_{p.xi:g}")
+        out.append((f"xi_{p.xi:g}", f"ξ = {p.xi:g} 1/s"))
     if p.printed_law_8 and p.mode == "solar":
-        tags.append("printed_law_8")
+        out.append(("printed_law_8", "law (8) as printed"))
     off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
            if not flag]
     if off:
-        tags.append("no_" + "_".join(off))
+        out.append(("no_" + "_".join(off), "no " + ", no ".join(off)))
     if p.tabulated_density:   # the paper's GOST with constant indices carries no tag
-        tags.append(f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}")
+        model = "NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"
+        out.append((f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}",
+                    model + (", observed" if p.space_weather == "observed" else "")))
     if getattr(p, "momentum", "none") != "none":
-        tags.append(f"momentum_{p.momentum}")
-    return prefix + "".join("/" + t for t in tags)
+        out.append((f"momentum_{p.momentum}", f"momentum {p.momentum}"))
+    return out
+
+
+def run_prefix(run) -> str:
+    """/orbit_<I|II>/<mode>[/<variant>]: the entity root of a run."""
+    p = run.params
+    return f"/orbit_{p.orbit_name}/{p.mode}" + "".join("/" + tag for tag, _ in _variants(run))
 
 
 def variant_words(run) -> list[str]:
     """What sets a run apart from the paper's run of its orbit and mode, in words (the tags of
     ``run_prefix``, which stay ASCII for the entity paths)."""
-    p = run.params
-    out = []
-    if p.mode == "orbital" and tuple(p.orbital_signs) != (1, 1):
-        s1, s2 = p.orbital_signs
-        out.append(f"Ox1 = {'' if s1 > 0 else '−'}OX3, Ox2 = {'' if s2 > 0 else '−'}OX2" if s1 < 0
-                   else f"Ox2 = {'' if s2 > 0 else '−'}OX2")
-    if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
-        out.append(f"ξ = {p.xi:g} 1/s")
-    if p.printed_law_8 and p.mode == "solar":
-        out.append("law (8) as printed")
-    off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
-           if not flag]
-    if off:
-        out.append("no " + ", no ".join(off))
-    if p.tabulated_density:
-        out.append(("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST") + ", observed"
-                   if p.space_weather == "observed" else ("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"))
-    if getattr(p, "momentum", "none") != "none":
-        out.append(f"momentum {p.momentum}")
-    return out
+    return [words for _, words in _variants(run)]
 
 
 def run_title(run) -> str:
@@ -1053,17 +1044,7 @@ def blueprint_views(path, window_px=style.WINDOW_PX) -> list[dict]:
     top-level tab it sits in (``tab``, and its place ``tab_index``; the views come in tab order)
     and the width of its cell in a ``window_px`` window
     (``width_px``, from the containers' kinds, shares and grid columns)."""
-    reader = rr.chunk.RrdReader(str(path))
-    comps: dict[str, dict] = {}
-    for bp in reader.blueprints():
-        for chunk in reader.stream(store=bp):
-            rb = chunk.to_record_batch()
-            entity = str(chunk.entity_path)
-            d = comps.setdefault(entity, {})
-            for col in rb.schema.names:
-                vals = [v for v in rb.column(col).to_pylist() if v is not None]
-                if vals:
-                    d[col] = vals[-1]
+    comps = _blueprint_components(path)
     place = _places(comps, window_px)
     views = []
     for entity, d in comps.items():
@@ -1099,6 +1080,32 @@ def blueprint_views(path, window_px=style.WINDOW_PX) -> list[dict]:
                       "_key": entity.strip("/")})
     order = {k: v[3] for k, v in place.items()}
     return sorted(views, key=lambda v: order.get(v.pop("_key"), 1 << 30))
+
+
+def _blueprint_components(path) -> dict[str, dict]:
+    """Blueprint entity -> {component column: its last value}, from a recording's blueprint store."""
+    reader = rr.chunk.RrdReader(str(path))
+    comps: dict[str, dict] = {}
+    for bp in reader.blueprints():
+        for chunk in reader.stream(store=bp):
+            rb = chunk.to_record_batch()
+            d = comps.setdefault(str(chunk.entity_path), {})
+            for col in rb.schema.names:
+                vals = [v for v in rb.column(col).to_pylist() if v is not None]
+                if vals:
+                    d[col] = vals[-1]
+    return comps
+
+
+def blueprint_reused(path) -> list[str]:
+    """Views or containers of the embedded blueprint placed more than once (in two containers, or
+    twice in one): the viewer rejects such a blueprint and falls back to its automatic layout,
+    and says so only in its log."""
+    seen: dict[str, int] = {}
+    for d in _blueprint_components(path).values():
+        for kid in d.get("ContainerBlueprint:contents") or []:
+            seen[kid] = seen.get(kid, 0) + 1
+    return sorted(k for k, n in seen.items() if n > 1)
 
 
 def _places(comps, window_px):
@@ -1191,23 +1198,14 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
 
 
 def _display_once(viewer):
-    """The viewer in one output: rerun's ``Viewer.display`` shows an (empty) error widget of its
-    own first, a stray line above every viewer; here it shares one box with the viewer."""
-    parts = [getattr(viewer, a, None) for a in ("_error_widget", "_loading_widget", "_viewer")]
-    try:
-        from IPython.display import display
-        from ipywidgets import VBox
-    except ImportError:
-        parts = [None]
-    if any(p is None for p in parts):
-        viewer.display()
-        return
-    try:
-        box = VBox(parts)
-    except Exception:   # a part that is not an ipywidgets Widget (rerun's ErrorWidget is not in every set-up)
-        viewer.display()
-        return
-    display(box)
+    """The viewer alone in its output.  rerun's ``display`` puts its loading spinner above the
+    viewer: an ipywidgets HTML, one line high (28 px in JupyterLab) even when empty — the stray
+    line above every viewer.  It only shows for table queries, which the workbench makes none of:
+    hidden.  (The error widget beside it displays nothing with the inline asset.)"""
+    layout = getattr(getattr(viewer, "_loading_widget", None), "layout", None)
+    if layout is not None:
+        layout.display = "none"
+    viewer.display()
 
 
 # --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
