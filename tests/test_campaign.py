@@ -463,11 +463,11 @@ def test_managed_orbital_runs_take_longer_to_fill_the_wheels(momentum_table):
 def test_unloadings_per_30_days_of_a_steady_ramp(monkeypatch):
     """H = s t along a fixed axis, capacity C: an unloading at every C/s; in 30 days floor(30 s / C)."""
     import types
-    from workbench.study import momentum
+    from workbench.study import merit as study_merit
     s_day, cap = 170.0, 1000.0
     t = np.arange(0.0, 31 * 86400.0 + 1, 600.0)
     H = np.column_stack([s_day * t / 86400.0, np.zeros_like(t), np.zeros_like(t)])
-    monkeypatch.setattr(momentum, "H_tod", lambda run: H[:len(run.t_s)])
+    monkeypatch.setattr(study_merit, "_H_inertial", lambda run: H[:len(run.t_s)])
     run = types.SimpleNamespace(t_s=t, df=pd.DataFrame({"H_norm_Nms": np.linalg.norm(H, axis=1)}))
     u = merit.unloading_stats(run, cap)
     assert u["H_unloadings_per_30d"] == np.floor(30 * s_day / cap) == 5

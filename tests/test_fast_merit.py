@@ -58,3 +58,70 @@ def test_field_max_is_field_stats_max(run):
     pts = _grid()
     assert np.array_equal(microaccel.field_max(pts, run.G, run.b_drag, 7),
                           microaccel.field_stats(pts, run.G, run.b_drag, 7)[0])
+
+
+# --- merit's own two-level kernels (issue 22.3): all revolutions at once, one running maximum ---
+
+def _per_revolution_perp_max(pts, t, G, b, t0, rev):
+    """The perpendicular part per cell the way it was computed before (one ``window`` and one
+    ``field_perp_max`` per revolution, their maximum), formula (1) at every row: the reference."""
+    edges = merit.revolution_edges(t0, t[-1], rev)
+    X = np.concatenate([G.reshape(len(t), 9), b], axis=1)
+    out = np.zeros(len(pts))
+    for e0, e1 in zip(edges[:-1], edges[1:]):
+        tw, xw = merit.window(t, X, e0, e1)
+        m = merit.time_mean(tw, xw)
+        out = np.fmax(out, _full_perp_max(pts, xw[:, :9].reshape(-1, 3, 3), xw[:, 9:], m[:9].reshape(3, 3), m[9:]))
+    return out
+
+
+@pytest.fixture(scope="module")
+def long_orbital():
+    return simulate(preset("II", "orbital", duration_s=30000.0))
+
+
+@pytest.mark.parametrize("coarse", [2, 5, 16, 32, 64, 300])
+def test_two_level_grid_maxima_equal_the_full_evaluation(run, long_orbital, coarse):
+    pts = _grid()
+    for r in (run, long_orbital):
+        first = int(np.searchsorted(r.t_s, r.rev_s))
+        np.testing.assert_allclose(merit.grid_max(pts, r.G, r.b_drag, first, coarse=coarse),
+                                   _full_max(pts, r.G[first:], r.b_drag[first:]), rtol=1e-14, atol=0)
+        lo = first - 1
+        args = (r.t_s[lo:], r.G[lo:], r.b_drag[lo:], r.rev_s, r.rev_s)
+        np.testing.assert_allclose(merit.compartment_perp_max(pts, *args, coarse=coarse),
+                                   _per_revolution_perp_max(pts, *args), rtol=1e-12, atol=0)
+
+
+def test_two_level_grid_maxima_on_rough_data():
+    rng = np.random.default_rng(12)
+    G, b = rng.normal(size=(997, 3, 3)) * 1e-6, rng.normal(size=(997, 3)) * 1e-6
+    t = np.cumsum(rng.uniform(0.5, 2.0, 997))
+    pts = _grid()
+    for coarse in (4, 64):
+        np.testing.assert_allclose(merit.grid_max(pts, G, b, 5, coarse=coarse), _full_max(pts, G[5:], b[5:]),
+                                   rtol=1e-14)
+        rev = (t[-1] - t[3]) / 3.3          # three whole revolutions and a part, edges between samples
+        np.testing.assert_allclose(merit.compartment_perp_max(pts, t, G, b, t[3] + 0.25, rev, coarse=coarse),
+                                   _per_revolution_perp_max(pts, t, G, b, t[3] + 0.25, rev), rtol=1e-12)
+
+
+def test_perpendicular_stats_of_all_revolutions_at_once_equal_the_loop(run):
+    """``perpendicular_stats`` (one pass over every revolution) against a loop of ``window`` per
+    revolution with numpy's cross product and the interval lengths below the limit."""
+    t = run.t_s
+    lo = int(np.searchsorted(t, run.rev_s)) - 1
+    b = run.b_at(run.params.points_B_m[0])[lo:]
+    tt = t[lo:]
+    edges = merit.revolution_edges(run.rev_s, tt[-1], run.rev_s)
+    perp_max = dev_max = below = 0.0
+    for e0, e1 in zip(edges[:-1], edges[1:]):
+        tw, bw = merit.window(tt, b, e0, e1)
+        m = merit.time_mean(tw, bw)
+        p = np.linalg.norm(np.cross(bw, m / np.linalg.norm(m)), axis=1)
+        perp_max, dev_max = max(perp_max, p.max()), max(dev_max, np.linalg.norm(bw - m, axis=1).max())
+        below += merit._below_lengths(tw, p, merit.ISS_PERP_LIMIT_M_S2).sum()
+    s = merit.perpendicular_stats(tt, b, run.rev_s, run.rev_s)
+    assert s["perp_max_m_s2"] == pytest.approx(perp_max, rel=1e-12)
+    assert s["dev_max_m_s2"] == pytest.approx(dev_max, rel=1e-12)
+    assert s["frac_perp_le_limit"] == pytest.approx(below / (edges[-1] - edges[0]), rel=1e-12, abs=1e-15)

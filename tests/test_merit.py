@@ -315,3 +315,14 @@ def test_iss_verdict_on_the_paper_runs(run_II_two_revs):
     # per-axis statistics bracket the orbit-average vector
     for i in (1, 2, 3):
         assert out[f"pt0_b{i}_min_m_s2"] <= out[f"pt0_b{i}_mean_m_s2"] <= out[f"pt0_b{i}_max_m_s2"]
+
+
+def test_inertial_H_of_the_unloadings_is_momentum_H_tod():
+    """merit's own rotation of H to true-of-date axes (``_H_inertial``) against momentum.H_tod."""
+    from workbench import Params, simulate
+    from workbench.study import merit as study_merit, momentum
+    for mode in ("solar", "orbital"):
+        run = simulate(Params(orbit="II", mode=mode, duration_s=7000.0))
+        H = momentum.H_tod(run)        # GAST interpolated hourly: < 1e-9 rad of the direction
+        np.testing.assert_allclose(study_merit._H_inertial(run), H, rtol=0,
+                                   atol=1e-9 * np.linalg.norm(H, axis=1).max())

@@ -154,6 +154,16 @@ def gast_rad(jd0_ut1, sec_ut1):
     return (gmst82_rad(jd0_ut1, sec_ut1) + ee) % (2.0 * math.pi)
 
 
+@nb.njit(cache=True)
+def gast_many_rad(jd0_ut1, sec0_ut1, t_s):
+    """``gast_rad(jd0_ut1, sec0_ut1 + t)`` for every t of the array t_s (the same numbers, without
+    a Python call per instant: a 10-day run's H in true-of-date axes needs 91 000)."""
+    out = np.empty(t_s.size)
+    for i in range(t_s.size):
+        out[i] = gast_rad(jd0_ut1, sec0_ut1 + t_s[i])
+    return out
+
+
 def gmst(epoch, t_s=0.0, ut1_minus_utc_s=0.0):
     """GMST (rad) at t_s seconds after a UTC epoch; t_s may be an array."""
     jd0, sec = julian_date_split(epoch)

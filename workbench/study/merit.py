@@ -113,17 +113,59 @@ def time_quantile(t_s, y, q):
     q = float(q)
     if not (0.0 <= q <= 1.0):
         raise ValueError(f"q={q} must be within 0..1")
-    lo, hi = float(y.min()), float(y.max())
-    span = t[-1] - t[0]
-    t, y = np.ascontiguousarray(t), np.ascontiguousarray(y)
-    for _ in range(200):
-        if hi - lo <= 1e-13 * max(abs(hi), abs(lo), 1e-300):
+    return _quantile(np.ascontiguousarray(t), np.ascontiguousarray(y), q, float(y.min()), float(y.max()),
+                     float(t[-1] - t[0]))
+
+
+QUANTILE_REL_TOL = 1e-13
+
+
+@nb.njit(cache=True)
+def _quantile(t, y, q, lo, hi, span):
+    # the least x in [lo, hi] with F(x) = _below_total(t, y, x)/span >= q, to QUANTILE_REL_TOL:
+    # F is continuous, monotone and linear between the sample values, so a secant (Illinois,
+    # every third step a bisection) lands on the root once the bracket is inside one linear
+    # piece, and a probe just below (or above) it closes the bracket there (~10 passes over the
+    # series where halving the bracket takes ~45)
+    flo = _below_total(t, y, lo) / span - q
+    if flo >= 0.0:
+        return lo
+    fhi = _below_total(t, y, hi) / span - q
+    side = 0
+    for it in range(300):
+        scale = max(abs(hi), abs(lo), 1e-300)
+        if hi - lo <= QUANTILE_REL_TOL * scale:
             break
-        mid = 0.5 * (lo + hi)
-        if _below_total(t, y, mid) / span >= q:
-            hi = mid
+        x = 0.5 * (lo + hi)
+        if it % 3 != 2 and fhi > flo:
+            xs = hi - fhi * (hi - lo) / (fhi - flo)
+            if lo < xs < hi:
+                x = xs
+        fx = _below_total(t, y, x) / span - q
+        if fx >= 0.0:
+            hi, fhi = x, fx
+            if side == 1:
+                flo *= 0.5
+            side = 1
+            probe = hi - 0.5 * QUANTILE_REL_TOL * scale
+            if lo < probe:
+                fp = _below_total(t, y, probe) / span - q
+                if fp < 0.0:
+                    lo, flo = probe, fp
+                else:
+                    hi, fhi = probe, fp
         else:
-            lo = mid
+            lo, flo = x, fx
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+            probe = lo + 0.5 * QUANTILE_REL_TOL * scale
+            if probe < hi:
+                fp = _below_total(t, y, probe) / span - q
+                if fp >= 0.0:
+                    hi, fhi = probe, fp
+                else:
+                    lo, flo = probe, fp
     return hi
 
 
@@ -205,6 +247,86 @@ def orbit_average(t_s, b, t_start, rev_s):
     return np.array(means).reshape(-1, 3), edges
 
 
+def revolution_windows(t, X, edges):
+    """Every whole revolution's window of a series at once, as ``window`` makes each: the rows
+    of revolution k are its edge e_k (interpolated as ``window`` does), the samples strictly
+    inside (e_k, e_k+1), and its edge e_k+1, the revolutions one after another.  t (N,), X (N, m)
+    checked; edges (K+1,) inside the span.  Returns (tw (M,), Xw (M, m), off (K+1,): revolution
+    k is rows off[k]..off[k+1]-1, means (K, m): each window's trapezoid time average)."""
+    tol = 1e-9 * max(1.0, abs(t[-1]))
+    e = np.asarray(edges, dtype=np.float64).copy()
+    e[(e < t[0]) & (e >= t[0] - tol)] = t[0]
+    e[(e > t[-1]) & (e <= t[-1] + tol)] = t[-1]
+    if not (t[0] <= e[0] and e[-1] <= t[-1] and np.all(np.diff(e) > 0)):
+        raise ValueError(f"revolutions [{e[0]}, {e[-1]}] are not inside the series' span [{t[0]}, {t[-1]}]")
+    i = np.searchsorted(t, e, side="right")
+    ends = np.array([_interp_row(te, t, X, j) for te, j in zip(e, i)])   # K+1 rows: numpy's own rule
+    inner_lo, inner_hi = i[:-1], np.searchsorted(t, e[1:], side="left")   # e_k < t[lo:hi] < e_k+1
+    off = np.concatenate([[0], np.cumsum(inner_hi - inner_lo + 2)]).astype(np.int64)
+    tw = np.empty(off[-1])
+    Xw = np.empty((off[-1], X.shape[1]))
+    means = np.empty((len(e) - 1, X.shape[1]))
+    _fill_windows(t, np.ascontiguousarray(X, dtype=np.float64), e, ends, inner_lo.astype(np.int64), off, tw, Xw, means)
+    return tw, Xw, off, means
+
+
+@nb.njit(cache=True)
+def _fill_windows(t, X, e, ends, inner_lo, off, tw, Xw, means):
+    # window k: edge row e_k, the samples inner_lo[k].., edge row e_k+1; its trapezoid mean
+    m = X.shape[1]
+    for k in range(off.size - 1):
+        o, last = off[k], off[k + 1] - 1
+        tw[o] = e[k]
+        tw[last] = e[k + 1]
+        for j in range(m):
+            Xw[o, j] = ends[k, j]
+            Xw[last, j] = ends[k + 1, j]
+        for r in range(o + 1, last):
+            src = inner_lo[k] + r - o - 1
+            tw[r] = t[src]
+            for j in range(m):
+                Xw[r, j] = X[src, j]
+        for j in range(m):
+            acc = 0.0
+            for r in range(o, last):
+                acc += 0.5 * (tw[r + 1] - tw[r]) * (Xw[r + 1, j] + Xw[r, j])
+            means[k, j] = acc / (e[k + 1] - e[k])
+
+
+@nb.njit(cache=True)
+def _perp_revolutions(tw, bw, off, means, limit):
+    # over the windows of revolution_windows: max |b × ê_k|, max |b − b̄_k|, the time with
+    # |b × ê_k| <= limit (b linear between rows, as _below_lengths)
+    perp_max = 0.0
+    dev_max = 0.0
+    below = 0.0
+    for k in range(off.size - 1):
+        m0, m1, m2 = means[k, 0], means[k, 1], means[k, 2]
+        mn = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+        e0, e1, e2 = m0 / mn, m1 / mn, m2 / mn
+        prev = 0.0
+        for r in range(off[k], off[k + 1]):
+            b0, b1, b2 = bw[r, 0], bw[r, 1], bw[r, 2]
+            c0 = b1 * e2 - b2 * e1
+            c1 = b2 * e0 - b0 * e2
+            c2 = b0 * e1 - b1 * e0
+            pp = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+            d0, d1, d2 = b0 - m0, b1 - m1, b2 - m2
+            perp_max = max(perp_max, pp)
+            dev_max = max(dev_max, np.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
+            if r > off[k]:
+                lo, hi = min(prev, pp), max(prev, pp)
+                if hi <= limit:
+                    f = 1.0
+                elif lo > limit:
+                    f = 0.0
+                else:
+                    f = min(max((limit - lo) / (hi - lo), 0.0), 1.0)
+                below += (tw[r] - tw[r - 1]) * f
+            prev = pp
+    return perp_max, dev_max, below
+
+
 def perpendicular_stats(t_s, b, t_start, rev_s, limit_m_s2=ISS_PERP_LIMIT_M_S2):
     """The ISS requirement's "component perpendicular to the orbital-average vector".
 
@@ -216,19 +338,14 @@ def perpendicular_stats(t_s, b, t_start, rev_s, limit_m_s2=ISS_PERP_LIMIT_M_S2):
     the mean of b̄_k (3,) and |mean b̄| — NaN when there is no whole revolution after t_start.
     """
     t, b = _check_series(t_s, b)
-    means, edges = orbit_average(t, b, t_start, rev_s)
+    edges = revolution_edges(t_start, t[-1], rev_s)
     nan = float("nan")
-    if len(means) == 0:
+    if len(edges) < 2:
         return {"perp_max_m_s2": nan, "dev_max_m_s2": nan, "frac_perp_le_limit": nan,
                 "bbar_m_s2": np.full(3, nan), "bbar_norm_m_s2": nan, "n_revolutions": 0}
-    perp_max = dev_max = below = 0.0
-    for m, e0, e1 in zip(means, edges[:-1], edges[1:]):
-        tw, bw = window(t, b, e0, e1, checked=True)
-        e = m / np.linalg.norm(m)
-        perp = np.linalg.norm(np.cross(bw, e), axis=1)
-        perp_max = max(perp_max, float(perp.max()))
-        dev_max = max(dev_max, float(np.linalg.norm(bw - m, axis=1).max()))
-        below += _below_lengths(tw, perp, float(limit_m_s2)).sum()
+    # every revolution at once (a loop of ``window`` per revolution was most of a long run's cost)
+    tw, bw, off, means = revolution_windows(t, b, edges)
+    perp_max, dev_max, below = _perp_revolutions(tw, bw, off, means, float(limit_m_s2))
     bbar = means.mean(axis=0)
     return {"perp_max_m_s2": perp_max, "dev_max_m_s2": dev_max,
             "frac_perp_le_limit": float(below / (edges[-1] - edges[0])),
@@ -283,33 +400,157 @@ def compartment_grid(R_m, L_m, z_c_m, spacing_m=0.25):
     return pts[pts[:, 1] ** 2 + pts[:, 2] ** 2 <= R_m**2]
 
 
-def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s):
+def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None):
     """Per grid point (P, 3): the largest part of b(d) = G d + b_drag perpendicular to its own
     revolution's average, over the whole revolutions after t_start (as ``perpendicular_stats``
     does at one point): (P,) m/s², NaN when there is no whole revolution.
 
     b is affine in d, so its average over a revolution is Ḡ_k d + b̄_k with Ḡ_k, b̄_k the time
     averages of G and b_drag (exact for the piecewise-linear interpolant).  |b × ê| is convex
-    along each linear piece, so its maximum is at a sample or a window edge: exact too."""
+    along each linear piece, so its maximum is at a sample or a window edge: exact too.  Every
+    revolution in one kernel against one running maximum per point (``_grid_max2``; ``coarse``
+    its coarse block in rows, which does not change the result)."""
     t, b_drag = _check_series(t_s, b_drag)
     G = np.asarray(G, dtype=np.float64)
-    pts = np.atleast_2d(np.asarray(points_B_m, dtype=np.float64))
+    pts = np.ascontiguousarray(np.atleast_2d(microaccel.body_points(points_B_m)))
     edges = revolution_edges(t_start, t[-1], rev_s)
     if len(edges) < 2:
         return np.full(len(pts), np.nan)
     X = np.concatenate([G.reshape(len(t), 9), b_drag], axis=1)
-    out = np.zeros(len(pts))
-    for e0, e1 in zip(edges[:-1], edges[1:]):
-        tw, xw = window(t, X, e0, e1, checked=True)
-        mean = time_mean(tw, xw)
-        perp = microaccel.field_perp_max(pts, xw[:, :9].reshape(-1, 3, 3), xw[:, 9:],
-                                         mean[:9].reshape(3, 3), mean[9:])
-        out = np.fmax(out, perp)
-    return out
+    _, xw, off, means = revolution_windows(t, X, edges)
+    E, valid = _directions(pts, means[:, :9].reshape(-1, 3, 3), means[:, 9:])
+    out = np.empty(len(pts))
+    _grid_max2(np.ascontiguousarray(xw[:, :9].reshape(-1, 3, 3)), np.ascontiguousarray(xw[:, 9:]),
+               off.astype(np.int64), E, valid, True, *(np.ascontiguousarray(pts[:, j]) for j in range(3)),
+               coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, out)
+    return np.sqrt(out)
+
+
+# The grid kernels' blocks (rows): coarse ones first, fine ones only inside a coarse block that
+# could hold a maximum.  Any sizes give the same numbers; these are the fastest measured on 10-day
+# runs, (max|b|, perpendicular part): in solar mode G turns with the body against the orbit and a
+# 32-row chord departs less (for the perpendicular part a 64-row block passes the bound at 46 % of
+# the points, a 32-row one at 12 %); in orbital mode G is nearly fixed in body axes and the
+# perpendicular part's 64-row blocks pass at 1 %.
+COARSE_ROWS = {"solar": (32, 32), "orbital": (32, 64)}
+COARSE_ROWS_DEFAULT = 64
+FINE_ROWS = 8
+
+
+@nb.njit(cache=True)
+def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, out):
+    # out[p] = max over the windows k (rows off[k]..off[k+1]-1) and their rows n of |b_n(d_p)|²,
+    # or of |b_n(d_p) × ê_k(d_p)|² when ``across`` (ê_k = E[k, :, p]; a window where valid[k, p]
+    # is False does not count; NaN where none counts).  Exact: every row that could hold a
+    # point's maximum is evaluated, by the bound of microaccel._max_rows (the larger value at a
+    # block's ends + the block's chord departures ε_G |d| + ε_b; a norm and |v × ê| are convex),
+    # applied on two levels against one running maximum over all the windows: first the ends of
+    # the coarse blocks of every window (a lower bound for each point), then a coarse block whose
+    # bound reaches it is cut into fine blocks, and a fine block whose bound reaches it is
+    # evaluated row by row.  In a long run only the blocks near a point's largest value remain,
+    # and most of the work is one evaluation per coarse block and point.
+    K = off.size - 1
+    P = x.size
+    r = np.sqrt(x * x + y * y + z * z)
+    for p in range(P):
+        out[p] = -1.0
+    v0 = np.empty(P)
+    n_ends = 0
+    for k in range(K):
+        n_ends += (off[k + 1] - 1 - off[k] + coarse - 1) // coarse + 1
+    # the block ends' values kept for pass 2's bounds, as float32 rounded up (an upper bound of
+    # the root: the relative error of the rounding is < 6e-8 < the 2e-7 added), half the memory
+    S = np.empty((n_ends, P), dtype=np.float32)
+    row = 0
+    for k in range(K):                               # pass 1: every window's coarse block ends
+        ends = np.append(np.arange(off[k], off[k + 1] - 1, coarse), off[k + 1] - 1)
+        for n in ends:
+            microaccel._row_values(G, b, n, x, y, z, E[k, 0], E[k, 1], E[k, 2], across, v0)
+            for p in range(P):
+                if valid[k, p] and v0[p] > out[p]:
+                    out[p] = v0[p]
+                S[row, p] = np.float32(np.sqrt(v0[p]) * (1.0 + 2e-7))
+            row += 1
+    n_fine = (coarse + fine - 1) // fine
+    fdg = np.empty(n_fine)
+    fdc = np.empty(n_fine)
+    fend = np.empty(n_fine + 1, dtype=np.int64)
+    fval = np.empty(n_fine + 1)
+    grow = 1.0 + microaccel.BOUND_MARGIN
+    row = 0
+    for k in range(K):                               # pass 2: the blocks that could exceed it
+        e0, e1, e2 = E[k, 0], E[k, 1], E[k, 2]
+        ends = np.append(np.arange(off[k], off[k + 1] - 1, coarse), off[k + 1] - 1)
+        for i in range(ends.size - 1):
+            n0, n1 = ends[i], ends[i + 1]
+            s0, s1 = S[row + i], S[row + i + 1]
+            if n1 - n0 >= 2:
+                dg, dc = microaccel._chord_departures(G, b, n0, n1)
+                nf = 0                               # the fine blocks of this coarse one
+                m = n0
+                while m < n1:
+                    fend[nf] = m
+                    nf += 1
+                    m += fine
+                fend[nf] = n1
+                for j in range(nf):
+                    if fend[j + 1] - fend[j] >= 2:
+                        fdg[j], fdc[j] = microaccel._chord_departures(G, b, fend[j], fend[j + 1])
+                    else:
+                        fdg[j], fdc[j] = 0.0, 0.0
+                for p in range(P):
+                    if not valid[k, p]:
+                        continue
+                    ub = (max(s0[p], s1[p]) + dg * r[p] + dc) * grow
+                    if ub * ub < out[p]:
+                        continue
+                    best = out[p]
+                    fval[0], fval[nf] = float(s0[p]) ** 2, float(s1[p]) ** 2
+                    for j in range(1, nf):
+                        fval[j] = microaccel._value(G, b, fend[j], x[p], y[p], z[p], e0[p], e1[p], e2[p], across)
+                        best = fval[j] if fval[j] > best else best
+                    for j in range(nf):
+                        if fend[j + 1] - fend[j] < 2:
+                            continue
+                        ubf = (np.sqrt(max(fval[j], fval[j + 1])) + fdg[j] * r[p] + fdc[j]) * grow
+                        if ubf * ubf >= best:
+                            for n in range(fend[j] + 1, fend[j + 1]):
+                                s = microaccel._value(G, b, n, x[p], y[p], z[p], e0[p], e1[p], e2[p], across)
+                                best = s if s > best else best
+                    out[p] = best
+        row += ends.size
+    for p in range(P):
+        if out[p] < 0.0:
+            out[p] = np.nan
+
+
+def _directions(pts, Gbar, bbar):
+    """ê_k(d) = (Ḡ_k d + b̄_k)/|…| for every window k and point: (K, 3, P) and where it exists (K, P)."""
+    m = np.matmul(Gbar, pts.T) + bbar[:, :, None]
+    n = np.linalg.norm(m, axis=1)
+    valid = n != 0.0
+    return np.ascontiguousarray(m / np.where(valid, n, 1.0)[:, None, :]), valid
+
+
+def grid_max(points_B_m, G, b_drag, first=0, coarse=None):
+    """max|b| over rows >= first at every point (P, 3) of b(d) = G d + b_drag: (P,) m/s², the
+    same number as ``microaccel.field_max`` (every row that could hold it is evaluated), with the
+    rows skipped on two levels (``_grid_max2``)."""
+    pts = np.ascontiguousarray(np.atleast_2d(microaccel.body_points(points_B_m)))
+    G, b_drag = np.asarray(G, dtype=np.float64), np.asarray(b_drag, dtype=np.float64)
+    microaccel._check_terms(G, b_drag)
+    first = int(first)
+    if not 0 <= first < G.shape[0]:
+        raise ValueError(f"first={first} leaves no rows: allowed 0 <= first < {G.shape[0]}")
+    out = np.empty(len(pts))
+    _grid_max2(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), np.array([first, G.shape[0]], np.int64),
+               np.zeros((1, 3, len(pts))), np.ones((1, len(pts)), dtype=np.bool_), False,
+               *(np.ascontiguousarray(pts[:, j]) for j in range(3)), coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, out)
+    return np.sqrt(out)
 
 
 def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2, perp_max=None,
-                      perp_limit_m_s2=ISS_PERP_LIMIT_M_S2):
+                      perp_limit_m_s2=ISS_PERP_LIMIT_M_S2, coarse=None):
     """Over grid points (P, 3) of equal cell volume, from b(d) = G d + b_drag (rows >= first):
     per threshold the fraction of the volume where max|b| <= threshold all the time, and the
     quietest point (least max|b|) with its max|b|.
@@ -319,7 +560,7 @@ def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2
     **and** the part perpendicular to the orbital average stays <= 0.2 µg all the time, and
     ``vol_frac_perp_le_limit`` (the second criterion alone)."""
     pts = np.asarray(points_B_m, dtype=np.float64)
-    mx = microaccel.field_max(pts, G, b_drag, first)
+    mx = grid_max(pts, G, b_drag, first, coarse)
     out = {}
     if perp_max is not None:
         pm = np.asarray(perp_max, dtype=np.float64)
@@ -403,6 +644,23 @@ def unloadings(t_s, H_Nms, capacity_Nms):
         ref = H[k].copy()
 
 
+def _H_inertial(run):
+    """The run's H (N, 3) in true-of-date components (``momentum.H_tod``: body → Greenwich by the
+    run's B, then Greenwich → TOD by GAST about z), the rotation written out rather than as N
+    matrices (a 10-day run has 91 000 rows)."""
+    from workbench.study.momentum_law import gast_at
+    H_B = np.column_stack([run.df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
+    H_G = np.einsum("nij,nj->ni", run.dcm_GB, H_B)
+    # GAST at hourly nodes, linear between (unwrapped): it is GMST's uniform rate plus the
+    # equation of the equinoxes, whose fastest term (0.23", 13.7 days) departs from an hour's
+    # chord by < 1e-9 rad; evaluating it at every row was a tenth of a long run's merit
+    t = np.asarray(run.t_s, dtype=np.float64)
+    nodes = np.linspace(t[0], t[-1], max(2, int(math.ceil((t[-1] - t[0]) / 3600.0)) + 1))
+    th = np.interp(t, nodes, np.unwrap(gast_at(run.params.initial_state.epoch_utc, nodes)))
+    c, s = np.cos(th), np.sin(th)
+    return np.column_stack([c * H_G[:, 0] - s * H_G[:, 1], s * H_G[:, 0] + c * H_G[:, 1], H_G[:, 2]])
+
+
 UNLOADING_WINDOW_DAYS = 30.0   # unloadings are counted per 30 days (issue 19), in runs that long
 
 
@@ -417,8 +675,7 @@ def unloading_stats(run, capacity_Nms):
     if float(run.df["H_norm_Nms"].max()) < capacity_Nms:
         times = np.zeros(0)
     else:
-        from workbench.study import momentum   # the frames; it propagates sample revolutions
-        times = unloadings(t, momentum.H_tod(run), capacity_Nms)
+        times = unloadings(t, _H_inertial(run), capacity_Nms)
     n30 = int(np.sum(times <= UNLOADING_WINDOW_DAYS * DAY_S)) if span_ok else math.nan
     return {"H_unloadings": float(len(times)), "H_unloadings_per_30d": float(n30)}
 
@@ -461,7 +718,8 @@ def run_perp_field(run, points_B_m):
     t = np.asarray(run.t_s, dtype=np.float64)
     lo = max(int(np.searchsorted(t, run.rev_s)) - 1, 0)
     t0 = max(float(run.rev_s), float(t[0]))
-    return compartment_perp_max(points_B_m, t[lo:], run.G[lo:], run.b_drag[lo:], t0, run.rev_s)
+    return compartment_perp_max(points_B_m, t[lo:], run.G[lo:], run.b_drag[lo:], t0, run.rev_s,
+                                COARSE_ROWS.get(run.params.mode, (None, None))[1])
 
 
 def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_PERP_LIMIT_M_S2,
@@ -508,7 +766,7 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
         cells = compartment_grid(sat.R_m, sat.L_m, sat.z_c_m, grid_spacing_m)
         pmax = run_perp_field(run, cells)
         out.update(compartment_stats(cells, run.G, run.b_drag, first, thresholds, pmax,
-                                     perp_limit_m_s2)[0])
+                                     perp_limit_m_s2, COARSE_ROWS.get(run.params.mode, (None, None))[0])[0])
     df = run.df
     H = np.column_stack([df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
     cap = float(run.params.capacity_Nms if capacity_Nms is None else capacity_Nms)

@@ -27,7 +27,7 @@ import numpy as np
 from workbench.dynamics import attitude as att
 from workbench.dynamics import frames
 from workbench.environment.sun import sun_unit_G
-from workbench.environment.timescales import gast_rad, julian_date_split
+from workbench.environment.timescales import gast_many_rad, julian_date_split
 
 DAY_S = 86400.0
 N_QUAD = 64                  # quadrature points per sample revolution (uniform in time)
@@ -47,7 +47,7 @@ def _r3(theta):
 def gast_at(epoch_utc, t_s):
     """GAST (rad) at t_s seconds after a UTC epoch (UT1 = UTC, docs/model.md §3)."""
     jd0, sec0 = julian_date_split(epoch_utc)
-    return np.array([gast_rad(jd0, sec0 + float(t)) for t in np.atleast_1d(t_s)])
+    return gast_many_rad(float(jd0), float(sec0), np.ascontiguousarray(np.atleast_1d(t_s), dtype=np.float64))
 
 
 def greenwich_to_tod(v_G, epoch_utc, t_s):
