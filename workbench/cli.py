@@ -350,19 +350,24 @@ def reproduce(args, figure_pool=None) -> int:
     return 0
 
 
-MOMENTUM_COLUMNS = {"H_max_Nms": "max|H|, N·m·s", "H_rate_last_Nms_per_day": "rate days 20–30, N·m·s/day",
+MOMENTUM_COLUMNS = {"H_max_Nms": "max|H|, N·m·s", "H_rate_last_Nms_per_day": "late rate, N·m·s/day",
                     "H_days_to_capacity": "days to capacity", "unloadings": "unloadings",
                     "b_max_m_s2": "max|b| at P, m/s²", "perp_max_m_s2": "max perp at P, m/s²",
                     "iss_compliant_P": "ISS-compliant at P", "vol_frac_iss": "compartment ISS-compliant",
                     "b_rot_max_m_s2": "rotational part of b at P, m/s²", "array_cos_mean": "mean cos (array)",
                     "array_power_frac": "array power fraction", "angle_min_deg": "angle min, deg",
                     "angle_max_deg": "angle max, deg"}
+MOMENTUM_PRODUCTS = ("momentum_solar.rrd", "momentum_orbital.rrd", "momentum.csv", "momentum.md",
+                     "momentum_claims.csv")
+MOMENTUM_FIGURES = "momentum"      # the PNGs' folder inside --out (reproduce replaces figures/ whole)
 
 
 def momentum(args) -> int:
-    """The paper's four runs over ``--days`` with and without momentum management."""
+    """The paper's four runs over ``--days`` with and without momentum management: the two
+    recordings, the table, the claims of momentum management and the PNGs."""
     from workbench import atomic, warmup
-    from workbench.output import recording
+    from workbench.output import figures, recording
+    from workbench.study import claims
     from workbench.study import wheel_budget as wb
     from workbench.study.simulate import PAPER_RUNS, preset
     import pandas as pd
@@ -370,11 +375,12 @@ def momentum(args) -> int:
         raise ValueError(f"--days={args.days} must be within 0 < days <= 60")
     preset("I", "solar", capacity_Nms=args.capacity)   # refuses a bad --capacity before any work
     out = check_output_folder("--out", args.out)
-    for name in ("momentum_solar.rrd", "momentum_orbital.rrd", "momentum.csv", "momentum.md"):
+    for name in MOMENTUM_PRODUCTS:
         check_output_file("--out", str(out / name))
+    check_output_folder("--out", str(out / MOMENTUM_FIGURES))
     warmup.finish()
     t0 = time.perf_counter()
-    step = _Progress(2 * len(PAPER_RUNS) + 3)
+    step = _Progress(2 * len(PAPER_RUNS) + 4)
     runs, rows = {}, []
     for orbit, mode in PAPER_RUNS:
         for mom in ("none", "limit"):
@@ -383,20 +389,31 @@ def momentum(args) -> int:
                      f"orbit {orbit}, {mode}, {mom}")
             runs[(orbit, mode, mom)] = r
             rows.append(wb.comparison_row(r))
-    for mode in ("solar", "orbital"):
-        rs = [runs[k] for k in runs if k[1] == mode]
-        step(f"recording {out / f'momentum_{mode}.rrd'}", recording.write_recording, out / f"momentum_{mode}.rrd",
-             rs, f"momentum_{mode}", title=f"{mode} orientation: momentum none and limit")
+    by_mode = {mode: [runs[k] for k in runs if k[1] == mode] for mode in ("solar", "orbital")}
+    for mode, rs in by_mode.items():
+        step(f"recording {out / f'momentum_{mode}.rrd'}", recording.write_momentum_recording,
+             out / f"momentum_{mode}.rrd", rs, f"momentum_{mode}", title=f"{mode} orientation: momentum none and limit")
+    pngs = step(f"figures in {out / MOMENTUM_FIGURES}", figures.save_momentum_figures, by_mode, out / MOMENTUM_FIGURES)
     table = pd.DataFrame(rows).set_index(["orbit", "mode", "momentum"])
+    report = claims.momentum_claims(table)
     atomic.write_text(out / "momentum.csv", table.to_csv())
-    shown = table[[c for c in MOMENTUM_COLUMNS if c in table]].rename(columns=MOMENTUM_COLUMNS)
+    atomic.write_text(out / "momentum_claims.csv", report.to_csv(index=False))
+    late = f"late rate (days {table['late_from_days'].min():.3g}–{table['days'].max():.3g}), N·m·s/day"
+    shown = table[[c for c in MOMENTUM_COLUMNS if c in table]].rename(
+        columns={**MOMENTUM_COLUMNS, "H_rate_last_Nms_per_day": late})
+    n_ok = int(report.holds.sum())
     text = (f"# Momentum management over {args.days:g} days (capacity {args.capacity:g} N·m·s)\n\n"
             + _markdown(shown.set_axis([f"orbit {o}, {m}, {mo}" for o, m, mo in shown.index]).rename_axis("run"))
-            + "\n")
+            + f"\n\n## Claims of momentum management (docs/model.md §14.6)\n\n{n_ok} of {len(report)} hold.\n\n"
+            + _markdown(report.set_index("claim")) + "\n")
     atomic.write_text(out / "momentum.md", text)
     print()
     print(_plain(text))
-    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'momentum.csv'}")
+    for _, row in report[~report.holds].iterrows():
+        print(f"    does not hold: {row['claim']} ({row['run']}): {row['measured']}, wanted {row['criterion']}")
+    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'momentum.csv'}, {len(pngs)} PNGs in "
+          f"{out / MOMENTUM_FIGURES}. Look at the runs with:")
+    print(f"    rerun {out / 'momentum_solar.rrd'}\n    rerun {out / 'momentum_orbital.rrd'}")
     return 0
 
 
@@ -656,7 +673,9 @@ def build_parser():
                                          "management: recordings and the wheel budget",
                         description="The four paper cases, each over --days with momentum none and limit "
                                     "(docs/model.md §14). Writes momentum_solar.rrd, momentum_orbital.rrd "
-                                    "(managed against unmanaged), momentum.csv and momentum.md.")
+                                    "(managed against unmanaged), momentum.csv, momentum.md (with the claims "
+                                    "of momentum management, also in momentum_claims.csv) and PNGs in "
+                                    "momentum/.")
     mp.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
     mp.add_argument("--days", type=float, default=30.0, help="run length, days (default: %(default)s)")
     mp.add_argument("--capacity", type=float, default=1000.0, help="wheel capacity, N·m·s (default: %(default)s)")

@@ -377,3 +377,86 @@ def save_paper_figures(runs: dict, out_dir, panels=PANELS) -> list[Path]:
                 fig.savefig(tmp, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
             paths.append(path)
     return paths
+
+
+# --- momentum management (docs/model.md §14.6): managed against unmanaged ------------------------
+MOMENTUM_KINDS = {"H": "|H|, the wheels' angular momentum (N·m·s)",
+                  "angle": {"solar": "ψ, turn about the array normal (deg)", "orbital": "θ, pitch bias (deg)"}}
+MOMENTUM_ANGLE = {"solar": "ψ", "orbital": "θ"}
+MOMENTUM_FINDING = {   # what the 30-day runs show (docs/model.md §14.3, §14.6)
+    "solar": "the turn ψ about the array normal commands one component of H only: "
+             "for this satellite it cannot bound |H| (§14.3)",
+    "orbital": "the torque-equilibrium pitch bias, held by a feedback on H, keeps |H| bounded (§14.4)"}
+
+
+def _momentum_label(run) -> str:
+    p = run.params
+    extra = ", Ox2 = −OX2" if p.mode == "orbital" and tuple(p.orbital_signs)[1] < 0 else ""
+    return f"orbit {p.orbit_name}{extra}, momentum {p.momentum}"
+
+
+def momentum_figure(runs, kind) -> Figure:
+    """``kind`` "H": |H| of the runs of one mode (momentum none and limit) over the whole run, in
+    days, with the wheel capacity as a labelled line; "angle": the commanded angle (ψ in solar
+    mode, the pitch bias θ in orbital; 0 for an unmanaged run).  One colour per orbit, the managed
+    run a darker shade of it (``style``)."""
+    from workbench.output import style
+    if kind not in MOMENTUM_KINDS:
+        raise ValueError(f"kind={kind!r} must be one of {sorted(MOMENTUM_KINDS)}")
+    runs = list(runs)
+    modes = {r.params.mode for r in runs}
+    if len(modes) != 1:
+        raise ValueError(f"runs: one attitude mode per figure, got {sorted(modes)}")
+    mode = modes.pop()
+    orbits = [r.params.orbit_name for r in runs]
+    fig = _new_figure(False)
+    fig.set_size_inches(9.0, 4.8)
+    ax = fig.subplots()
+    days = 0.0
+    for run, o, k in zip(runs, orbits, style.shades_in_order(orbits)):
+        t = run.t_s / 86400.0
+        days = max(days, float(t[-1]))
+        if kind == "H":
+            y = run.columns(["H_norm_Nms"]).to_numpy()[:, 0]
+        elif run.momentum_log is not None:
+            y = run.columns(["momentum_angle_deg"]).to_numpy()[:, 0]
+        else:
+            y = np.zeros_like(t)
+        x, y = decimate_minmax(t, y)
+        # the unmanaged run wide and the managed one thin over it: both show where they coincide
+        ax.plot(x, y, lw=2.4 if k == 0 else 1.0, color=style.mpl_color(style.orbit_color(o, k)),
+                label=_momentum_label(run))
+    if kind == "H":
+        cap = max(float(r.params.capacity_Nms) for r in runs)
+        ax.axhline(cap, color="0.25", lw=1.0, ls="--", label=f"wheel capacity {cap:g} N·m·s")
+        ax.set_ylabel("|H| (N·m·s)")
+        ax.set_ylim(bottom=0.0)
+        title = f"|H| with and without momentum management, {MODE_TEXT[mode]}"
+    else:
+        sym = MOMENTUM_ANGLE[mode]
+        ax.set_ylabel(MOMENTUM_KINDS["angle"][mode])
+        title = f"{sym}, the commanded angle of momentum management, {MODE_TEXT[mode]}"
+    ax.set_xlabel("t since the epoch (days)")
+    ax.set_xlim(0.0, days)
+    _style(ax)
+    ax.set_title(MOMENTUM_FINDING[mode], fontsize=8.5, color="0.3")
+    ax.legend(fontsize=8, loc="upper left", frameon=True, framealpha=0.85)
+    fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0.11, right=0.97, bottom=0.12, top=0.87)
+    return fig
+
+
+def save_momentum_figures(runs_by_mode: dict, out_dir) -> list[Path]:
+    """``momentum_H_<mode>.png`` and ``momentum_angle_<mode>.png`` for each {mode: runs} in
+    ``out_dir``, each written beside its target and renamed over it (never a corrupt PNG)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for mode, runs in runs_by_mode.items():
+        for kind in MOMENTUM_KINDS:
+            path = out_dir / f"momentum_{kind}_{mode}.png"
+            fig = momentum_figure(runs, kind)
+            with atomic.atomic_target(path) as tmp:
+                fig.savefig(tmp, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+            paths.append(path)
+    return paths

@@ -1316,3 +1316,197 @@ def _shade_mode(mode, k):
 
 def _path_part(label):
     return "".join(ch if ch.isalnum() or ch in "._" else "_" for ch in label.replace("ξ", "xi")).strip("_")
+
+
+# --- momentum management: managed against unmanaged (docs/model.md §14.6) ---------------------
+MOMENTUM_STEP_S = 60.0      # between the first and the last revolution: one sample a minute (|b|'s
+#                             twice-per-revolution swing has a 46-min period: ~46 samples a swing)
+MOMENTUM_SERIES = (  # (entity under <prefix>/momentum, names, unit); H in true-of-date components
+    ("H_norm", ["|H|"], "N·m·s"), ("H_inertial", ["HX", "HY", "HZ"], "N·m·s"), ("angle", ["angle"], "deg"),
+    ("b", ["b1", "b2", "b3", "|b|"], "µm/s²"))
+ANGLE_TEXT = {"solar": ("ψ", "turn about the array normal"), "orbital": ("θ", "pitch bias")}
+MOMENTUM_WINDOWS = (("whole", "whole run: none, limit"), ("first", "first revolution"),
+                    ("last", "last revolution"))
+CAPACITY_ENTITY = "capacity"
+CAPACITY_COLOR = [235, 235, 235]
+CAPACITY_NEAR = 0.3         # the capacity line sets the |H| range once some |H| reaches this share of it
+
+
+def momentum_indices(run):
+    """Rows logged by ``write_momentum_recording``: the first and the last revolution at the
+    run's output step, one a ``MOMENTUM_STEP_S`` between (a 30-day run: ~50 000 rows, not 260 000)."""
+    t = run.t_s
+    k = _every(t, MOMENTUM_STEP_S)
+    first = np.nonzero(t < run.rev_s)[0]
+    last = np.nonzero(t >= t[-1] - run.rev_s)[0]
+    return np.unique(np.concatenate([first, k, last]))
+
+
+def momentum_values(run) -> dict[str, np.ndarray]:
+    """entity -> (n, k) at ``momentum_indices``: |H| and H in true-of-date components (N·m·s;
+    the body turns once a revolution in orbital mode, so body components of a held H swing by
+    2|H|), the commanded angle (deg; 0 for an unmanaged run: the paper's attitude), b1–b3 and |b|
+    at P (µm/s²); and "t" (s)."""
+    from workbench.study.momentum_law import greenwich_to_tod
+    k = momentum_indices(run)
+    t = run.t_s[k]
+    cols = ["H1_Nms", "H2_Nms", "H3_Nms", "H_norm_Nms", "b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2"]
+    v = run.columns(cols).to_numpy(dtype=np.float64)[k]
+    H_G = np.einsum("nij,nj->ni", run.dcm_GB[k], v[:, 0:3])
+    managed = run.momentum_log is not None
+    angle = run.columns(["momentum_angle_deg"]).to_numpy()[k, 0] if managed else np.zeros(len(k))
+    return {"t": t, "H_norm": v[:, 3:4], "H_inertial": greenwich_to_tod(H_G, run.params.initial_state.epoch_utc, t),
+            "angle": angle[:, None], "b": v[:, 4:8] * UM_S2_PER_M_S2}
+
+
+def _momentum_window(lay, i, window, t, after_transient=True):
+    """The samples ``t`` of run i in ``window`` (the range's data), after the transient where
+    ``after_transient`` (b's start-up spike; H and the angle have none: they start at 0)."""
+    run, tr = lay.runs[i], (lay.transients[i] if after_transient else float("-inf"))
+    end = float(run.t_s[-1])
+    if window == "whole":
+        return t >= tr
+    if window == "first":
+        return (t >= tr) & (t < run.rev_s)
+    return t >= end - run.rev_s
+
+
+def _momentum_span(lay, window):
+    """The x window of a momentum tab (None: the whole run)."""
+    if window == "whole":
+        return None
+    rev, end = lay.rev, lay.end
+    return (0.0, rev) if window == "first" else (end - rev, end)   # no legend there: no room for one
+
+
+def momentum_blueprint(runs, values, title="", transients=None, width_px=style.WINDOW_PX) -> rrb.Blueprint:
+    """Managed against unmanaged runs of one mode, on one scale per quantity: |H| with the wheel
+    capacity as a labelled line, H's true-of-date components, the commanded angle (ψ or θ),
+    |b| and b1–b3 at P; a tab per window (the whole run, its first and its last revolution),
+    the colour key beside (``title`` heads it), then the parameters.  ``values``:
+    ``momentum_values`` of each run."""
+    transients = [transient_s(r) for r in runs] if transients is None else transients
+    lay = _Layout.__new__(_Layout)           # the colours and titles of the other recordings, no series
+    lay.runs, lay.width, lay.transients = list(runs), width_px, list(transients)
+    lay.prefixes = [run_prefix(r) for r in lay.runs]
+    lay.titles = [run_title(r) for r in lay.runs]
+    lay.colors = [list(c) for c in run_colors(lay.runs)]
+    lay.rev = min(r.rev_s for r in lay.runs)
+    lay.end = max(float(r.t_s[-1]) for r in lay.runs)
+    modes = list(dict.fromkeys(r.params.mode for r in lay.runs))
+    if len(modes) != 1:
+        raise ValueError(f"runs: one attitude mode per momentum recording, got {modes}")
+    mode = modes[0]
+    sym, what = ANGLE_TEXT[mode]
+    cap = max(float(r.params.capacity_Nms) for r in lay.runs)
+    n = range(len(lay.runs))
+    cell = width_px * 4 / 5 / 3               # a 3-column grid in 4/5 of the width, the key beside
+    views_of = {"H_norm": [("|H|", 0)], "H_inertial": [("HX", 0), ("HY", 1), ("HZ", 2)],
+                "angle": [(sym, 0)], "b": [("|b|", 3), ("b1", 0), ("b2", 1), ("b3", 2)]}
+    unit = {e: u for e, _, u in MOMENTUM_SERIES}
+    tabs = []
+    for window, tab_name in MOMENTUM_WINDOWS:
+        span = _momentum_span(lay, window)
+        x_axis = _x_axis(span)
+        views = []
+        for entity, comps in views_of.items():
+            if window == "last" and entity == "H_inertial":
+                continue    # within a revolution H's components lie flat, far apart per run; |H| says it
+            width = len(MOMENTUM_SERIES[[e for e, _, _ in MOMENTUM_SERIES].index(entity)][1])
+            for label, c in comps:
+                data, early = [], []
+                for i in n:
+                    t = values[i]["t"]
+                    m = _momentum_window(lay, i, window, t, entity == "b")
+                    data.append(values[i][entity][m, c])
+                    if window != "last" and entity == "b":
+                        before = (t < lay.transients[i]) & (t < (lay.runs[i].rev_s if window == "first" else np.inf))
+                        early.append(values[i][entity][before, c])
+                # the capacity line on the whole run's |H|, in range where |H| gets near it (a short
+                # run's |H| would lie flat under a line far above it)
+                line = window == "whole" and entity == "H_norm"
+                near = line and max((float(np.max(d)) for d in data if len(d)), default=0.0) >= CAPACITY_NEAR * cap
+                rng = y_range(data + ([np.array([cap])] if near else []))
+                parts = [{"H_norm": "|H| (N·m·s)", "angle": f"{sym}, {what} (deg)" if window != "first"
+                          else f"{sym} (deg): 0, the law starts after it"}.get(
+                    entity, f"{label}{', true of date' if entity == 'H_inertial' else ' at P'} ({unit[entity]})")]
+                if line:
+                    parts.append(f"; white: capacity {cap:g}" if near else f"; capacity {cap:g} above")
+                if entity == "b" and c == 3:
+                    bmax = max(float(np.max(d)) for d in data if len(d)) if any(len(d) for d in data) else math.nan
+                    parts.append(f"; max {bmax:.3g} µm/s² ({bmax / G0_M_S2:.3g} µg)")
+                ev = np.concatenate(early) if early else np.array([])
+                ev = ev[np.isfinite(ev)]
+                if rng is not None and len(ev) and (ev.max() > rng[1] or ev.min() < rng[0]):
+                    parts.append(f"; start-up {ev[np.argmax(np.maximum(ev - rng[1], rng[0] - ev))]:.4g} off scale")
+                ov = {f"{lay.prefixes[i]}/momentum/{entity}": rr.SeriesLines(
+                    visible_series=[k == c for k in range(width)],
+                    names=[lay.titles[i] if k == c else "" for k in range(width)],
+                    colors=[lay.colors[i]] * width,
+                    # zoomed out on 30 days: each pixel's min and max, not their mean (which would
+                    # flatten |b|'s twice-per-revolution swing to a line)
+                    aggregation_policy="MinMax") for i in n}
+                contents = [f"+ {lay.prefixes[i]}/momentum/{entity}" for i in n]
+                if line:
+                    contents.append(f"+ /{CAPACITY_ENTITY}")
+                # the legend names the runs and the capacity line where |H| leaves its top left empty
+                views.append(rrb.TimeSeriesView(
+                    name=_fit(parts, cell), origin="/", contents=contents, overrides=ov, axis_x=x_axis,
+                    axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
+                    plot_legend=rrb.PlotLegend(corner="LeftTop", visible=line)))
+        key = rrb.TextDocumentView(name="colour key", origin=key_entity(mode))
+        tabs.append(rrb.Horizontal(rrb.Grid(*views, grid_columns=3), key, column_shares=[4, 1], name=tab_name))
+    cols = min(len(lay.runs), 2)
+    tabs.append(rrb.Grid(*[rrb.TextDocumentView(name=_fit([lay.titles[i], ": parameters"], width_px / cols),
+                                                origin=f"{lay.prefixes[i]}/parameters") for i in n],
+                         grid_columns=cols, name="parameters"))
+    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="t", state="collapsed"), collapse_panels=True)
+
+
+def momentum_key(runs, mode, transients=None, title="") -> str:
+    """The colour key of a momentum recording: each run's colour, and what the shades mean."""
+    from workbench.output.figures import MOMENTUM_FINDING
+    return ((f"**{title}**  \n" if title else "") + colour_key(runs, mode, transients)
+            + f"  \n\n{MOMENTUM_FINDING[mode][0].upper() + MOMENTUM_FINDING[mode][1:]}.  \n\nThe managed run (momentum limit) is a darker shade "
+            "of its orbit's colour; the white line on |H| is the wheels' capacity. Until the end of the first "
+            "revolution both runs of an orbit are the same (the law starts after it).")
+
+
+def write_momentum_recording(path, runs, recording_id: str, *, title: str = "") -> Path:
+    """The runs of one mode with ``momentum`` none and limit (docs/model.md §14.6) in one .rrd:
+    ``momentum_values`` of each run under ``<prefix>/momentum/…`` on the t and utc timelines,
+    the capacity line, the colour key and the parameters, with ``momentum_blueprint`` embedded
+    (it opens on the whole run); atomic replace."""
+    runs = list(runs)
+    transients = [transient_s(r) for r in runs]
+    values = [momentum_values(r) for r in runs]
+    mode = runs[0].params.mode
+    colors = run_colors(runs)
+    with atomic_target(path) as tmp:
+        with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
+            rec.save(str(tmp), default_blueprint=momentum_blueprint(runs, values, title, transients))
+            for run, v, color, tr in zip(runs, values, colors, transients):
+                prefix = run_prefix(run)
+                epoch = run.utc[0]
+                t_ns = np.round(v["t"] * 1e9).astype(np.int64).astype("timedelta64[ns]")
+                idx = [rr.TimeColumn("t", duration=t_ns), rr.TimeColumn("utc", timestamp=epoch + t_ns)]
+                for entity, names, unit in MOMENTUM_SERIES:
+                    if entity == "angle":
+                        names = [f"{ANGLE_TEXT[mode][0]}, deg"]
+                    path_e = f"{prefix}/momentum/{entity}"
+                    rec.log(path_e, rr.SeriesLines(names=[f"{n}, {unit}" for n in names] if entity != "angle" else names,
+                                                   colors=[list(color)] * len(names)), static=True)
+                    rec.send_columns(path_e, indexes=idx,
+                                     columns=rr.Scalars.columns(scalars=np.ascontiguousarray(v[entity])))
+                rec.log(f"{prefix}/parameters", rr.TextDocument(parameters_document(run, tr),
+                                                                media_type=rr.MediaType.MARKDOWN), static=True)
+            cap = max(float(r.params.capacity_Nms) for r in runs)
+            end = max(float(r.t_s[-1]) for r in runs)
+            rec.log(CAPACITY_ENTITY, rr.SeriesLines(names=[f"wheel capacity {cap:g} N·m·s"], colors=[CAPACITY_COLOR],
+                                                    widths=[1.0]), static=True)
+            ends = np.array([0, round(end * 1e9)], dtype=np.int64).astype("timedelta64[ns]")
+            rec.send_columns(CAPACITY_ENTITY, indexes=[rr.TimeColumn("t", duration=ends)],
+                             columns=rr.Scalars.columns(scalars=np.array([cap, cap])))
+            rec.log(key_entity(mode), rr.TextDocument(momentum_key(runs, mode, transients, title),
+                                                      media_type=rr.MediaType.MARKDOWN), static=True)
+    return Path(path)

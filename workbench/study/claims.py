@@ -305,3 +305,44 @@ def b_terms(run: Run) -> pd.DataFrame:
 def rows(report: pd.DataFrame, text: str) -> pd.DataFrame:
     """The rows of a claims report whose claim contains ``text``."""
     return report[report["claim"].str.contains(text, regex=False)]
+
+
+# --- momentum management (docs/model.md §14.6): the issue's criteria on the managed runs --------
+LATE_RATE_SHARE = 0.05       # bounded: the late accumulation ≤ 5 % of the unmanaged run's
+B_MAX_COST_REL = 0.01        # "costs little at P": max|b| within 1 % of the unmanaged run's
+
+
+def momentum_claims(table: pd.DataFrame) -> pd.DataFrame:
+    """The managed runs against the criteria of momentum management (issue 19, docs/model.md
+    §14.6), from the ``wheel_budget.comparison_row`` table indexed (orbit, mode, momentum) of runs
+    with momentum none and limit: |H| bounded (the late fitted rate ≤ 5 % of the unmanaged one,
+    max|H| under the capacity), the rotational part of b at P within its budget, max|b| at P
+    within 1 % of the unmanaged run's.  Every managed run gets every row, whatever it shows: the
+    solar turn does not bound H for this satellite (§14.3) and its row says so."""
+    from workbench.study.momentum_law import B_ROT_BUDGET_M_S2
+    out = []
+    for (orbit, mode, mom), lim in table.iterrows():
+        if mom != "limit" or (orbit, mode, "none") not in table.index:
+            continue
+        none = table.loc[(orbit, mode, "none")]
+        name = f"orbit {orbit}, {mode}, limit"
+        cap = float(lim.get("capacity_Nms", 1000.0))
+        days = f"days {lim['late_from_days']:.3g}–{lim['days']:.3g}" if "late_from_days" in lim else "late"
+        r_l, r_n = float(lim["H_rate_last_Nms_per_day"]), float(none["H_rate_last_Nms_per_day"])
+        share = r_l / r_n if r_n > 0 else math.nan
+        out.append(_row(f"momentum limit bounds H: fitted rate over {days} ≤ 5 % of the unmanaged", name,
+                        f"{r_l:.4g} N·m·s/day = {100 * share:.3g} % of {r_n:.4g}", "≤ 5 %",
+                        share <= LATE_RATE_SHARE))
+        out.append(_row("momentum limit keeps max|H| under the wheel capacity", name,
+                        f"{lim['H_max_Nms']:.4g} N·m·s (unmanaged {none['H_max_Nms']:.4g}); "
+                        f"{int(lim['unloadings'])} unloadings (unmanaged {int(none['unloadings'])})",
+                        f"< {cap:g} N·m·s", lim["H_max_Nms"] < cap))
+        allowed = float(none["b_rot_max_m_s2"]) * 1.01 + B_ROT_BUDGET_M_S2
+        out.append(_row("the managed turn keeps b quasi-static: rotational part of b at P within its budget", name,
+                        f"{lim['b_rot_max_m_s2']:.3g} m/s² (unmanaged {none['b_rot_max_m_s2']:.3g})",
+                        f"≤ unmanaged + 1 % of 1 µg = {allowed:.3g} m/s²", lim["b_rot_max_m_s2"] <= allowed))
+        rel = float(lim["b_max_m_s2"]) / float(none["b_max_m_s2"]) - 1.0
+        out.append(_row("momentum limit costs little at P: max|b| within 1 % of the unmanaged", name,
+                        f"{lim['b_max_m_s2']:.4g} m/s² ({100 * rel:+.2g} %)", "|change| ≤ 1 %",
+                        abs(rel) <= B_MAX_COST_REL))
+    return pd.DataFrame(out, columns=["claim", "run", "measured", "criterion", "holds"])

@@ -41,17 +41,23 @@ def rotational_b(run, d_m):
     return np.cross(d, w_dot) + np.cross(np.cross(w, d), w)
 
 
-def comparison_row(run, capacity_Nms=None, fit_from_days=20.0, grid=True):
-    """The wheel budget and its cost at P of one run (managed or not): a flat dict."""
+LATE_FROM_DAYS = 20.0      # the late rate: fitted from day 20 (of 30) on, or over the last third of a shorter run
+
+
+def comparison_row(run, capacity_Nms=None, fit_from_days=None, grid=True):
+    """The wheel budget and its cost at P of one run (managed or not): a flat dict.  The late
+    rate is fitted from ``fit_from_days`` (default: day 20, or two thirds into a shorter run)."""
     cap = float(run.params.capacity_Nms if capacity_Nms is None else capacity_Nms)
     t = run.t_s
+    if fit_from_days is None:
+        fit_from_days = min(LATE_FROM_DAYS, 2.0 / 3.0 * float(t[-1]) / DAY_S)
     H = H_tod(run)           # inertial components: the body turns in orbital mode
     sel = t >= fit_from_days * DAY_S
     m = merit.run_merit(run, capacity_Nms=cap, grid=grid)
     steady = t >= run.rev_s
     b_rot = np.linalg.norm(rotational_b(run, run.params.points_B_m[0])[steady], axis=1)
     row = {"orbit": run.params.orbit_name, "mode": run.params.mode, "momentum": run.params.momentum,
-           "days": float(t[-1] / DAY_S),
+           "days": float(t[-1] / DAY_S), "capacity_Nms": cap, "late_from_days": float(fit_from_days),
            "H_rate_last_Nms_per_day": merit.H_rate_Nms_per_day(t[sel], H[sel])[0] if sel.sum() > 2 else math.nan,
            "H_rate_Nms_per_day": m["H_rate_Nms_per_day"], "H_max_Nms": m["H_max_Nms"],
            "H_end_Nms": float(np.linalg.norm(H[-1])),
