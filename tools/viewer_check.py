@@ -275,7 +275,7 @@ def _probe(tmp: pathlib.Path):
 
 def make_all(out: pathlib.Path) -> list[pathlib.Path]:
     """Write every kind of recording the project writes into ``out``: reproduce, run, atmosphere,
-    campaign, and the notebooks (quick, viewer off); returns the .rrd files."""
+    momentum, campaign, and the notebooks (quick, viewer off); returns the .rrd files."""
     env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     py = sys.executable
     cmds = [
@@ -283,6 +283,8 @@ def make_all(out: pathlib.Path) -> list[pathlib.Path]:
         [py, "-m", "workbench", "run", "--orbit", "I", "--mode", "orbital", "--signs", "1", "-1",
          "--duration", "12000", "--out", str(out / "run" / "run.rrd")],
         [py, "-m", "workbench", "atmosphere", "--out", str(out / "atmosphere")],
+        # the momentum layout (managed against unmanaged), short: 0.3 days, ~5 revolutions
+        [py, "-m", "workbench", "momentum", "--days", "0.3", "--out", str(out / "momentum")],
         [py, "-m", "workbench", "campaign", "--from", "2004-02-10", "--to", "2004-02-20", "--every", "5d",
          "--serial", "--no-figures", "--out", str(out / "campaign")],
     ]

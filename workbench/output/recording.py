@@ -1400,6 +1400,8 @@ def momentum_blueprint(runs, values, title="", transients=None, width_px=style.W
     sym, what = ANGLE_TEXT[mode]
     cap = max(float(r.params.capacity_Nms) for r in lay.runs)
     n = range(len(lay.runs))
+    # the legend's names, short so that it covers little (the key view has the runs' titles)
+    short = [f"orbit {r.params.orbit_name}, {r.params.momentum}" for r in lay.runs]
     cell = width_px * 4 / 5 / 3               # a 3-column grid in 4/5 of the width, the key beside
     views_of = {"H_norm": [("|H|", 0)], "H_inertial": [("HX", 0), ("HY", 1), ("HZ", 2)],
                 "angle": [(sym, 0)], "b": [("|b|", 3), ("b1", 0), ("b2", 1), ("b3", 2)]}
@@ -1441,7 +1443,7 @@ def momentum_blueprint(runs, values, title="", transients=None, width_px=style.W
                     parts.append(f"; start-up {ev[np.argmax(np.maximum(ev - rng[1], rng[0] - ev))]:.4g} off scale")
                 ov = {f"{lay.prefixes[i]}/momentum/{entity}": rr.SeriesLines(
                     visible_series=[k == c for k in range(width)],
-                    names=[lay.titles[i] if k == c else "" for k in range(width)],
+                    names=[short[i] if k == c else "" for k in range(width)],
                     colors=[lay.colors[i]] * width,
                     # zoomed out on 30 days: each pixel's min and max, not their mean (which would
                     # flatten |b|'s twice-per-revolution swing to a line)
@@ -1449,11 +1451,12 @@ def momentum_blueprint(runs, values, title="", transients=None, width_px=style.W
                 contents = [f"+ {lay.prefixes[i]}/momentum/{entity}" for i in n]
                 if line:
                     contents.append(f"+ /{CAPACITY_ENTITY}")
-                # the legend names the runs and the capacity line where |H| leaves its top left empty
+                # the legend names the runs and the capacity line (where it is in range) at the top
+                # left, which a growing |H| leaves empty
                 views.append(rrb.TimeSeriesView(
                     name=_fit(parts, cell), origin="/", contents=contents, overrides=ov, axis_x=x_axis,
                     axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
-                    plot_legend=rrb.PlotLegend(corner="LeftTop", visible=line)))
+                    plot_legend=rrb.PlotLegend(corner="LeftTop", visible=bool(near))))
         key = rrb.TextDocumentView(name="colour key", origin=key_entity(mode))
         tabs.append(rrb.Horizontal(rrb.Grid(*views, grid_columns=3), key, column_shares=[4, 1], name=tab_name))
     cols = min(len(lay.runs), 2)
