@@ -70,52 +70,43 @@ FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.inf
                                                   end=rr.TimeRangeBoundary.infinite()))
 
 
-def run_prefix(run) -> str:
-    """/orbit_<I|II>/<mode>[/<variant>]: the entity root of a run."""
+def _variants(run) -> list[tuple[str, str]]:
+    """What sets a run apart from the paper's run of its orbit and mode: (ASCII tag for the entity
+    path, the same in words), in one fixed order."""
     p = run.params
-    prefix = f"/orbit_{p.orbit_name}/{p.mode}"
-    tags = []
+    out = []
     if p.mode == "orbital" and tuple(p.orbital_signs) != (1, 1):
         s1, s2 = p.orbital_signs
-        tags.append(f"x1_{'plus' if s1 > 0 else 'minus'}X3_x2_{'plus' if s2 > 0 else 'minus'}X2")
+        ox2 = f"Ox2 = {'' if s2 > 0 else '−'}OX2"
+        out.append((f"x1_{'plus' if s1 > 0 else 'minus'}X3_x2_{'plus' if s2 > 0 else 'minus'}X2",
+                    f"Ox1 = −OX3, {ox2}" if s1 < 0 else ox2))
     if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
-        tags.append(f"xi_{p.xi:g}")
+        out.append((f"xi_{p.xi:g}", f"ξ = {p.xi:g} 1/s"))
     if p.printed_law_8 and p.mode == "solar":
-        tags.append("printed_law_8")
+        out.append(("printed_law_8", "law (8) as printed"))
     off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
            if not flag]
     if off:
-        tags.append("no_" + "_".join(off))
+        out.append(("no_" + "_".join(off), "no " + ", no ".join(off)))
     if p.tabulated_density:   # the paper's GOST with constant indices carries no tag
-        tags.append(f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}")
+        model = "NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"
+        out.append((f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}",
+                    model + (", observed" if p.space_weather == "observed" else "")))
     if getattr(p, "momentum", "none") != "none":
-        tags.append(f"momentum_{p.momentum}")
-    return prefix + "".join("/" + t for t in tags)
+        out.append((f"momentum_{p.momentum}", f"momentum {p.momentum}"))
+    return out
+
+
+def run_prefix(run) -> str:
+    """/orbit_<I|II>/<mode>[/<variant>]: the entity root of a run."""
+    p = run.params
+    return f"/orbit_{p.orbit_name}/{p.mode}" + "".join("/" + tag for tag, _ in _variants(run))
 
 
 def variant_words(run) -> list[str]:
     """What sets a run apart from the paper's run of its orbit and mode, in words (the tags of
     ``run_prefix``, which stay ASCII for the entity paths)."""
-    p = run.params
-    out = []
-    if p.mode == "orbital" and tuple(p.orbital_signs) != (1, 1):
-        s1, s2 = p.orbital_signs
-        out.append(f"Ox1 = {'' if s1 > 0 else '−'}OX3, Ox2 = {'' if s2 > 0 else '−'}OX2" if s1 < 0
-                   else f"Ox2 = {'' if s2 > 0 else '−'}OX2")
-    if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
-        out.append(f"ξ = {p.xi:g} 1/s")
-    if p.printed_law_8 and p.mode == "solar":
-        out.append("law (8) as printed")
-    off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
-           if not flag]
-    if off:
-        out.append("no " + ", no ".join(off))
-    if p.tabulated_density:
-        out.append(("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST") + ", observed"
-                   if p.space_weather == "observed" else ("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"))
-    if getattr(p, "momentum", "none") != "none":
-        out.append(f"momentum {p.momentum}")
-    return out
+    return [words for _, words in _variants(run)]
 
 
 def run_title(run) -> str:
@@ -1053,17 +1044,7 @@ def blueprint_views(path, window_px=style.WINDOW_PX) -> list[dict]:
     top-level tab it sits in (``tab``, and its place ``tab_index``; the views come in tab order)
     and the width of its cell in a ``window_px`` window
     (``width_px``, from the containers' kinds, shares and grid columns)."""
-    reader = rr.chunk.RrdReader(str(path))
-    comps: dict[str, dict] = {}
-    for bp in reader.blueprints():
-        for chunk in reader.stream(store=bp):
-            rb = chunk.to_record_batch()
-            entity = str(chunk.entity_path)
-            d = comps.setdefault(entity, {})
-            for col in rb.schema.names:
-                vals = [v for v in rb.column(col).to_pylist() if v is not None]
-                if vals:
-                    d[col] = vals[-1]
+    comps = _blueprint_components(path)
     place = _places(comps, window_px)
     views = []
     for entity, d in comps.items():
@@ -1099,6 +1080,32 @@ def blueprint_views(path, window_px=style.WINDOW_PX) -> list[dict]:
                       "_key": entity.strip("/")})
     order = {k: v[3] for k, v in place.items()}
     return sorted(views, key=lambda v: order.get(v.pop("_key"), 1 << 30))
+
+
+def _blueprint_components(path) -> dict[str, dict]:
+    """Blueprint entity -> {component column: its last value}, from a recording's blueprint store."""
+    reader = rr.chunk.RrdReader(str(path))
+    comps: dict[str, dict] = {}
+    for bp in reader.blueprints():
+        for chunk in reader.stream(store=bp):
+            rb = chunk.to_record_batch()
+            d = comps.setdefault(str(chunk.entity_path), {})
+            for col in rb.schema.names:
+                vals = [v for v in rb.column(col).to_pylist() if v is not None]
+                if vals:
+                    d[col] = vals[-1]
+    return comps
+
+
+def blueprint_reused(path) -> list[str]:
+    """Views or containers of the embedded blueprint placed more than once (in two containers, or
+    twice in one): the viewer rejects such a blueprint and falls back to its automatic layout,
+    and says so only in its log."""
+    seen: dict[str, int] = {}
+    for d in _blueprint_components(path).values():
+        for kid in d.get("ContainerBlueprint:contents") or []:
+            seen[kid] = seen.get(kid, 0) + 1
+    return sorted(k for k, n in seen.items() if n > 1)
 
 
 def _places(comps, window_px):
@@ -1191,26 +1198,19 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
 
 
 def _display_once(viewer):
-    """The viewer in one output: rerun's ``Viewer.display`` shows an (empty) error widget of its
-    own first, a stray line above every viewer; here it shares one box with the viewer."""
-    parts = [getattr(viewer, a, None) for a in ("_error_widget", "_loading_widget", "_viewer")]
-    try:
-        from IPython.display import display
-        from ipywidgets import VBox
-    except ImportError:
-        parts = [None]
-    if any(p is None for p in parts):
-        viewer.display()
-        return
-    try:
-        box = VBox(parts)
-    except Exception:   # a part that is not an ipywidgets Widget (rerun's ErrorWidget is not in every set-up)
-        viewer.display()
-        return
-    display(box)
+    """The viewer alone in its output.  rerun's ``display`` puts its loading spinner above the
+    viewer: an ipywidgets HTML, one line high (28 px in JupyterLab) even when empty — the stray
+    line above every viewer.  It only shows for table queries, which the workbench makes none of:
+    hidden.  (The error widget beside it displays nothing with the inline asset.)"""
+    layout = getattr(getattr(viewer, "_loading_widget", None), "layout", None)
+    if layout is not None:
+        layout.display = "none"
+    viewer.display()
 
 
 # --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
+DAYS_SHOWN_MAX = style.DAYS_SHOWN_MAX
+CAMPAIGN_CLIPPED = {"H_days_to_capacity": DAYS_SHOWN_MAX}
 CAMPAIGN_SERIES = (  # (table column, entity name, title: quantity first, short; divisor)
     # the ISS quasi-steady requirement, both criteria (|b| ≤ 1 µg and perp ≤ 0.2 µg), leads;
     # the magnitude-only share beside it ("perp", not the glyph: the viewer's font lacks it)
@@ -1222,7 +1222,9 @@ CAMPAIGN_SERIES = (  # (table column, entity name, title: quantity first, short;
     ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", UG_M_S2),
     ("pt0_frac_le_1ug", "time_le_1ug_at_P", "time with |b| ≤ 1 µg at P (share)", 1.0),
     ("H_rate_Nms_per_day", "H_rate_Nms_per_day", "H accumulation (N·m·s/day)", 1.0),
-    ("H_days_to_capacity", "H_days_to_capacity", "days to wheel capacity", 1.0),
+    ("H_days_to_capacity", "H_days_to_capacity", f"days to wheel capacity (over {DAYS_SHOWN_MAX:g}: at {DAYS_SHOWN_MAX:g})", 1.0),
+    ("H_max_Nms", "H_max_Nms", "max|H| (N·m·s)", 1.0),
+    ("H_unloadings_per_30d", "H_unloadings_per_30d", "unloadings in 30 days", 1.0),
     ("array_power_frac", "array_power_frac", "array power fraction", 1.0),
     ("shadow_frac", "shadow_frac", "time in shadow (share)", 1.0),
     ("phi0_deg", "phi0_deg", "φ at the epoch (deg)", 1.0),
@@ -1236,17 +1238,21 @@ CAMPAIGN_LIMITS = (("pt0_b_max_m_s2", 1.0, "ISS limit 1 µg"), ("pt0_b_p95_m_s2"
 
 
 def campaign_modes(table):
-    """{label: rows} of the table's runs with status ok, one entry per mode (and ξ where a mode
-    holds several), in date order."""
+    """{label: rows} of the table's runs with status ok, one entry per mode (and momentum value
+    where the campaign holds several, ξ where a mode holds several), in date order: "solar",
+    "solar, momentum limit", "orbital, ξ = 0.01 1/s"."""
     ok = table[table["status"] == "ok"]
+    several_momenta = "momentum" in ok and ok["momentum"].nunique() > 1
     out = {}
     for mode, g in ok.groupby("mode", sort=False):
-        xis = g["xi_1_s"].dropna().unique() if "xi_1_s" in g else []
-        if len(xis) > 1:
-            for xi, gx in g.groupby("xi_1_s"):
-                out[f"{mode}, ξ = {xi:g} 1/s"] = (mode, gx.sort_values("epoch_utc"))
-        else:
-            out[mode] = (mode, g.sort_values("epoch_utc"))
+        for mm, gm in (g.groupby("momentum", sort=False) if several_momenta else [(None, g)]):
+            label = mode + (f", momentum {mm}" if mm is not None else "")
+            xis = gm["xi_1_s"].dropna().unique() if "xi_1_s" in gm else []
+            if len(xis) > 1:
+                for xi, gx in gm.groupby("xi_1_s"):
+                    out[f"{label}, ξ = {xi:g} 1/s"] = (mode, gx.sort_values("epoch_utc"))
+            else:
+                out[label] = (mode, gm.sort_values("epoch_utc"))
     return out
 
 
@@ -1273,7 +1279,7 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
     shades = {m: k for m, k in zip(modes, style.shades_in_order([m for m, _ in modes.values()]))}
 
     def view(col, name, label, scale, cell_px):
-        vals = [ok[col].to_numpy(np.float64) / scale] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
+        vals = [_campaign_values(ok, col, scale)] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
         rng = y_range(vals)
         return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=x_axis,
                                   axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
@@ -1298,7 +1304,7 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
                     rec.log(ent, rr.SeriesPoints(names=[label], colors=[rgb], markers=["circle"],
                                                  marker_sizes=[3.0]), static=True)
                     rec.send_columns(ent, indexes=idx, columns=rr.Scalars.columns(
-                        scalars=np.ascontiguousarray(g[col].to_numpy(np.float64) / scale)))
+                        scalars=np.ascontiguousarray(_campaign_values(g, col, scale))))
             ends = [rr.TimeColumn("epoch", timestamp=when[[0, -1]])]
             for col, value, label in CAMPAIGN_LIMITS:
                 name = next((c[1] for c in cols if c[0] == col), None)
@@ -1308,6 +1314,12 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
                 rec.log(ent, rr.SeriesLines(names=[label], colors=[[235, 235, 235]], widths=[1.0]), static=True)
                 rec.send_columns(ent, indexes=ends, columns=rr.Scalars.columns(scalars=np.array([value, value])))
     return Path(path)
+
+
+def _campaign_values(rows, col, scale):
+    """A column of the table in its plotted unit, clipped where ``CAMPAIGN_CLIPPED`` says."""
+    v = rows[col].to_numpy(np.float64) / scale
+    return np.minimum(v, CAMPAIGN_CLIPPED[col]) if col in CAMPAIGN_CLIPPED else v
 
 
 def _shade_mode(mode, k):
