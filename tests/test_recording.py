@@ -450,29 +450,44 @@ def test_no_view_is_placed_twice(rrd, three, tmp_path):
     assert recording.blueprint_reused(bad) == [f"view/{view.id}"]
 
 
-def test_show_puts_nothing_visible_above_the_viewer(runs, monkeypatch):
-    """The real inline viewer (rerun-notebook): what show() displays holds one visible widget, the
-    viewer; rerun's empty loading line above it (an HTML widget, a line high even empty) is hidden."""
-    ipywidgets = pytest.importorskip("ipywidgets")
-    import IPython.display
-    shown = []
+SHOW_IN_A_FRESH_KERNEL = r"""
+import json, os, sys
+import IPython.display, ipywidgets
+shown = []
+def display(*objs, **kw):                   # IPython's display, outside a kernel
+    for o in objs:
+        if isinstance(o, ipywidgets.Widget):
+            shown.append(o)
+        elif hasattr(o, "_ipython_display_"):
+            o._ipython_display_()
+IPython.display.display = display
+from workbench import preset, recording, simulate
+viewer = recording.show([simulate(preset("I", "solar", duration_s=600.0, step_first_rev_s=10.0))], title="one")
+def visible_leaves(w):
+    if w.layout.display == "none":
+        return []
+    kids = getattr(w, "children", None)
+    return [w] if not kids else [leaf for k in kids for leaf in visible_leaves(k)]
+leaves = [leaf for w in shown for leaf in visible_leaves(w)]
+print(json.dumps({"viewer_only": leaves == [viewer._viewer], "leaves": [type(w).__name__ for w in leaves]}),
+      file=sys.stderr)
+"""
 
-    def display(*objs, **kw):                       # IPython's display, outside a kernel
-        for o in objs:
-            if isinstance(o, ipywidgets.Widget):
-                shown.append(o)
-            elif hasattr(o, "_ipython_display_"):
-                o._ipython_display_()
 
-    monkeypatch.setattr(IPython.display, "display", display)
-    monkeypatch.setenv("WORKBENCH_VIEWER", "on")
-    monkeypatch.setenv("RERUN_NOTEBOOK_ASSET", "inline")
-    viewer = recording.show(runs[:1], title="one", width=1100)
-
-    def visible_leaves(w):
-        if w.layout.display == "none":
-            return []
-        kids = getattr(w, "children", None)
-        return [w] if not kids else [leaf for k in kids for leaf in visible_leaves(k)]
-    leaves = [leaf for w in shown for leaf in visible_leaves(w)]
-    assert leaves == [viewer._viewer], [type(w).__name__ for w in leaves]
+def test_show_puts_nothing_above_the_viewer():
+    """The real inline viewer (rerun-notebook) in a fresh interpreter, as in a new kernel: show()
+    prints nothing (rerun_notebook's import prints a "Loading inline widget …" line) and what it
+    displays holds one visible widget, the viewer (rerun's empty loading HTML above it, a line high
+    even when empty, is hidden).  Both were the stray line above each viewer in JupyterLab."""
+    import json
+    import os
+    import subprocess
+    import sys
+    pytest.importorskip("ipywidgets")
+    env = {**os.environ, "WORKBENCH_VIEWER": "on", "RERUN_NOTEBOOK_ASSET": "inline"}
+    p = subprocess.run([sys.executable, "-c", SHOW_IN_A_FRESH_KERNEL], capture_output=True, text=True,
+                       env=env, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout == ""
+    got = json.loads(p.stderr.strip().splitlines()[-1])
+    assert got["viewer_only"], got["leaves"]

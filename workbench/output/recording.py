@@ -30,8 +30,10 @@ place, so an interrupted write leaves the previous recording intact.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
+import io
 import json
 import math
 import os
@@ -1179,7 +1181,10 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
         return None
     os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "inline")
     try:
-        import rerun.notebook as rrn
+        # rerun_notebook prints "Loading inline widget due to RERUN_NOTEBOOK_ASSET=inline" as it
+        # is imported: a stray line above the first viewer of a session
+        with contextlib.redirect_stdout(io.StringIO()):
+            import rerun.notebook as rrn
     except ImportError as exc:
         print(f"No inline Rerun viewer here ({exc}): open the saved .rrd with `rerun <file>`.")
         return None
