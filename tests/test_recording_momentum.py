@@ -221,3 +221,47 @@ def test_momentum_command_writes_every_product(tmp_path, capsys):
         assert "whole run: none, limit" in tabs and "first revolution" in tabs
     table = pd.read_csv(out / "momentum.csv")
     assert math.isclose(table["late_from_days"].iloc[0], 0.2, rel_tol=1e-9)
+
+
+def test_titles_fit_the_notebook_viewer_too(made, tmp_path):
+    """show(layout="momentum") lays the views out for its 1100-px widget: every title fits there."""
+    mode, runs, _, _ = made
+    path = tmp_path / "nb.rrd"
+    values = [recording.momentum_values(r) for r in runs]
+    with rr.RecordingStream(recording.APP_ID, recording_id="nb") as rec:
+        rec.save(str(path), default_blueprint=recording.momentum_blueprint(runs, values, "notebook", width_px=1100))
+    views = recording.blueprint_views(path, window_px=1100)
+    assert len(_series(views)) == 24
+    for v in views:
+        assert len(v["name"]) <= style.title_chars(v["width_px"]), (v["name"], v["width_px"])
+
+
+def test_show_momentum_layout_logs_the_momentum_entities(made, monkeypatch, tmp_path):
+    import sys
+    import types
+    sent = {}
+
+    class FakeViewer:
+        def __init__(self, recording, blueprint, width, height):
+            sent["memory"] = recording.memory_recording()
+
+        def update_panels(self, **panels):
+            pass
+
+        def display(self):
+            pass
+
+    fake = types.ModuleType("rerun.notebook")
+    fake.Viewer = FakeViewer
+    monkeypatch.setitem(sys.modules, "rerun.notebook", fake)
+    monkeypatch.setattr(rr, "notebook", fake, raising=False)
+    monkeypatch.setenv("WORKBENCH_VIEWER", "on")
+    mode, runs, path, _ = made
+    recording.show(runs, title="m", layout="momentum")
+    out = tmp_path / "shown.rrd"
+    out.write_bytes(sent["memory"].drain_as_bytes())
+    for run in runs:
+        e = f"{recording.run_prefix(run)}/momentum/H_norm"
+        assert np.array_equal(recording.read_scalars(out, e)[1], recording.read_scalars(path, e)[1])
+    with pytest.raises(ValueError, match="layout"):
+        recording.show(runs, layout="atmosphere")

@@ -1163,8 +1163,11 @@ def _time_range_s(v):
 
 
 # --- notebooks ---------------------------------------------------------------------------------
-def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_id: str | None = None):
-    """Show runs in an inline Rerun viewer (rerun-notebook) in the paper's layout.
+def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_id: str | None = None,
+         layout: str = "paper"):
+    """Show runs in an inline Rerun viewer (rerun-notebook) in the paper's layout, or with
+    ``layout="momentum"`` in the momentum recordings' (``write_momentum_recording``: runs of one
+    mode with momentum none and limit).
 
     Save the recording with ``write_recording`` first: the inline viewer is a convenience.  Works
     offline (the viewer's assets come from the installed wheel: ``RERUN_NOTEBOOK_ASSET=inline``
@@ -1176,6 +1179,8 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
     streams in), the side and time panels collapsed, the titles fitted to ``width``; then the
     runs and the colour keys, as ``write_recording`` logs them.
     """
+    if layout not in ("paper", "momentum"):
+        raise ValueError(f"layout={layout!r} must be 'paper' or 'momentum'")
     if os.environ.get("WORKBENCH_VIEWER", "").lower() in ("off", "0", "no"):
         print("Rerun viewer off (WORKBENCH_VIEWER=off): open the saved .rrd with `rerun <file>`.")
         return None
@@ -1191,14 +1196,21 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
     runs = list(runs)
     transients = [transient_s(r) for r in runs]
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id or (title or "notebook").replace(" ", "_"))
-    viewer = rrn.Viewer(recording=rec, blueprint=blueprint_for(runs, title, transients, width_px=width),
-                        width=width, height=height)
+    if layout == "momentum":
+        values = [momentum_values(r) for r in runs]
+        blueprint = momentum_blueprint(runs, values, title, transients, width_px=width)
+    else:
+        blueprint = blueprint_for(runs, title, transients, width_px=width)
+    viewer = rrn.Viewer(recording=rec, blueprint=blueprint, width=width, height=height)
     try:
         viewer.update_panels(blueprint="collapsed", selection="collapsed", time="collapsed")
     except Exception:   # an older widget without panel states: the blueprint still collapses them
         pass
     _display_once(viewer)
-    log_runs(rec, runs, transients)
+    if layout == "momentum":
+        log_momentum(rec, runs, values, transients, title)
+    else:
+        log_runs(rec, runs, transients)
     return viewer
 
 
@@ -1419,7 +1431,8 @@ def momentum_blueprint(runs, values, title="", transients=None, width_px=style.W
     n = range(len(lay.runs))
     # the legend's names, short so that it covers little (the key view has the runs' titles)
     short = [f"orbit {r.params.orbit_name}, {r.params.momentum}" for r in lay.runs]
-    cell = width_px * 4 / 5 / 3               # a 3-column grid in 4/5 of the width, the key beside
+    cols = 3 if width_px >= 1500 else 2        # a grid in 4/5 of the width, the key beside (2 columns
+    cell = width_px * 4 / 5 / cols             # in the notebook's 1100-px viewer)
     views_of = {"H_norm": [("|H|", 0)], "H_inertial": [("HX", 0), ("HY", 1), ("HZ", 2)],
                 "angle": [(sym, 0)], "b": [("|b|", 3), ("b1", 0), ("b2", 1), ("b3", 2)]}
     unit = {e: u for e, _, u in MOMENTUM_SERIES}
@@ -1475,7 +1488,7 @@ def momentum_blueprint(runs, values, title="", transients=None, width_px=style.W
                     axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
                     plot_legend=rrb.PlotLegend(corner="LeftTop", visible=bool(near))))
         key = rrb.TextDocumentView(name="colour key", origin=key_entity(mode))
-        tabs.append(rrb.Horizontal(rrb.Grid(*views, grid_columns=3), key, column_shares=[4, 1], name=tab_name))
+        tabs.append(rrb.Horizontal(rrb.Grid(*views, grid_columns=cols), key, column_shares=[4, 1], name=tab_name))
     cols = min(len(lay.runs), 2)
     tabs.append(rrb.Grid(*[rrb.TextDocumentView(name=_fit([lay.titles[i], ": parameters"], width_px / cols),
                                                 origin=f"{lay.prefixes[i]}/parameters") for i in n],
@@ -1492,41 +1505,43 @@ def momentum_key(runs, mode, transients=None, title="") -> str:
             "revolution both runs of an orbit are the same (the law starts after it).")
 
 
+def log_momentum(rec, runs, values, transients, title=""):
+    """What a momentum recording holds (``write_momentum_recording``, ``show(layout="momentum")``):
+    ``values`` (``momentum_values``) of each run under ``<prefix>/momentum/…`` on the t and utc
+    timelines, its parameters, the capacity line and the colour key."""
+    mode = runs[0].params.mode
+    for run, v, color, tr in zip(runs, values, run_colors(runs), transients):
+        prefix = run_prefix(run)
+        t_ns = np.round(v["t"] * 1e9).astype(np.int64).astype("timedelta64[ns]")
+        idx = [rr.TimeColumn("t", duration=t_ns), rr.TimeColumn("utc", timestamp=run.utc[0] + t_ns)]
+        for entity, names, unit in MOMENTUM_SERIES:
+            names = [f"{ANGLE_TEXT[mode][0]}, deg"] if entity == "angle" else [f"{n}, {unit}" for n in names]
+            rec.log(f"{prefix}/momentum/{entity}", rr.SeriesLines(names=names, colors=[list(color)] * len(names)),
+                    static=True)
+            rec.send_columns(f"{prefix}/momentum/{entity}", indexes=idx,
+                             columns=rr.Scalars.columns(scalars=np.ascontiguousarray(v[entity])))
+        rec.log(f"{prefix}/parameters", rr.TextDocument(parameters_document(run, tr),
+                                                        media_type=rr.MediaType.MARKDOWN), static=True)
+    cap = max(float(r.params.capacity_Nms) for r in runs)
+    end = max(float(r.t_s[-1]) for r in runs)
+    rec.log(CAPACITY_ENTITY, rr.SeriesLines(names=[f"wheel capacity {cap:g} N·m·s"], colors=[CAPACITY_COLOR],
+                                            widths=[1.0]), static=True)
+    ends = np.array([0, round(end * 1e9)], dtype=np.int64).astype("timedelta64[ns]")
+    rec.send_columns(CAPACITY_ENTITY, indexes=[rr.TimeColumn("t", duration=ends)],
+                     columns=rr.Scalars.columns(scalars=np.array([cap, cap])))
+    rec.log(key_entity(mode), rr.TextDocument(momentum_key(runs, mode, transients, title),
+                                              media_type=rr.MediaType.MARKDOWN), static=True)
+
+
 def write_momentum_recording(path, runs, recording_id: str, *, title: str = "") -> Path:
-    """The runs of one mode with ``momentum`` none and limit (docs/model.md §14.6) in one .rrd:
-    ``momentum_values`` of each run under ``<prefix>/momentum/…`` on the t and utc timelines,
-    the capacity line, the colour key and the parameters, with ``momentum_blueprint`` embedded
-    (it opens on the whole run); atomic replace."""
+    """The runs of one mode with ``momentum`` none and limit (docs/model.md §14.6) in one .rrd
+    (``log_momentum``) with ``momentum_blueprint`` embedded (it opens on the whole run); atomic
+    replace."""
     runs = list(runs)
     transients = [transient_s(r) for r in runs]
     values = [momentum_values(r) for r in runs]
-    mode = runs[0].params.mode
-    colors = run_colors(runs)
     with atomic_target(path) as tmp:
         with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
             rec.save(str(tmp), default_blueprint=momentum_blueprint(runs, values, title, transients))
-            for run, v, color, tr in zip(runs, values, colors, transients):
-                prefix = run_prefix(run)
-                epoch = run.utc[0]
-                t_ns = np.round(v["t"] * 1e9).astype(np.int64).astype("timedelta64[ns]")
-                idx = [rr.TimeColumn("t", duration=t_ns), rr.TimeColumn("utc", timestamp=epoch + t_ns)]
-                for entity, names, unit in MOMENTUM_SERIES:
-                    if entity == "angle":
-                        names = [f"{ANGLE_TEXT[mode][0]}, deg"]
-                    path_e = f"{prefix}/momentum/{entity}"
-                    rec.log(path_e, rr.SeriesLines(names=[f"{n}, {unit}" for n in names] if entity != "angle" else names,
-                                                   colors=[list(color)] * len(names)), static=True)
-                    rec.send_columns(path_e, indexes=idx,
-                                     columns=rr.Scalars.columns(scalars=np.ascontiguousarray(v[entity])))
-                rec.log(f"{prefix}/parameters", rr.TextDocument(parameters_document(run, tr),
-                                                                media_type=rr.MediaType.MARKDOWN), static=True)
-            cap = max(float(r.params.capacity_Nms) for r in runs)
-            end = max(float(r.t_s[-1]) for r in runs)
-            rec.log(CAPACITY_ENTITY, rr.SeriesLines(names=[f"wheel capacity {cap:g} N·m·s"], colors=[CAPACITY_COLOR],
-                                                    widths=[1.0]), static=True)
-            ends = np.array([0, round(end * 1e9)], dtype=np.int64).astype("timedelta64[ns]")
-            rec.send_columns(CAPACITY_ENTITY, indexes=[rr.TimeColumn("t", duration=ends)],
-                             columns=rr.Scalars.columns(scalars=np.array([cap, cap])))
-            rec.log(key_entity(mode), rr.TextDocument(momentum_key(runs, mode, transients, title),
-                                                      media_type=rr.MediaType.MARKDOWN), static=True)
+            log_momentum(rec, runs, values, transients, title)
     return Path(path)
