@@ -631,17 +631,26 @@ def unloadings(t_s, H_Nms, capacity_Nms):
     §6, so the rest of the run is the same).  H_Nms (N, 3) in inertial components (``H_tod``: in
     orbital mode the body turns once a revolution, and body components of a fixed H swing by
     2|H|).  Returns the times (s) of the unloadings."""
-    out, ref = [], np.zeros(3)
-    H = np.asarray(H_Nms, float)
-    k = 0
-    while True:
-        d = np.linalg.norm(H[k:] - ref, axis=1)
-        hit = np.nonzero(d >= capacity_Nms)[0]
-        if not len(hit):
-            return np.array(out)
-        k += int(hit[0])
-        out.append(float(t_s[k]))
-        ref = H[k].copy()
+    H = np.ascontiguousarray(H_Nms, dtype=np.float64)
+    t = np.asarray(t_s, dtype=np.float64)
+    return t[_unloading_rows(H, float(capacity_Nms))]
+
+
+@nb.njit(cache=True)
+def _unloading_rows(H, cap):
+    # the rows at which |H − H_ref| first reaches cap, H_ref the momentum at the last of them
+    # (0 before the first), in one pass
+    rows = []
+    r0, r1, r2 = 0.0, 0.0, 0.0
+    for n in range(H.shape[0]):
+        d0, d1, d2 = H[n, 0] - r0, H[n, 1] - r1, H[n, 2] - r2
+        if np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) >= cap:
+            rows.append(n)
+            r0, r1, r2 = H[n, 0], H[n, 1], H[n, 2]
+    out = np.empty(len(rows), dtype=np.int64)
+    for i in range(len(rows)):
+        out[i] = rows[i]
+    return out
 
 
 def _H_inertial(run):
