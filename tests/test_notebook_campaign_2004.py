@@ -10,7 +10,7 @@ PROBE = ('{"n": len(table), "not_ok": int((table["status"] != "ok").sum()),'
          ' "rows": ok[["mode", "phi0_deg", "array_cos_mean", "array_power_frac", "shadow_frac"]].to_dict("records"),'
          ' "paper_I": {k: float(v) for k, v in compare["paper run (orbit I)"].items()},'
          ' "family_I": {k: float(v) for k, v in compare["campaign (family at I)"].items()},'
-         ' "maps": maps}')
+         ' "maps": maps, "wheels": wheels.to_dict("records")}')
 
 
 def test_campaign_notebook(tmp_path, pytestconfig):
@@ -40,3 +40,14 @@ def test_campaign_notebook(tmp_path, pytestconfig):
         assert math.isclose(c["family_I"][k], v, rel_tol=1e-6, abs_tol=1e-12), k
     for m in c["maps"].values():
         assert m["min_ug"] < 1.0 < m["max_ug"]  # part of the plane meets 1 µg, part does not
+    # with and without momentum management: at every epoch the managed orbital run (the
+    # torque-equilibrium attitude) takes longer to fill the wheels and holds less momentum
+    runs = {}
+    for w in c["wheels"]:
+        assert w["status"] == "ok", w
+        runs.setdefault((w["epoch_utc"], w["mode"]), {})[w["momentum"]] = w
+    orbital = [v for (e, m), v in runs.items() if m == "orbital"]
+    assert orbital and all(set(v) == {"none", "limit"} for v in runs.values())
+    for v in orbital:
+        assert v["limit"]["H_days_to_capacity"] > 3 * v["none"]["H_days_to_capacity"], v
+        assert v["limit"]["H_max_Nms"] < v["none"]["H_max_Nms"], v
