@@ -1,16 +1,23 @@
-"""First-run compilation of the numba kernels, announced instead of silent.
+"""First-run compilation of the numba kernels, announced instead of silent, on two cores.
 
-numba compiles every kernel the first time it is needed — the kernels with explicit signatures
-as soon as their module is imported — and keeps the machine code in its cache (each subpackage's
-``__pycache__``, or ``NUMBA_CACHE_DIR``); on 2 cores that takes about a minute. ``warm_up`` looks
-at the cache on disk *before* anything is imported, and if it is cold says so in one line,
-compiles everything a run needs (the imports plus one tiny run per mode) and reports the time.
-With a warm cache it does nothing.
+numba compiles a kernel the first time it is called and keeps the machine code in its cache
+(each subpackage's ``__pycache__``, or ``NUMBA_CACHE_DIR``).  ``announce`` looks at the cache on
+disk *before* anything is imported; if it is cold it says so in one line and starts a helper
+process that compiles the attitude's step loops (Rodas5P's ``attitude_stiff.rosenbrock_nb`` and
+DOP853's ``integrator.dop853_core_nb`` for the attitude, which share its right-hand side) from
+the types of their calls (nothing runs) into the same cache, while this process goes on with its
+imports.  ``finish`` compiles the orbit's kernels (a short propagation) and the output assembly
+here meanwhile, waits for the helper, then makes a tiny run of each mode, which loads the
+helper's kernels from the cache and compiles the few small ones left.  With a warm cache it does
+nothing.  If the helper fails, the tiny runs compile what is missing here (the same code, later).
 """
 from __future__ import annotations
 
+import atexit
 import glob
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -18,7 +25,8 @@ PACKAGE = Path(__file__).resolve().parent
 # kernels whose compilation dominates (module, function): each compiles its callees too
 ENTRY_KERNELS = (("dynamics/integrator", "dop853_core_nb"), ("dynamics/integrator", "rhs_nb"),
                  ("dynamics/orbit", "orbit_rhs_nb"), ("dynamics/attitude", "attitude_rhs_nb"),
-                 ("dynamics/attitude", "assemble_nb"))
+                 ("dynamics/attitude", "assemble_nb"), ("dynamics/attitude_stiff", "rosenbrock_nb"))
+HELPER_KERNEL = "dynamics/attitude_stiff.rosenbrock_nb"   # compiled by the helper process (and DOP853's attitude loop)
 
 
 def _index_files(module: str, name: str) -> list[str]:
@@ -44,31 +52,86 @@ def cold_kernels() -> list[str]:
 
 
 _started: list[float] = []   # the announcement's time, until finish() reports it
+_helper: list[subprocess.Popen] = []   # the helper process, until finish() has waited for it
+
+HELPER_CODE = "from workbench import warmup; warmup.compile_helper_kernels()"
 
 
-def announce(say=print) -> bool:
-    """If the cache is cold, say so (before anything is compiled) and start the clock."""
-    if _started or not cold_kernels():
-        return bool(_started)
-    say("compiling the numerical kernels once (first run only, about a minute on 2 cores) …",
+def compile_helper_kernels() -> None:
+    """What the helper process does (also callable in-process): compile, for the attitude runs'
+    argument types (attitude.example_inputs), Rodas5P's loop and DOP853's loop and first
+    right-hand side, which share the attitude's right-hand side, into the cache."""
+    from workbench.dynamics import attitude, attitude_stiff, integrator
+    attitude_stiff.rosenbrock_nb.compile(attitude_stiff.example_signature())
+    rhs, core = integrator.example_signatures(*attitude.example_inputs())
+    integrator.rhs_nb.compile(rhs)
+    integrator.dop853_core_nb.compile(core)
+
+
+def _start_helper() -> None:
+    """Start the helper process (its output discarded; a failure only means that the solar run
+    compiles the kernel itself)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(PACKAGE.parent)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    try:
+        proc = subprocess.Popen([sys.executable, "-c", HELPER_CODE], env=env, stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:
+        return
+    _helper.append(proc)
+    atexit.register(_stop_helper)
+
+
+def _stop_helper() -> None:
+    """End the helper if it still runs (an interrupted first run); numba writes its cache files
+    atomically, so nothing half-written is left."""
+    while _helper:
+        proc = _helper.pop()
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def _wait_helper() -> None:
+    while _helper:
+        _helper.pop().wait()
+
+
+def announce(say=print, helper=True) -> bool:
+    """If the cache is cold, say so (before anything is compiled), start the clock and (if
+    ``helper`` and Rodas5P's loop is cold too) the helper process."""
+    if _started:
+        return True
+    cold = cold_kernels()
+    if not cold:
+        return False
+    say("compiling the numerical kernels once (first run only, about half a minute on 2 cores) …",
         end="", flush=True)
     _started.append(time.perf_counter())
+    if helper and HELPER_KERNEL in cold:
+        _start_helper()
     return True
 
 
 def finish(say=print) -> float | None:
-    """After ``announce``: compile what a run needs (one tiny run per mode) and report the time;
-    does nothing when nothing was announced."""
+    """After ``announce``: compile what a run needs (a tiny run of each mode, the solar one after
+    the helper is done) and report the time; does nothing when nothing was announced."""
     if not _started:
         return None
     from workbench.study import claims
     from workbench.study.simulate import preset, simulate
-    for orbit, mode in (("I", "solar"), ("II", "orbital")):
+    if _helper:   # meanwhile here: the orbit's kernels and the output assembly
+        from workbench.dynamics import attitude, trajectory
+        trajectory.propagate("II", 600.0, 60.0)
+        attitude.assemble_nb.compile(())   # its declared signature
+        _wait_helper()
+    for orbit, mode in (("II", "orbital"), ("I", "solar")):
         run = simulate(preset(orbit, mode, duration_s=600.0, step_first_rev_s=10.0))
         claims.metrics(run, reference=run)
         run.b_at([[0.0, 0.0, 0.0], [1.0, 0.5, 0.5]])
-        run.field_stats([[0.0, 0.0, 0.0]], steady=False)
-        run.dense(run.t_s[-1])
     dt = time.perf_counter() - _started.pop()
     say(f" {dt:.0f} s", flush=True)
     return dt
@@ -76,6 +139,7 @@ def finish(say=print) -> float | None:
 
 def interrupted_line(say=print) -> None:
     """End an announcement left open by an error before ``finish`` (the error has its own line)."""
+    _stop_helper()
     if _started:
         _started.clear()
         say("", flush=True)

@@ -28,7 +28,7 @@ from workbench.dynamics.control import orbital_control_nb, solar_control_nb, sol
 from numba import types as nt
 
 from workbench.numerics.dense import N_POLY, dense_eval_nb
-from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_array, record_type, kernel
+from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, RW2, RW3, make, param_dtype, record_array, record_type, kernel
 from workbench.environment.geodesy import height_one_step_m
 from workbench.environment.sun import sun_ra_dec_nb
 from workbench.environment.timescales import day_of_year_nb, gast_rad, gmst82_rad
@@ -115,6 +115,14 @@ WORK_T = record_array(WORK)
 def new_work(n=1):
     """A zeroed work area: n records (the right-hand side uses the first)."""
     return np.zeros(n, WORK)
+
+
+def example_inputs():
+    """Stand-ins of the attitude right-hand side's inputs with the types of a run's (a record of
+    ATTITUDE_PARAMS; orbit rows, density, Sun table, work area as simulate.attitude_arrays makes
+    them): what warmup.py compiles the step loops for ahead of the first run."""
+    p = make(ATTITUDE_PARAMS, **{name: 0.0 for name in ATTITUDE_PARAMS.names})
+    return p, (np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((4, 4)), new_work())
 
 
 NO_SUN_TABLE = np.zeros((0, 4))   # the ``sun`` argument when the Sun is computed exactly
@@ -382,7 +390,9 @@ OUT_COLUMNS = ("gamma_deg", "delta_deg", "delta_prime_deg", "beta_deg", "theta_d
                "b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2", "rho_kg_m3")
 
 
-@nb.njit(cache=True, nogil=True)
+# inputs read-only (as from attitude_rhs_nb): its callees time_terms_nb, state_terms_nb then
+# compile once for both (a writable y or orbit_rows would be another specialisation of each)
+@kernel(nt.void(RO1, RO2, ATTITUDE_PARAMS_T, RO2, RO2, RO1, RW2, RW3, RW2, RW3, RW3, RW2), nogil=True)
 def assemble_nb(t, y, p, orbit_rows, gost_table, point, cols, G, b_drag, dcm_GB, dcm_OB, s_B):
     """Every output quantity at the output times, in one pass (no temporaries per column).
 

@@ -105,7 +105,7 @@ def _rhs_typed(t, y, p, args, out):
     return None
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")   # inlined where it is called: not compiled and linked on its own
 def _jac_fd(t, y, f0, p, args, J, ytmp, ftmp):
     """Forward differences, step √ε·max(|y_j|, 1e-3)."""
     n = y.size
@@ -121,7 +121,7 @@ def _jac_fd(t, y, f0, p, args, J, ytmp, ftmp):
         ytmp[j] = y[j]
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def _dfdt(t, y, p, args, ft, f1, f2, t_lo, t_hi):
     """Central difference (one-sided at the ends of the orbit's span)."""
     lo = max(t - DT_FD, t_lo)
@@ -550,8 +550,8 @@ def solve(y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,
         raise ValueError(f"p={p!r} must be a record of attitude.ATTITUDE_PARAMS or attitude_stiff.LINEAR_PARAMS")
     if not (np.isfinite(rtol) and 0 < rtol < 1):
         raise ValueError(f"rtol={rtol} must be within (0, 1)")
-    y0 = np.ascontiguousarray(y0, dtype=np.float64)
-    t_out = np.ascontiguousarray(t_out, dtype=np.float64)
+    y0 = integrator._writable(y0)         # writable C float64 whatever was passed: one signature
+    t_out = integrator._writable(t_out)
     if t_end is None:
         t_end = float(t_out[-1])
     atol_v = np.broadcast_to(np.asarray(atol, dtype=np.float64), y0.shape).copy()
@@ -572,15 +572,35 @@ def solve(y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-9, atol=1e-11,
         t_lo, t_hi = -np.inf, np.inf
     jk = JAC_ANALYTIC if jacobian == "analytic" else JAC_FD
     try:
-        status, t_reached, y_out, n_out, rows, n_rows, nfev, njev = rosenbrock_nb(
-            jk, R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, R5P_ORDER, float(t0), y0,
-            float(t_end), float(rtol), atol_v, float(max_step), float(first_step),
-            float(fixed_step), t_out, p, args, int(max_steps), t_lo, t_hi, attitude)
+        status, t_reached, y_out, n_out, rows, n_rows, nfev, njev = rosenbrock_nb(*_kernel_call(
+            jk, t0, y0, t_end, rtol, atol_v, max_step, first_step, fixed_step, t_out, p, args,
+            max_steps, t_lo, t_hi, attitude))
     finally:
         if attitude:
             work["t_on"][0] = 0.0
     dense = RosenbrockDense(rows, y0.size, attitude, int(njev)) if n_rows else None
     return int(status), float(t_reached), y_out, int(n_out), dense, int(nfev)
+
+
+def _kernel_call(jk, t0, y0, t_end, rtol, atol_v, max_step, first_step, fixed_step, t_out, p, args,
+                 max_steps, t_lo, t_hi, attitude):
+    """rosenbrock_nb's arguments, with the types of every call (warmup.py compiles the kernel
+    from these types in a helper process before the first run needs it)."""
+    return (int(jk), R5P_GAMMA, R5P_A, R5P_C, R5P_CT, R5P_D, R5P_H, R5P_ORDER, float(t0), y0,
+            float(t_end), float(rtol), atol_v, float(max_step), float(first_step), float(fixed_step),
+            t_out, p, args, int(max_steps), float(t_lo), float(t_hi), bool(attitude))
+
+
+def example_signature():
+    """numba types of ``rosenbrock_nb``'s arguments in the attitude runs (``solve`` with a record
+    of attitude.ATTITUDE_PARAMS and the arrays of simulate.attitude_arrays), from stand-ins of the
+    same types: what warmup.py compiles ahead."""
+    import numba
+    p, arrays = att.example_inputs()
+    arrays = integrator.kernel_args(arrays)
+    y0, t_out, atol_v = np.zeros(12), np.zeros(1), np.ones(12)
+    return tuple(numba.typeof(a) for a in _kernel_call(JAC_ANALYTIC, 0.0, y0, 1.0, 1e-9, atol_v, np.inf, 0.0,
+                                                      0.0, t_out, p, arrays, 1, 0.0, 1.0, True))
 
 
 def attitude_tolerances(rtol, I1_kg_m2, strict=False):

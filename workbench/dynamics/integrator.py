@@ -66,18 +66,25 @@ def _rms(x):
     return math.sqrt(s / x.size)
 
 
+# SciPy common.select_initial_step, order 7, in two halves around the one right-hand side it
+# evaluates (``_initial_step``: that call from Python): neither half depends on the model, so
+# each compiles once, not once per model with the model's whole right-hand side inside
 @nb.njit(cache=True)
-def _initial_step(t0, y0, f0, t_bound, max_step, rtol, atol, p, args):
-    # SciPy common.select_initial_step, order 7
-    n = y0.size
+def _initial_step_h0(t0, y0, f0, t_bound, rtol, atol):
+    """(h0, y1 = y0 + h0 f0, d1) of SciPy's select_initial_step."""
     scale = atol + np.abs(y0) * rtol
     d0 = _rms(y0 / scale)
     d1 = _rms(f0 / scale)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, abs(t_bound - t0))
     y1 = y0 + h0 * f0
-    f1 = np.empty(n)
-    _rhs(t0 + h0, y1, p, args, f1)
+    return h0, y1, d1
+
+
+@nb.njit(cache=True)
+def _initial_step_h1(t0, y0, f0, f1, h0, d1, t_bound, max_step, rtol, atol):
+    """The step from f1 = rhs(t0 + h0, y1)."""
+    scale = atol + np.abs(y0) * rtol
     d2 = _rms((f1 - f0) / scale) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
@@ -86,7 +93,15 @@ def _initial_step(t0, y0, f0, t_bound, max_step, rtol, atol, p, args):
     return min(100.0 * h0, h1, abs(t_bound - t0), max_step)
 
 
-@nb.njit(cache=True)
+def _initial_step(t0, y0, f0, t_bound, max_step, rtol, atol, p, args):
+    """SciPy's initial step (select_initial_step, order 7) for the model p, args."""
+    h0, y1, d1 = _initial_step_h0(t0, y0, f0, t_bound, rtol, atol)
+    f1 = np.empty(y0.size)
+    rhs_nb(t0 + h0, y1, p, args, f1)
+    return _initial_step_h1(t0, y0, f0, f1, h0, d1, t_bound, max_step, rtol, atol)
+
+
+@nb.njit(inline="always")   # inlined into dop853_core_nb's IR: no separate version per model to compile and link
 def _stage(s, t, h, y, K, ytmp, p, args):
     """Runge–Kutta stage s: K[s] = f(t + c_s h, y + h Σ_q a_sq K[q])."""
     # q outer, j inner: contiguous rows of K; each ytmp[j] still sums q = 0, 1, … in order
@@ -267,6 +282,28 @@ def kernel_args(arrays):
     return tuple(out)
 
 
+def _core_call(t, y, f, h_abs, t_bound, rtol, atol_v, max_step, t_out, k_out, y_out, p, args, rows,
+               n_rows, keep_dense, todo):
+    """dop853_core_nb's arguments, with the types of every call (warmup.py compiles the loop
+    from these types in a helper process before the first run needs it)."""
+    return (float(t), y, f, float(h_abs), float(t_bound), float(rtol), atol_v, float(max_step), t_out,
+            int(k_out), y_out, p, args, rows, int(n_rows), 1 if keep_dense else 0, int(todo))
+
+
+def example_signatures(p, arrays):
+    """numba types of (rhs_nb, dop853_core_nb)'s arguments in ``solve`` of the model ``p``
+    with ``arrays`` (stand-ins of the same types will do): what warmup.py compiles ahead."""
+    import numba
+    n = 1   # the types do not depend on the sizes
+    args = kernel_args(arrays)
+    y, f, atol_v, t_out = np.zeros(n), np.zeros(n), np.ones(n), np.zeros(1)
+    rows, y_out = np.empty((1, 2 + n + N_POLY * n)), np.full((1, n), np.nan)
+    rhs = tuple(numba.typeof(a) for a in (0.0, y, p, args, f))
+    core = tuple(numba.typeof(a) for a in _core_call(0.0, y, f, 1.0, 1.0, 1e-9, atol_v, np.inf, t_out, 0,
+                                                     y_out, p, args, rows, 0, True, 1))
+    return rhs, core
+
+
 PROGRESS_EVERY_S = 0.3  # wall time between progress calls
 
 
@@ -331,9 +368,9 @@ def solve(y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1e-9,
                 status = STATUS_MAX_STEPS
                 break
             w0 = time.perf_counter()
-            status, t, h_abs, k_out, n_rows, n_steps, ne = dop853_core_nb(
-                t, y, f, h_abs, bounds[j], float(rtol), atol_v, float(max_step), t_out, k_out,
-                y_out, pj, args, rows, n_rows, 1 if keep_dense else 0, todo)
+            status, t, h_abs, k_out, n_rows, n_steps, ne = dop853_core_nb(*_core_call(
+                t, y, f, h_abs, bounds[j], rtol, atol_v, max_step, t_out, k_out, y_out, pj, args, rows,
+                n_rows, keep_dense, todo))
             nfev += ne
             steps_done += n_steps
             if status == STATUS_FULL:

@@ -18,6 +18,7 @@ the kernel writes (``record_array`` for the signature).
 import numba as nb
 import numpy as np
 from numba import types as nt
+from numba.core.compiler_lock import global_compiler_lock
 
 F8 = nt.float64
 I8 = nt.int64
@@ -25,6 +26,7 @@ RO1 = nt.Array(F8, 1, "C", readonly=True)
 RO2 = nt.Array(F8, 2, "C", readonly=True)
 RW1 = nt.Array(F8, 1, "C")
 RW2 = nt.Array(F8, 2, "C")
+RW3 = nt.Array(F8, 3, "C")
 
 
 def param_dtype(*names):
@@ -65,20 +67,27 @@ def record_array(dtype):
     return nt.Array(nb.from_dtype(dtype), 1, "C")
 
 
-def kernel(signature):
-    """``numba.njit(signature, cache=True)``, compiled at the first call instead of at import.
+def kernel(signature, **options):
+    """``numba.njit(signature, cache=True, **options)``, compiled at the first call instead of
+    at import.
 
     Whatever argument types the first caller has, the declared signature is what is compiled;
     afterwards compilation is disabled, so other argument types convert to it (as with an
     explicit signature) and there is one version of the kernel."""
     def decorate(func):
-        dispatcher = nb.njit(cache=True)(func)
+        dispatcher = nb.njit(cache=True, **options)(func)
         compile_signature = dispatcher.compile
 
         def compile_declared(_requested):
-            entry = compile_signature(signature)
-            dispatcher.disable_compile()
-            return entry
+            # under numba's compiler lock: a second thread that found no version when it
+            # called gets the first thread's (disabled compilation would otherwise raise)
+            with global_compiler_lock:
+                existing = dispatcher.overloads.get(tuple(signature.args))
+                if existing is not None:
+                    return existing.entry_point
+                entry = compile_signature(signature)
+                dispatcher.disable_compile()
+                return entry
 
         dispatcher.compile = compile_declared
         return dispatcher

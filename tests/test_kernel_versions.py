@@ -1,0 +1,144 @@
+"""One compiled version per kernel and model (issue 22.1): the numba cache the CLI and the test
+suite share stays valid, and what warmup.py compiles ahead is what the runs call.
+
+Each property could fail: a caller passing a writable array where another passes a read-only
+one, or a record built another way, makes numba compile a second specialisation (and, on a
+first run, compile it twice); a helper that compiled other argument types than the runs pass
+would leave the runs to compile the kernel again.
+"""
+import numpy as np
+import pytest
+from numba import types as nt
+
+from workbench.dynamics import attitude, attitude_stiff, integrator, orbit
+from workbench.study.simulate import preset, simulate
+
+
+@pytest.fixture(scope="module")
+def both_modes():
+    """A tiny run of each mode (Rodas5P for the solar one, DOP853 for the orbital one)."""
+    return [simulate(preset(o, m, duration_s=600.0, step_first_rev_s=10.0))
+            for o, m in (("I", "solar"), ("II", "orbital"))]
+
+
+def _models(dispatcher):
+    """The record type (the model) of each compiled signature's parameters argument."""
+    out = []
+    for sig in dispatcher.signatures:
+        recs = [a for a in sig if isinstance(a, nt.Record)]
+        out.append(recs[0] if recs else None)
+    return out
+
+
+def test_shared_callees_at_most_one_version(both_modes):
+    # called from the right-hand side (integration), assemble_nb (the output rows) and
+    # attitude_terms_nb: one version each (none in this process when the callers came from the
+    # cache; the cold case: test_cold_cache_compiles_each_kernel_once)
+    for k in (attitude.time_terms_nb, attitude.state_terms_nb, attitude.terms_at_nb,
+              attitude.assemble_nb, attitude.attitude_rhs_nb, orbit.orbit_rhs_nb):
+        assert len(k.signatures) <= 1, (k.py_func.__name__, k.signatures)
+
+
+def test_step_loops_one_version_per_model(both_modes):
+    # DOP853's loop: one version for the orbit, one for the attitude (other tests may add the
+    # linear test problem of Rodas5P, never a second version of one model)
+    for k in (integrator.dop853_core_nb, integrator.rhs_nb, attitude_stiff.rosenbrock_nb):
+        models = _models(k)
+        assert len(models) == len(set(models)), (k.py_func.__name__, k.signatures)
+
+
+def test_helper_compiles_what_the_solar_run_calls(both_modes):
+    # warmup's helper process compiles rosenbrock_nb for example_signature(); the solar run must
+    # have called exactly that version (else a first run compiles the loop a second time)
+    want = attitude_stiff.example_signature()
+    attitude_models = [s for s, m in zip(attitude_stiff.rosenbrock_nb.signatures, _models(attitude_stiff.rosenbrock_nb))
+                       if m == attitude.ATTITUDE_PARAMS_T]
+    assert attitude_models == [want]
+    rhs, core = integrator.example_signatures(*attitude.example_inputs())
+    for k, sig in ((integrator.rhs_nb, rhs), (integrator.dop853_core_nb, core)):
+        assert [s for s, m in zip(k.signatures, _models(k)) if m == attitude.ATTITUDE_PARAMS_T] == [sig]
+
+
+def test_solve_takes_any_array_flavour(both_modes):
+    # a read-only y0 and a strided t_out are converted, not compiled for again
+    from workbench.study.simulate import attitude_problem
+    prob = attitude_problem(preset("I", "solar", duration_s=300.0, step_first_rev_s=10.0))
+    before = list(attitude_stiff.rosenbrock_nb.signatures)
+    y0 = np.array(prob["y0"])
+    y0.setflags(write=False)
+    t_out = np.arange(0.0, 400.0, 10.0)[::2]
+    status, _, y, n_out, _, _ = attitude_stiff.solve(y0, t_out, prob["p"], prob["arrays"], t_end=200.0)
+    assert status == attitude_stiff.STATUS_OK and n_out == t_out[t_out <= 200.0].size
+    assert np.all(np.isfinite(y[:n_out]))
+    assert list(attitude_stiff.rosenbrock_nb.signatures) == before
+
+
+COLD = r"""
+import json
+import numba.core.event as ev
+from workbench import warmup
+with ev.install_recorder("numba:compile") as rec:
+    warmup.announce(say=lambda *a, **k: None)
+    warmup.finish(say=lambda *a, **k: None)
+seen = {}
+for _, e in rec.buffer:
+    if e.is_start:
+        d = e.data["dispatcher"]
+        if d.py_func.__module__.startswith("workbench"):
+            seen.setdefault(f"{d.py_func.__module__}.{d.py_func.__qualname__}", []).append(str(e.data["args"]))
+print(json.dumps(seen))
+"""
+
+
+@pytest.mark.slow
+def test_cold_cache_compiles_each_kernel_once(tmp_path):
+    """A first run (empty cache, warmup.py with its helper process) compiles every kernel of the
+    package once, or once per model for the step loops that take either (their parameter record
+    differs); the helper's kernel is not compiled here at all."""
+    import json
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", COLD], env=env, capture_output=True, text=True, check=True)
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" not in seen   # loaded from the helper's cache
+    assert "workbench.dynamics.attitude.attitude_rhs_nb" not in seen        # compiled only there
+    assert len(seen["workbench.dynamics.integrator.dop853_core_nb"]) == 1    # the orbit's; the attitude's there
+    for name, sigs in seen.items():
+        assert len(sigs) == len(set(sigs)), name
+        # the model: the first record's first field (orbit, attitude, Rodas5P's linear test problem)
+        models = [s.split("Record(")[1][:30] if "Record(" in s else None for s in sigs]
+        assert len(models) == len(set(models)), (name, sigs)
+
+
+def test_declared_kernel_first_called_from_two_threads():
+    """Two threads calling a kernel with a declared signature for the first time at once (as
+    reproduce's two runs do) both get its one version; neither sees "compilation disabled"."""
+    import threading
+    from workbench.numerics.kernel_types import F8, RO1, kernel
+
+    @kernel(F8(RO1))
+    def total(x):
+        s = 0.0
+        for v in x:
+            s += v
+        return s
+
+    results, errors = [], []
+    go = threading.Barrier(2)
+
+    def call():
+        go.wait()
+        try:
+            results.append(total(np.arange(4.0)))
+        except Exception as exc:   # noqa: BLE001 — the property: no error at all
+            errors.append(exc)
+
+    threads = [threading.Thread(target=call) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors and results == [6.0, 6.0]
+    assert len(total.signatures) == 1
