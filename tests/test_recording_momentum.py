@@ -137,6 +137,14 @@ def test_titles_fit_name_the_angle_and_hold_no_missing_glyph(made):
     assert sum(v["name"].startswith(f"{sym}") and "(deg)" in v["name"] for v in _series(views)) == 3
     for v in _series(views):
         assert "(" in v["name"] and not v["name"].startswith("orbit"), v["name"]
+    if mode == "orbital":   # the TEA bias each managed run started from, in the θ title
+        import re
+        whole = next(v["name"] for v in _series(views) if v["name"].startswith("θ") and v["tab"].startswith("whole"))
+        got = dict((o, float(x)) for x, o in re.findall(r"([+-][0-9.]+) \((I+)\)", whole))
+        for r in runs:
+            if r.params.momentum == "limit":
+                assert got[r.params.orbit_name] == pytest.approx(math.degrees(r.momentum_log.attrs["theta_c0_rad"]),
+                                                                 abs=0.006)
     for entity in [recording.key_entity(mode)] + [f"{recording.run_prefix(r)}/parameters" for r in runs]:
         chunk = next(iter(rr.chunk.RrdReader(str(path)).stream().filter(content=entity, is_static=True)))
         text = str(chunk.to_record_batch().to_pylist())

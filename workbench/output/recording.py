@@ -1464,6 +1464,11 @@ def momentum_blueprint(runs, values, title="", transients=None, width_px=style.W
                     entity, f"{label}{', true of date' if entity == 'H_inertial' else ' at P'} ({unit[entity]})")]
                 if line:
                     parts.append(f"; white: capacity {cap:g}" if near else f"; capacity {cap:g} above")
+                if entity == "angle" and mode == "orbital" and window != "first":
+                    tea = [f"{math.degrees(r.momentum_log.attrs['theta_c0_rad']):+.2f} ({r.params.orbit_name})"
+                           for r in lay.runs if r.momentum_log is not None and "theta_c0_rad" in r.momentum_log.attrs]
+                    if tea:     # the bias found from the first revolution's torques, where the feedback starts
+                        parts.append("; TEA " + ", ".join(tea))
                 if entity == "b" and c == 3:
                     bmax = max(float(np.max(d)) for d in data if len(d)) if any(len(d) for d in data) else math.nan
                     parts.append(f"; max {bmax:.3g} µm/s² ({bmax / G0_M_S2:.3g} µg)")
