@@ -350,19 +350,24 @@ def reproduce(args, figure_pool=None) -> int:
     return 0
 
 
-MOMENTUM_COLUMNS = {"H_max_Nms": "max|H|, N·m·s", "H_rate_last_Nms_per_day": "rate days 20–30, N·m·s/day",
+MOMENTUM_COLUMNS = {"H_max_Nms": "max|H|, N·m·s", "H_rate_last_Nms_per_day": "late rate, N·m·s/day",
                     "H_days_to_capacity": "days to capacity", "unloadings": "unloadings",
                     "b_max_m_s2": "max|b| at P, m/s²", "perp_max_m_s2": "max perp at P, m/s²",
                     "iss_compliant_P": "ISS-compliant at P", "vol_frac_iss": "compartment ISS-compliant",
                     "b_rot_max_m_s2": "rotational part of b at P, m/s²", "array_cos_mean": "mean cos (array)",
                     "array_power_frac": "array power fraction", "angle_min_deg": "angle min, deg",
                     "angle_max_deg": "angle max, deg"}
+MOMENTUM_PRODUCTS = ("momentum_solar.rrd", "momentum_orbital.rrd", "momentum.csv", "momentum.md",
+                     "momentum_claims.csv")
+MOMENTUM_FIGURES = "momentum"      # the PNGs' folder inside --out (reproduce replaces figures/ whole)
 
 
 def momentum(args) -> int:
-    """The paper's four runs over ``--days`` with and without momentum management."""
+    """The paper's four runs over ``--days`` with and without momentum management: the two
+    recordings, the table, the claims of momentum management and the PNGs."""
     from workbench import atomic, warmup
-    from workbench.output import recording
+    from workbench.output import figures, recording
+    from workbench.study import claims
     from workbench.study import wheel_budget as wb
     from workbench.study.simulate import PAPER_RUNS, preset
     import pandas as pd
@@ -370,11 +375,12 @@ def momentum(args) -> int:
         raise ValueError(f"--days={args.days} must be within 0 < days <= 60")
     preset("I", "solar", capacity_Nms=args.capacity)   # refuses a bad --capacity before any work
     out = check_output_folder("--out", args.out)
-    for name in ("momentum_solar.rrd", "momentum_orbital.rrd", "momentum.csv", "momentum.md"):
+    for name in MOMENTUM_PRODUCTS:
         check_output_file("--out", str(out / name))
+    check_output_folder("--out", str(out / MOMENTUM_FIGURES))
     warmup.finish()
     t0 = time.perf_counter()
-    step = _Progress(2 * len(PAPER_RUNS) + 3)
+    step = _Progress(2 * len(PAPER_RUNS) + 4)
     runs, rows = {}, []
     for orbit, mode in PAPER_RUNS:
         for mom in ("none", "limit"):
@@ -383,20 +389,31 @@ def momentum(args) -> int:
                      f"orbit {orbit}, {mode}, {mom}")
             runs[(orbit, mode, mom)] = r
             rows.append(wb.comparison_row(r))
-    for mode in ("solar", "orbital"):
-        rs = [runs[k] for k in runs if k[1] == mode]
-        step(f"recording {out / f'momentum_{mode}.rrd'}", recording.write_recording, out / f"momentum_{mode}.rrd",
-             rs, f"momentum_{mode}", title=f"{mode} orientation: momentum none and limit")
+    by_mode = {mode: [runs[k] for k in runs if k[1] == mode] for mode in ("solar", "orbital")}
+    for mode, rs in by_mode.items():
+        step(f"recording {out / f'momentum_{mode}.rrd'}", recording.write_momentum_recording,
+             out / f"momentum_{mode}.rrd", rs, f"momentum_{mode}", title=f"{mode} orientation: momentum none and limit")
+    pngs = step(f"figures in {out / MOMENTUM_FIGURES}", figures.save_momentum_figures, by_mode, out / MOMENTUM_FIGURES)
     table = pd.DataFrame(rows).set_index(["orbit", "mode", "momentum"])
+    report = claims.momentum_claims(table)
     atomic.write_text(out / "momentum.csv", table.to_csv())
-    shown = table[[c for c in MOMENTUM_COLUMNS if c in table]].rename(columns=MOMENTUM_COLUMNS)
+    atomic.write_text(out / "momentum_claims.csv", report.to_csv(index=False))
+    late = f"late rate (days {table['late_from_days'].min():.3g}–{table['days'].max():.3g}), N·m·s/day"
+    shown = table[[c for c in MOMENTUM_COLUMNS if c in table]].rename(
+        columns={**MOMENTUM_COLUMNS, "H_rate_last_Nms_per_day": late})
+    n_ok = int(report.holds.sum())
     text = (f"# Momentum management over {args.days:g} days (capacity {args.capacity:g} N·m·s)\n\n"
             + _markdown(shown.set_axis([f"orbit {o}, {m}, {mo}" for o, m, mo in shown.index]).rename_axis("run"))
-            + "\n")
+            + f"\n\n## Claims of momentum management (docs/model.md §14.6)\n\n{n_ok} of {len(report)} hold.\n\n"
+            + _markdown(report.set_index("claim")) + "\n")
     atomic.write_text(out / "momentum.md", text)
     print()
     print(_plain(text))
-    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'momentum.csv'}")
+    for _, row in report[~report.holds].iterrows():
+        print(f"    does not hold: {row['claim']} ({row['run']}): {row['measured']}, wanted {row['criterion']}")
+    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'momentum.csv'}, {len(pngs)} PNGs in "
+          f"{out / MOMENTUM_FIGURES}. Look at the runs with:")
+    print(f"    rerun {out / 'momentum_solar.rrd'}\n    rerun {out / 'momentum_orbital.rrd'}")
     return 0
 
 
@@ -433,21 +450,24 @@ def atmosphere(args) -> int:
 
 def _run_params(args):
     """The Params of `run`'s arguments."""
-    from workbench.study.simulate import Params
+    from workbench.study.simulate import Params, preset
     from workbench.dynamics.trajectory import AtmosphereIndices
     points = tuple(tuple(p) for p in args.point) if args.point else None
-    kw = dict(orbit=args.orbit, mode=args.mode, xi_1_s=args.xi, duration_s=args.duration,
+    kw = dict(xi_1_s=args.xi, duration_s=args.duration,
               step_after_s=args.step, step_first_rev_s=args.step_first, c0_m2_kg=args.c0,
               indices=AtmosphereIndices(F107=args.F107, F81=args.F81, Ap=args.Ap),
-              orbital_signs=tuple(args.signs), n_max=args.n_max, atmosphere=args.atmosphere,
+              n_max=args.n_max, atmosphere=args.atmosphere,
               space_weather=args.space_weather, momentum=args.momentum, capacity_Nms=args.capacity,
               momentum_tau_s=args.momentum_tau, momentum_angle_max_deg=args.momentum_angle_max)
     if points:
         kw["points_B_m"] = points
+    if args.signs is not None:
+        kw["orbital_signs"] = tuple(args.signs)
     if getattr(args, "ox2", None) is not None:
         from workbench.study.simulate import resolve_ox2
-        kw["orbital_signs"] = (kw["orbital_signs"][0], resolve_ox2(args.ox2, Params(orbit=args.orbit).initial_state))
-    return Params(**kw)
+        kw["orbital_signs"] = (kw.get("orbital_signs", (1, 1))[0],
+                               resolve_ox2(args.ox2, Params(orbit=args.orbit).initial_state))
+    return preset(args.orbit, args.mode, **kw)     # neither given: the paper's run (orbit I: Ox2 = −OX2)
 
 
 def run_one(args) -> int:
@@ -624,8 +644,9 @@ def build_parser():
     ru.add_argument("--F81", type=float, default=150.0, help="81-day mean flux, sfu (default: %(default)s)")
     ru.add_argument("--Ap", type=float, default=12.0, help="daily geomagnetic index (default: %(default)s)")
     ru.add_argument("--c0", type=float, default=None, help="orbit ballistic coefficient, m²/kg (default: S_v/m of the nominal attitude)")
-    ru.add_argument("--signs", type=_signed, nargs=2, default=[1, 1], metavar=("S1", "S2"),
-                    help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2 (default: 1 1)")
+    ru.add_argument("--signs", type=_signed, nargs=2, default=None, metavar=("S1", "S2"),
+                    help="orbital mode: Ox1 = S1·OX3, Ox2 = S2·OX2 (default: the paper's run, as reproduce: "
+                         "1 1, orbit I 1 −1, the arrays' side facing the Sun)")
     ru.add_argument("--ox2", default=None, choices=["auto", "+1", "-1"],
                     help="orbital mode: Ox2 = ±OX2, overriding S2; auto: the side facing the Sun at the epoch")
     ru.add_argument("--atmosphere", default="gost", choices=["gost", "nrlmsis2.1"],
@@ -656,7 +677,9 @@ def build_parser():
                                          "management: recordings and the wheel budget",
                         description="The four paper cases, each over --days with momentum none and limit "
                                     "(docs/model.md §14). Writes momentum_solar.rrd, momentum_orbital.rrd "
-                                    "(managed against unmanaged), momentum.csv and momentum.md.")
+                                    "(managed against unmanaged), momentum.csv, momentum.md (with the claims "
+                                    "of momentum management, also in momentum_claims.csv) and PNGs in "
+                                    "momentum/.")
     mp.add_argument("--out", default=str(RECORDINGS), help="output folder (default: %(default)s)")
     mp.add_argument("--days", type=float, default=30.0, help="run length, days (default: %(default)s)")
     mp.add_argument("--capacity", type=float, default=1000.0, help="wheel capacity, N·m·s (default: %(default)s)")

@@ -30,8 +30,10 @@ place, so an interrupted write leaves the previous recording intact.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
+import io
 import json
 import math
 import os
@@ -70,52 +72,43 @@ FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.inf
                                                   end=rr.TimeRangeBoundary.infinite()))
 
 
-def run_prefix(run) -> str:
-    """/orbit_<I|II>/<mode>[/<variant>]: the entity root of a run."""
+def _variants(run) -> list[tuple[str, str]]:
+    """What sets a run apart from the paper's run of its orbit and mode: (ASCII tag for the entity
+    path, the same in words), in one fixed order."""
     p = run.params
-    prefix = f"/orbit_{p.orbit_name}/{p.mode}"
-    tags = []
+    out = []
     if p.mode == "orbital" and tuple(p.orbital_signs) != (1, 1):
         s1, s2 = p.orbital_signs
-        tags.append(f"x1_{'plus' if s1 > 0 else 'minus'}X3_x2_{'plus' if s2 > 0 else 'minus'}X2")
+        ox2 = f"Ox2 = {'' if s2 > 0 else '−'}OX2"
+        out.append((f"x1_{'plus' if s1 > 0 else 'minus'}X3_x2_{'plus' if s2 > 0 else 'minus'}X2",
+                    f"Ox1 = −OX3, {ox2}" if s1 < 0 else ox2))
     if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
-        tags.append(f"xi_{p.xi:g}")
+        out.append((f"xi_{p.xi:g}", f"ξ = {p.xi:g} 1/s"))
     if p.printed_law_8 and p.mode == "solar":
-        tags.append("printed_law_8")
+        out.append(("printed_law_8", "law (8) as printed"))
     off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
            if not flag]
     if off:
-        tags.append("no_" + "_".join(off))
+        out.append(("no_" + "_".join(off), "no " + ", no ".join(off)))
     if p.tabulated_density:   # the paper's GOST with constant indices carries no tag
-        tags.append(f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}")
+        model = "NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"
+        out.append((f"{'msis' if p.atmosphere == 'nrlmsis2.1' else 'gost'}_{p.space_weather}",
+                    model + (", observed" if p.space_weather == "observed" else "")))
     if getattr(p, "momentum", "none") != "none":
-        tags.append(f"momentum_{p.momentum}")
-    return prefix + "".join("/" + t for t in tags)
+        out.append((f"momentum_{p.momentum}", f"momentum {p.momentum}"))
+    return out
+
+
+def run_prefix(run) -> str:
+    """/orbit_<I|II>/<mode>[/<variant>]: the entity root of a run."""
+    p = run.params
+    return f"/orbit_{p.orbit_name}/{p.mode}" + "".join("/" + tag for tag, _ in _variants(run))
 
 
 def variant_words(run) -> list[str]:
     """What sets a run apart from the paper's run of its orbit and mode, in words (the tags of
     ``run_prefix``, which stay ASCII for the entity paths)."""
-    p = run.params
-    out = []
-    if p.mode == "orbital" and tuple(p.orbital_signs) != (1, 1):
-        s1, s2 = p.orbital_signs
-        out.append(f"Ox1 = {'' if s1 > 0 else '−'}OX3, Ox2 = {'' if s2 > 0 else '−'}OX2" if s1 < 0
-                   else f"Ox2 = {'' if s2 > 0 else '−'}OX2")
-    if p.xi_1_s is not None and p.xi != {"solar": 0.2, "orbital": 0.005}[p.mode]:
-        out.append(f"ξ = {p.xi:g} 1/s")
-    if p.printed_law_8 and p.mode == "solar":
-        out.append("law (8) as printed")
-    off = [name for flag, name in ((p.gravity_gradient, "gravity"), (p.aero, "aero"), (p.control, "control"))
-           if not flag]
-    if off:
-        out.append("no " + ", no ".join(off))
-    if p.tabulated_density:
-        out.append(("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST") + ", observed"
-                   if p.space_weather == "observed" else ("NRLMSIS 2.1" if p.atmosphere == "nrlmsis2.1" else "GOST"))
-    if getattr(p, "momentum", "none") != "none":
-        out.append(f"momentum {p.momentum}")
-    return out
+    return [words for _, words in _variants(run)]
 
 
 def run_title(run) -> str:
@@ -1053,17 +1046,7 @@ def blueprint_views(path, window_px=style.WINDOW_PX) -> list[dict]:
     top-level tab it sits in (``tab``, and its place ``tab_index``; the views come in tab order)
     and the width of its cell in a ``window_px`` window
     (``width_px``, from the containers' kinds, shares and grid columns)."""
-    reader = rr.chunk.RrdReader(str(path))
-    comps: dict[str, dict] = {}
-    for bp in reader.blueprints():
-        for chunk in reader.stream(store=bp):
-            rb = chunk.to_record_batch()
-            entity = str(chunk.entity_path)
-            d = comps.setdefault(entity, {})
-            for col in rb.schema.names:
-                vals = [v for v in rb.column(col).to_pylist() if v is not None]
-                if vals:
-                    d[col] = vals[-1]
+    comps = _blueprint_components(path)
     place = _places(comps, window_px)
     views = []
     for entity, d in comps.items():
@@ -1099,6 +1082,32 @@ def blueprint_views(path, window_px=style.WINDOW_PX) -> list[dict]:
                       "_key": entity.strip("/")})
     order = {k: v[3] for k, v in place.items()}
     return sorted(views, key=lambda v: order.get(v.pop("_key"), 1 << 30))
+
+
+def _blueprint_components(path) -> dict[str, dict]:
+    """Blueprint entity -> {component column: its last value}, from a recording's blueprint store."""
+    reader = rr.chunk.RrdReader(str(path))
+    comps: dict[str, dict] = {}
+    for bp in reader.blueprints():
+        for chunk in reader.stream(store=bp):
+            rb = chunk.to_record_batch()
+            d = comps.setdefault(str(chunk.entity_path), {})
+            for col in rb.schema.names:
+                vals = [v for v in rb.column(col).to_pylist() if v is not None]
+                if vals:
+                    d[col] = vals[-1]
+    return comps
+
+
+def blueprint_reused(path) -> list[str]:
+    """Views or containers of the embedded blueprint placed more than once (in two containers, or
+    twice in one): the viewer rejects such a blueprint and falls back to its automatic layout,
+    and says so only in its log."""
+    seen: dict[str, int] = {}
+    for d in _blueprint_components(path).values():
+        for kid in d.get("ContainerBlueprint:contents") or []:
+            seen[kid] = seen.get(kid, 0) + 1
+    return sorted(k for k, n in seen.items() if n > 1)
 
 
 def _places(comps, window_px):
@@ -1154,8 +1163,11 @@ def _time_range_s(v):
 
 
 # --- notebooks ---------------------------------------------------------------------------------
-def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_id: str | None = None):
-    """Show runs in an inline Rerun viewer (rerun-notebook) in the paper's layout.
+def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_id: str | None = None,
+         layout: str = "paper"):
+    """Show runs in an inline Rerun viewer (rerun-notebook) in the paper's layout, or with
+    ``layout="momentum"`` in the momentum recordings' (``write_momentum_recording``: runs of one
+    mode with momentum none and limit).
 
     Save the recording with ``write_recording`` first: the inline viewer is a convenience.  Works
     offline (the viewer's assets come from the installed wheel: ``RERUN_NOTEBOOK_ASSET=inline``
@@ -1167,50 +1179,55 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
     streams in), the side and time panels collapsed, the titles fitted to ``width``; then the
     runs and the colour keys, as ``write_recording`` logs them.
     """
+    if layout not in ("paper", "momentum"):
+        raise ValueError(f"layout={layout!r} must be 'paper' or 'momentum'")
     if os.environ.get("WORKBENCH_VIEWER", "").lower() in ("off", "0", "no"):
         print("Rerun viewer off (WORKBENCH_VIEWER=off): open the saved .rrd with `rerun <file>`.")
         return None
     os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "inline")
     try:
-        import rerun.notebook as rrn
+        # rerun_notebook prints "Loading inline widget due to RERUN_NOTEBOOK_ASSET=inline" as it
+        # is imported: a stray line above the first viewer of a session
+        with contextlib.redirect_stdout(io.StringIO()):
+            import rerun.notebook as rrn
     except ImportError as exc:
         print(f"No inline Rerun viewer here ({exc}): open the saved .rrd with `rerun <file>`.")
         return None
     runs = list(runs)
     transients = [transient_s(r) for r in runs]
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id or (title or "notebook").replace(" ", "_"))
-    viewer = rrn.Viewer(recording=rec, blueprint=blueprint_for(runs, title, transients, width_px=width),
-                        width=width, height=height)
+    if layout == "momentum":
+        values = [momentum_values(r) for r in runs]
+        blueprint = momentum_blueprint(runs, values, title, transients, width_px=width)
+    else:
+        blueprint = blueprint_for(runs, title, transients, width_px=width)
+    viewer = rrn.Viewer(recording=rec, blueprint=blueprint, width=width, height=height)
     try:
         viewer.update_panels(blueprint="collapsed", selection="collapsed", time="collapsed")
     except Exception:   # an older widget without panel states: the blueprint still collapses them
         pass
     _display_once(viewer)
-    log_runs(rec, runs, transients)
+    if layout == "momentum":
+        log_momentum(rec, runs, values, transients, title)
+    else:
+        log_runs(rec, runs, transients)
     return viewer
 
 
 def _display_once(viewer):
-    """The viewer in one output: rerun's ``Viewer.display`` shows an (empty) error widget of its
-    own first, a stray line above every viewer; here it shares one box with the viewer."""
-    parts = [getattr(viewer, a, None) for a in ("_error_widget", "_loading_widget", "_viewer")]
-    try:
-        from IPython.display import display
-        from ipywidgets import VBox
-    except ImportError:
-        parts = [None]
-    if any(p is None for p in parts):
-        viewer.display()
-        return
-    try:
-        box = VBox(parts)
-    except Exception:   # a part that is not an ipywidgets Widget (rerun's ErrorWidget is not in every set-up)
-        viewer.display()
-        return
-    display(box)
+    """The viewer alone in its output.  rerun's ``display`` puts its loading spinner above the
+    viewer: an ipywidgets HTML, one line high (28 px in JupyterLab) even when empty — the stray
+    line above every viewer.  It only shows for table queries, which the workbench makes none of:
+    hidden.  (The error widget beside it displays nothing with the inline asset.)"""
+    layout = getattr(getattr(viewer, "_loading_widget", None), "layout", None)
+    if layout is not None:
+        layout.display = "none"
+    viewer.display()
 
 
 # --- campaigns: figures of merit on an `epoch` timeline --------------------------------------
+DAYS_SHOWN_MAX = style.DAYS_SHOWN_MAX
+CAMPAIGN_CLIPPED = {"H_days_to_capacity": DAYS_SHOWN_MAX}
 CAMPAIGN_SERIES = (  # (table column, entity name, title: quantity first, short; divisor)
     # the ISS quasi-steady requirement, both criteria (|b| ≤ 1 µg and perp ≤ 0.2 µg), leads;
     # the magnitude-only share beside it ("perp", not the glyph: the viewer's font lacks it)
@@ -1222,7 +1239,9 @@ CAMPAIGN_SERIES = (  # (table column, entity name, title: quantity first, short;
     ("pt0_b_p95_m_s2", "b_p95_at_P_ug", "95th percentile |b| at P (µg)", UG_M_S2),
     ("pt0_frac_le_1ug", "time_le_1ug_at_P", "time with |b| ≤ 1 µg at P (share)", 1.0),
     ("H_rate_Nms_per_day", "H_rate_Nms_per_day", "H accumulation (N·m·s/day)", 1.0),
-    ("H_days_to_capacity", "H_days_to_capacity", "days to wheel capacity", 1.0),
+    ("H_days_to_capacity", "H_days_to_capacity", f"days to wheel capacity (over {DAYS_SHOWN_MAX:g}: at {DAYS_SHOWN_MAX:g})", 1.0),
+    ("H_max_Nms", "H_max_Nms", "max|H| (N·m·s)", 1.0),
+    ("H_unloadings_per_30d", "H_unloadings_per_30d", "unloadings in 30 days", 1.0),
     ("array_power_frac", "array_power_frac", "array power fraction", 1.0),
     ("shadow_frac", "shadow_frac", "time in shadow (share)", 1.0),
     ("phi0_deg", "phi0_deg", "φ at the epoch (deg)", 1.0),
@@ -1236,17 +1255,21 @@ CAMPAIGN_LIMITS = (("pt0_b_max_m_s2", 1.0, "ISS limit 1 µg"), ("pt0_b_p95_m_s2"
 
 
 def campaign_modes(table):
-    """{label: rows} of the table's runs with status ok, one entry per mode (and ξ where a mode
-    holds several), in date order."""
+    """{label: rows} of the table's runs with status ok, one entry per mode (and momentum value
+    where the campaign holds several, ξ where a mode holds several), in date order: "solar",
+    "solar, momentum limit", "orbital, ξ = 0.01 1/s"."""
     ok = table[table["status"] == "ok"]
+    several_momenta = "momentum" in ok and ok["momentum"].nunique() > 1
     out = {}
     for mode, g in ok.groupby("mode", sort=False):
-        xis = g["xi_1_s"].dropna().unique() if "xi_1_s" in g else []
-        if len(xis) > 1:
-            for xi, gx in g.groupby("xi_1_s"):
-                out[f"{mode}, ξ = {xi:g} 1/s"] = (mode, gx.sort_values("epoch_utc"))
-        else:
-            out[mode] = (mode, g.sort_values("epoch_utc"))
+        for mm, gm in (g.groupby("momentum", sort=False) if several_momenta else [(None, g)]):
+            label = mode + (f", momentum {mm}" if mm is not None else "")
+            xis = gm["xi_1_s"].dropna().unique() if "xi_1_s" in gm else []
+            if len(xis) > 1:
+                for xi, gx in gm.groupby("xi_1_s"):
+                    out[f"{label}, ξ = {xi:g} 1/s"] = (mode, gx.sort_values("epoch_utc"))
+            else:
+                out[label] = (mode, gm.sort_values("epoch_utc"))
     return out
 
 
@@ -1273,7 +1296,7 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
     shades = {m: k for m, k in zip(modes, style.shades_in_order([m for m, _ in modes.values()]))}
 
     def view(col, name, label, scale, cell_px):
-        vals = [ok[col].to_numpy(np.float64) / scale] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
+        vals = [_campaign_values(ok, col, scale)] + [np.array([v]) for c, v, _ in CAMPAIGN_LIMITS if c == col]
         rng = y_range(vals)
         return rrb.TimeSeriesView(name=_fit([label], cell_px), origin=f"campaign/{name}", axis_x=x_axis,
                                   axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
@@ -1298,7 +1321,7 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
                     rec.log(ent, rr.SeriesPoints(names=[label], colors=[rgb], markers=["circle"],
                                                  marker_sizes=[3.0]), static=True)
                     rec.send_columns(ent, indexes=idx, columns=rr.Scalars.columns(
-                        scalars=np.ascontiguousarray(g[col].to_numpy(np.float64) / scale)))
+                        scalars=np.ascontiguousarray(_campaign_values(g, col, scale))))
             ends = [rr.TimeColumn("epoch", timestamp=when[[0, -1]])]
             for col, value, label in CAMPAIGN_LIMITS:
                 name = next((c[1] for c in cols if c[0] == col), None)
@@ -1310,9 +1333,220 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
     return Path(path)
 
 
+def _campaign_values(rows, col, scale):
+    """A column of the table in its plotted unit, clipped where ``CAMPAIGN_CLIPPED`` says."""
+    v = rows[col].to_numpy(np.float64) / scale
+    return np.minimum(v, CAMPAIGN_CLIPPED[col]) if col in CAMPAIGN_CLIPPED else v
+
+
 def _shade_mode(mode, k):
     return style._shade(style.mode_color(mode), style.SHADES[k % len(style.SHADES)][0])
 
 
 def _path_part(label):
     return "".join(ch if ch.isalnum() or ch in "._" else "_" for ch in label.replace("ξ", "xi")).strip("_")
+
+
+# --- momentum management: managed against unmanaged (docs/model.md §14.6) ---------------------
+MOMENTUM_STEP_S = 60.0      # between the first and the last revolution: one sample a minute (|b|'s
+#                             twice-per-revolution swing has a 46-min period: ~46 samples a swing)
+MOMENTUM_SERIES = (  # (entity under <prefix>/momentum, names, unit); H in true-of-date components
+    ("H_norm", ["|H|"], "N·m·s"), ("H_inertial", ["HX", "HY", "HZ"], "N·m·s"), ("angle", ["angle"], "deg"),
+    ("b", ["b1", "b2", "b3", "|b|"], "µm/s²"))
+ANGLE_TEXT = {"solar": ("ψ", "turn about the array normal"), "orbital": ("θ", "pitch bias")}
+MOMENTUM_WINDOWS = (("whole", "whole run: none, limit"), ("first", "first revolution"),
+                    ("last", "last revolution"))
+CAPACITY_ENTITY = "capacity"
+CAPACITY_COLOR = [235, 235, 235]
+CAPACITY_NEAR = 0.3         # the capacity line sets the |H| range once some |H| reaches this share of it
+
+
+def momentum_indices(run):
+    """Rows logged by ``write_momentum_recording``: the first and the last revolution at the
+    run's output step, one a ``MOMENTUM_STEP_S`` between (a 30-day run: ~50 000 rows, not 260 000)."""
+    t = run.t_s
+    k = _every(t, MOMENTUM_STEP_S)
+    first = np.nonzero(t < run.rev_s)[0]
+    last = np.nonzero(t >= t[-1] - run.rev_s)[0]
+    return np.unique(np.concatenate([first, k, last]))
+
+
+def momentum_values(run) -> dict[str, np.ndarray]:
+    """entity -> (n, k) at ``momentum_indices``: |H| and H in true-of-date components (N·m·s;
+    the body turns once a revolution in orbital mode, so body components of a held H swing by
+    2|H|), the commanded angle (deg; 0 for an unmanaged run: the paper's attitude), b1–b3 and |b|
+    at P (µm/s²); and "t" (s)."""
+    from workbench.study.momentum_law import greenwich_to_tod
+    k = momentum_indices(run)
+    t = run.t_s[k]
+    cols = ["H1_Nms", "H2_Nms", "H3_Nms", "H_norm_Nms", "b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2"]
+    v = run.columns(cols).to_numpy(dtype=np.float64)[k]
+    H_G = np.einsum("nij,nj->ni", run.dcm_GB[k], v[:, 0:3])
+    managed = run.momentum_log is not None
+    angle = run.columns(["momentum_angle_deg"]).to_numpy()[k, 0] if managed else np.zeros(len(k))
+    return {"t": t, "H_norm": v[:, 3:4], "H_inertial": greenwich_to_tod(H_G, run.params.initial_state.epoch_utc, t),
+            "angle": angle[:, None], "b": v[:, 4:8] * UM_S2_PER_M_S2}
+
+
+def _momentum_window(lay, i, window, t, after_transient=True):
+    """The samples ``t`` of run i in ``window`` (the range's data), after the transient where
+    ``after_transient`` (b's start-up spike; H and the angle have none: they start at 0)."""
+    run, tr = lay.runs[i], (lay.transients[i] if after_transient else float("-inf"))
+    end = float(run.t_s[-1])
+    if window == "whole":
+        return t >= tr
+    if window == "first":
+        return (t >= tr) & (t < run.rev_s)
+    return t >= end - run.rev_s
+
+
+def _momentum_span(lay, window):
+    """The x window of a momentum tab (None: the whole run)."""
+    if window == "whole":
+        return None
+    rev, end = lay.rev, lay.end
+    return (0.0, rev) if window == "first" else (end - rev, end)   # no legend there: no room for one
+
+
+def momentum_blueprint(runs, values, title="", transients=None, width_px=style.WINDOW_PX) -> rrb.Blueprint:
+    """Managed against unmanaged runs of one mode, on one scale per quantity: |H| with the wheel
+    capacity as a labelled line, H's true-of-date components, the commanded angle (ψ or θ),
+    |b| and b1–b3 at P; a tab per window (the whole run, its first and its last revolution),
+    the colour key beside (``title`` heads it), then the parameters.  ``values``:
+    ``momentum_values`` of each run."""
+    transients = [transient_s(r) for r in runs] if transients is None else transients
+    lay = _Layout.__new__(_Layout)           # the colours and titles of the other recordings, no series
+    lay.runs, lay.width, lay.transients = list(runs), width_px, list(transients)
+    lay.prefixes = [run_prefix(r) for r in lay.runs]
+    lay.titles = [run_title(r) for r in lay.runs]
+    lay.colors = [list(c) for c in run_colors(lay.runs)]
+    lay.rev = min(r.rev_s for r in lay.runs)
+    lay.end = max(float(r.t_s[-1]) for r in lay.runs)
+    modes = list(dict.fromkeys(r.params.mode for r in lay.runs))
+    if len(modes) != 1:
+        raise ValueError(f"runs: one attitude mode per momentum recording, got {modes}")
+    mode = modes[0]
+    sym, what = ANGLE_TEXT[mode]
+    cap = max(float(r.params.capacity_Nms) for r in lay.runs)
+    n = range(len(lay.runs))
+    # the legend's names, short so that it covers little (the key view has the runs' titles)
+    short = [f"orbit {r.params.orbit_name}, {r.params.momentum}" for r in lay.runs]
+    cols = 3 if width_px >= 1500 else 2        # a grid in 4/5 of the width, the key beside (2 columns
+    cell = width_px * 4 / 5 / cols             # in the notebook's 1100-px viewer)
+    views_of = {"H_norm": [("|H|", 0)], "H_inertial": [("HX", 0), ("HY", 1), ("HZ", 2)],
+                "angle": [(sym, 0)], "b": [("|b|", 3), ("b1", 0), ("b2", 1), ("b3", 2)]}
+    unit = {e: u for e, _, u in MOMENTUM_SERIES}
+    tabs = []
+    for window, tab_name in MOMENTUM_WINDOWS:
+        span = _momentum_span(lay, window)
+        x_axis = _x_axis(span)
+        views = []
+        for entity, comps in views_of.items():
+            if window == "last" and entity == "H_inertial":
+                continue    # within a revolution H's components lie flat, far apart per run; |H| says it
+            width = len(MOMENTUM_SERIES[[e for e, _, _ in MOMENTUM_SERIES].index(entity)][1])
+            for label, c in comps:
+                data, early = [], []
+                for i in n:
+                    t = values[i]["t"]
+                    m = _momentum_window(lay, i, window, t, entity == "b")
+                    data.append(values[i][entity][m, c])
+                    if window != "last" and entity == "b":
+                        before = (t < lay.transients[i]) & (t < (lay.runs[i].rev_s if window == "first" else np.inf))
+                        early.append(values[i][entity][before, c])
+                # the capacity line on the whole run's |H|, in range where |H| gets near it (a short
+                # run's |H| would lie flat under a line far above it)
+                line = window == "whole" and entity == "H_norm"
+                near = line and max((float(np.max(d)) for d in data if len(d)), default=0.0) >= CAPACITY_NEAR * cap
+                rng = y_range(data + ([np.array([cap])] if near else []))
+                parts = [{"H_norm": "|H| (N·m·s)", "angle": f"{sym}, {what} (deg)" if window != "first"
+                          else f"{sym} (deg): 0, the law starts after it"}.get(
+                    entity, f"{label}{', true of date' if entity == 'H_inertial' else ' at P'} ({unit[entity]})")]
+                if line:
+                    parts.append(f"; white: capacity {cap:g}" if near else f"; capacity {cap:g} above")
+                if entity == "angle" and mode == "orbital" and window != "first":
+                    tea = [f"{math.degrees(r.momentum_log.attrs['theta_c0_rad']):+.2f} ({r.params.orbit_name})"
+                           for r in lay.runs if r.momentum_log is not None and "theta_c0_rad" in r.momentum_log.attrs]
+                    if tea:     # the bias found from the first revolution's torques, where the feedback starts
+                        parts.append("; TEA " + ", ".join(tea))
+                if entity == "b" and c == 3:
+                    bmax = max(float(np.max(d)) for d in data if len(d)) if any(len(d) for d in data) else math.nan
+                    parts.append(f"; max {bmax:.3g} µm/s² ({bmax / G0_M_S2:.3g} µg)")
+                ev = np.concatenate(early) if early else np.array([])
+                ev = ev[np.isfinite(ev)]
+                if rng is not None and len(ev) and (ev.max() > rng[1] or ev.min() < rng[0]):
+                    parts.append(f"; start-up {ev[np.argmax(np.maximum(ev - rng[1], rng[0] - ev))]:.4g} off scale")
+                ov = {f"{lay.prefixes[i]}/momentum/{entity}": rr.SeriesLines(
+                    visible_series=[k == c for k in range(width)],
+                    names=[short[i] if k == c else "" for k in range(width)],
+                    colors=[lay.colors[i]] * width,
+                    # zoomed out on 30 days: each pixel's min and max, not their mean (which would
+                    # flatten |b|'s twice-per-revolution swing to a line)
+                    aggregation_policy="MinMax") for i in n}
+                contents = [f"+ {lay.prefixes[i]}/momentum/{entity}" for i in n]
+                if line:
+                    contents.append(f"+ /{CAPACITY_ENTITY}")
+                # the legend names the runs and the capacity line (where it is in range) at the top
+                # left, which a growing |H| leaves empty
+                views.append(rrb.TimeSeriesView(
+                    name=_fit(parts, cell), origin="/", contents=contents, overrides=ov, axis_x=x_axis,
+                    axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
+                    plot_legend=rrb.PlotLegend(corner="LeftTop", visible=bool(near))))
+        key = rrb.TextDocumentView(name="colour key", origin=key_entity(mode))
+        tabs.append(rrb.Horizontal(rrb.Grid(*views, grid_columns=cols), key, column_shares=[4, 1], name=tab_name))
+    cols = min(len(lay.runs), 2)
+    tabs.append(rrb.Grid(*[rrb.TextDocumentView(name=_fit([lay.titles[i], ": parameters"], width_px / cols),
+                                                origin=f"{lay.prefixes[i]}/parameters") for i in n],
+                         grid_columns=cols, name="parameters"))
+    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="t", state="collapsed"), collapse_panels=True)
+
+
+def momentum_key(runs, mode, transients=None, title="") -> str:
+    """The colour key of a momentum recording: each run's colour, and what the shades mean."""
+    from workbench.output.figures import MOMENTUM_FINDING
+    return ((f"**{title}**  \n" if title else "") + colour_key(runs, mode, transients)
+            + f"  \n\n{MOMENTUM_FINDING[mode][0].upper() + MOMENTUM_FINDING[mode][1:]}.  \n\nThe managed run (momentum limit) is a darker shade "
+            "of its orbit's colour; the white line on |H| is the wheels' capacity. Until the end of the first "
+            "revolution both runs of an orbit are the same (the law starts after it).")
+
+
+def log_momentum(rec, runs, values, transients, title=""):
+    """What a momentum recording holds (``write_momentum_recording``, ``show(layout="momentum")``):
+    ``values`` (``momentum_values``) of each run under ``<prefix>/momentum/…`` on the t and utc
+    timelines, its parameters, the capacity line and the colour key."""
+    mode = runs[0].params.mode
+    for run, v, color, tr in zip(runs, values, run_colors(runs), transients):
+        prefix = run_prefix(run)
+        t_ns = np.round(v["t"] * 1e9).astype(np.int64).astype("timedelta64[ns]")
+        idx = [rr.TimeColumn("t", duration=t_ns), rr.TimeColumn("utc", timestamp=run.utc[0] + t_ns)]
+        for entity, names, unit in MOMENTUM_SERIES:
+            names = [f"{ANGLE_TEXT[mode][0]}, deg"] if entity == "angle" else [f"{n}, {unit}" for n in names]
+            rec.log(f"{prefix}/momentum/{entity}", rr.SeriesLines(names=names, colors=[list(color)] * len(names)),
+                    static=True)
+            rec.send_columns(f"{prefix}/momentum/{entity}", indexes=idx,
+                             columns=rr.Scalars.columns(scalars=np.ascontiguousarray(v[entity])))
+        rec.log(f"{prefix}/parameters", rr.TextDocument(parameters_document(run, tr),
+                                                        media_type=rr.MediaType.MARKDOWN), static=True)
+    cap = max(float(r.params.capacity_Nms) for r in runs)
+    end = max(float(r.t_s[-1]) for r in runs)
+    rec.log(CAPACITY_ENTITY, rr.SeriesLines(names=[f"wheel capacity {cap:g} N·m·s"], colors=[CAPACITY_COLOR],
+                                            widths=[1.0]), static=True)
+    ends = np.array([0, round(end * 1e9)], dtype=np.int64).astype("timedelta64[ns]")
+    rec.send_columns(CAPACITY_ENTITY, indexes=[rr.TimeColumn("t", duration=ends)],
+                     columns=rr.Scalars.columns(scalars=np.array([cap, cap])))
+    rec.log(key_entity(mode), rr.TextDocument(momentum_key(runs, mode, transients, title),
+                                              media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def write_momentum_recording(path, runs, recording_id: str, *, title: str = "") -> Path:
+    """The runs of one mode with ``momentum`` none and limit (docs/model.md §14.6) in one .rrd
+    (``log_momentum``) with ``momentum_blueprint`` embedded (it opens on the whole run); atomic
+    replace."""
+    runs = list(runs)
+    transients = [transient_s(r) for r in runs]
+    values = [momentum_values(r) for r in runs]
+    with atomic_target(path) as tmp:
+        with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
+            rec.save(str(tmp), default_blueprint=momentum_blueprint(runs, values, title, transients))
+            log_momentum(rec, runs, values, transients, title)
+    return Path(path)
