@@ -378,7 +378,7 @@ def momentum(args) -> int:
     for name in MOMENTUM_PRODUCTS:
         check_output_file("--out", str(out / name))
     check_output_folder("--out", str(out / MOMENTUM_FIGURES))
-    warmup.finish()
+    compiled_s = warmup.finish()
     t0 = time.perf_counter()
     step = _Progress(2 * len(PAPER_RUNS) + 4)
     runs, rows = {}, []
@@ -411,7 +411,7 @@ def momentum(args) -> int:
     print(_plain(text))
     for _, row in report[~report.holds].iterrows():
         print(f"    does not hold: {row['claim']} ({row['run']}): {row['measured']}, wanted {row['criterion']}")
-    print(f"done in {time.perf_counter() - t0:.1f} s; table {out / 'momentum.csv'}, {len(pngs)} PNGs in "
+    print(f"done in {time.perf_counter() - t0:.1f} s{_after_compile(compiled_s)}; table {out / 'momentum.csv'}, {len(pngs)} PNGs in "
           f"{out / MOMENTUM_FIGURES}. Look at the runs with:")
     print(f"    rerun {out / 'momentum_solar.rrd'}\n    rerun {out / 'momentum_orbital.rrd'}")
     return 0
