@@ -473,7 +473,6 @@ def _run_params(args):
 def run_one(args) -> int:
     from workbench import atomic, warmup
     from workbench.study import claims
-    from workbench.output import recording
     from workbench.study.simulate import check_fits, estimate, memory_available
     from workbench.dynamics.trajectory import ReentryError
 
@@ -499,14 +498,21 @@ def run_one(args) -> int:
     except ReentryError as exc:     # what was computed is saved, where the message says
         raise RuntimeError(_save_partial(exc, args)) from None
     print(f"simulated {r.t_s[-1]:.0f} s in {time.perf_counter() - t0:.1f} s")
+    # the summary before the outputs: its spectrum of b is a long run's largest transient
+    # (a 30-day run: ~80 MB), so it comes while the least else is held (printed at the end)
+    release_freed_memory()
+    summary = claims.summary({(params.orbit_name, params.mode): r})
+    release_freed_memory()
     # both files staged beside their targets, then swapped in together (Ctrl-C held off): an
     # interrupted or failed job leaves both old files, a finished one both new ones
     staged = {}
     try:
         if args.out:
+            from workbench.output import recording   # Rerun: ~36 MB resident, only when asked for
             staged[args.out] = atomic.temporary_name(args.out)
             with _writing(args.out):
                 recording.write_recording(staged[args.out], [r], recording_id=Path(args.out).stem)
+            release_freed_memory()
         if args.csv:
             staged[args.csv] = atomic.temporary_name(args.csv)
             with _writing(args.csv):
@@ -521,12 +527,25 @@ def run_one(args) -> int:
         print(f"recording: rerun {args.out}")
     if args.csv:
         print(f"table: {args.csv}")
-    summary = claims.summary({(params.orbit_name, params.mode): r})
     print(_plain(_markdown(summary)))
     for run_name, cells in summary.attrs.get("missing", {}).items():
         for column, why in cells.items():
             print(f"      {column}: not measured, {why}")
     return 0
+
+
+def release_freed_memory() -> None:
+    """Hand freed heap pages back to the system between the phases of a run: glibc (and
+    pyarrow's pool) keep them resident, and a long run's next phase would peak on top of them
+    (a 30-day run: ~30 MB).  No effect on any number; a no-op where malloc_trim is missing."""
+    import ctypes
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+    pa = sys.modules.get("pyarrow")
+    if pa is not None:
+        pa.default_memory_pool().release_unused()
 
 
 CSV_CHUNK_ROWS = 50_000       # a large table is written in pieces, with a progress bar

@@ -22,12 +22,24 @@ def dominant_frequency(t_s, x, f_max_hz=None):
     Xu = np.column_stack([np.interp(tu, t, X[:, j]) for j in range(X.shape[1])])
     A = np.vander(tu - tu.mean(), 2)
     Xu = Xu - A @ np.linalg.lstsq(A, Xu, rcond=None)[0]
+    del A
     n = len(tu)
     nfft = 1 << int(np.ceil(np.log2(8 * n)))
     w = np.hanning(n)
     P = np.zeros(nfft // 2 + 1)
-    for j in range(Xu.shape[1]):   # one component at a time: a long run's padded spectrum is large
-        P += np.abs(np.fft.rfft(Xu[:, j] * w, n=nfft)) ** 2
+    # one component at a time, into buffers made once (a 30-day run's spectrum has 2²⁰ bins,
+    # 17 MB complex; rfft pads x with zeros itself, in its output): the values of
+    # |rfft(x * w, n=nfft)|² as that one expression computes them, without its temporaries
+    x = np.empty(n)
+    spectrum = np.empty(nfft // 2 + 1, complex)
+    power = np.empty(nfft // 2 + 1)
+    for j in range(Xu.shape[1]):
+        np.multiply(Xu[:, j], w, out=x)
+        np.fft.rfft(x, n=nfft, out=spectrum)
+        np.abs(spectrum, out=power)
+        power **= 2
+        P += power
+    del x, spectrum, power, Xu
     f = np.fft.rfftfreq(nfft, dt)
     P[0] = 0.0
     if f_max_hz is not None:

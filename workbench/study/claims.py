@@ -76,12 +76,9 @@ def metrics(run: Run, reference: Run | None = None) -> Metrics:
     A run too short for a metric (see STEADY_MIN_REV, FREQUENCY_MIN_REV above) gets NaN for it
     and the reason in ``.missing``; runs of any length are accepted.
     """
-    # only the columns the metrics use (a long, streamed run reads just these from its file)
-    used = ["b1_m_s2", "b2_m_s2", "b3_m_s2", "b_norm_m_s2", "H1_Nms", "H2_Nms", "H3_Nms", "H_norm_Nms",
-            "Hdot_norm_Nm", "theta_deg", "beta_deg"]
     omega = ["omega1_deg_s", "omega2_deg_s", "omega3_deg_s"]
     t_all = run.t_s
-    st = run.columns(used, int(np.searchsorted(t_all, run.rev_s)))   # the steady part: t >= rev
+    first = int(np.searchsorted(t_all, run.rev_s))   # the steady part: t >= rev
     steady_rev = max(run.t_s[-1] - run.rev_s, 0.0) / run.rev_s
     missing = {}
     nan = float("nan")
@@ -91,24 +88,32 @@ def metrics(run: Run, reference: Run | None = None) -> Metrics:
     f_orb = run.omega0_rad_s / (2 * math.pi)
     have = f"the run has {steady_rev:.2f} after the first revolution"
     if steady_rev >= STEADY_MIN_REV:
-        b = st[["b1_m_s2", "b2_m_s2", "b3_m_s2"]].to_numpy()
+        # only the columns the metrics use, a few at a time (a long, streamed run reads just
+        # these from its file, and never holds them all at once)
+        col = lambda name: run.columns([name], first)[name]
+        st = run.columns(["b1_m_s2", "b2_m_s2", "b3_m_s2"], first)
+        t_st, b = st.index.to_numpy(), st.to_numpy()
+        del st
+        out["b_region_m_s2"] = analysis.swept_region_size(b)
+        if steady_rev >= FREQUENCY_MIN_REV:
+            out["f_b_over_f_orb"] = analysis.dominant_frequency(t_st, b, f_max_hz=10 * f_orb) / f_orb
+        del b
+        out["H_rate_Nms_per_day"] = merit.H_rate_Nms_per_day(
+            t_st, run.columns(["H1_Nms", "H2_Nms", "H3_Nms"], first).to_numpy())[0]
+        theta = col("theta_deg")
         out.update({
-            "max_b_m_s2": float(st["b_norm_m_s2"].max()),
-            "b_region_m_s2": analysis.swept_region_size(b),
-            "max_H_Nms": float(st["H_norm_Nms"].max()),
-            "H_rate_Nms_per_day": merit.H_rate_Nms_per_day(
-                st.index.to_numpy(), st[["H1_Nms", "H2_Nms", "H3_Nms"]].to_numpy())[0],
-            "max_Hdot_Nm": float(st["Hdot_norm_Nm"].max()),
-            "theta_mean_deg": float(st["theta_deg"].mean()),
-            "theta_max_deg": float(st["theta_deg"].max()),
-            "beta_max_abs_deg": float(st["beta_deg"].abs().max()),
+            "max_b_m_s2": float(col("b_norm_m_s2").max()),
+            "max_H_Nms": float(col("H_norm_Nms").max()),
+            "max_Hdot_Nm": float(col("Hdot_norm_Nm").max()),
+            "theta_mean_deg": float(theta.mean()),
+            "theta_max_deg": float(theta.max()),
+            "beta_max_abs_deg": float(col("beta_deg").abs().max()),
         })
+        del theta
     else:
         missing.update({k: f"needs >= {STEADY_MIN_REV:g} revolution after the first; {have}"
                         for k in STEADY_METRICS})
-    if steady_rev >= FREQUENCY_MIN_REV:
-        out["f_b_over_f_orb"] = analysis.dominant_frequency(st.index.to_numpy(), b, f_max_hz=10 * f_orb) / f_orb
-    else:
+    if steady_rev < FREQUENCY_MIN_REV:
         missing["f_b_over_f_orb"] = f"needs >= {FREQUENCY_MIN_REV:g} revolutions after the first; {have}"
     reference = unperturbed(run) if reference is None else reference
     n = min(len(reference.t_s), len(t_all))
