@@ -28,7 +28,8 @@ import numpy as np
 
 from workbench.dynamics import trajectory as tr
 from workbench.environment.timescales import parse_utc
-from workbench.study.momentum_law import N_QUAD, greenwich_to_tod, orbital_held_mean, revolution_mean
+from workbench.study.momentum_law import (N_QUAD, greenwich_to_tod, orbital_held_mean, orbital_held_means,
+                                          revolution_mean, revolution_means)
 
 DAY_S = 86400.0
 SAMPLE_S = 0.5 * DAY_S       # spacing of the sample revolutions: φ moves ≤ 3.2° between them
@@ -56,15 +57,25 @@ class Track:
     t_end: float
 
 
-def track(params, state, span_s, omega0_rad_s=None, c0_m2_kg=None, t_begin=0.0):
-    """Propagate ``state`` (at the run's time t_begin) over span_s with the run's orbit model."""
+# The orbit beyond the run only places the sample revolutions: at rtol 1e-10 (atol ×100) a 2-day
+# piece departs from the run's 1e-12 by < 5 cm (0.046 m on 15 Nov 2004) for 56 % of the right-hand
+# side's evaluations; the days to capacity move by < 1e-6 day.
+TRACK_RTOL = 1e-10
+TRACK_ATOL = tuple(100.0 * a for a in tr.ORBIT_ATOL)
+
+
+def track(params, state, span_s, omega0_rad_s=None, c0_m2_kg=None, t_begin=0.0,
+          rtol=None, atol=None):
+    """Propagate ``state`` (at the run's time t_begin) over span_s with the run's orbit model
+    (its tolerances unless rtol/atol are given)."""
     from workbench.study import simulate as sim
     pr = params.replace(orbit=state, epoch_utc=None, duration_s=None)
     if omega0_rad_s is None:
         omega0_rad_s = sim._timing(pr)[0]
     c0 = (params.c0_m2_kg if params.c0_m2_kg is not None else tr.C0_DEFAULT_M2_KG) if c0_m2_kg is None else c0_m2_kg
+    tol = {} if rtol is None else {"rtol": rtol, "atol": tr.ORBIT_ATOL if atol is None else atol}
     orbit = tr.propagate(state, span_s, t_out=np.array([0.0, span_s]), n_max=params.n_max,
-                         c0_m2_kg=c0, indices=params.indices)
+                         c0_m2_kg=c0, indices=params.indices, **tol)
     gost = params.replace(atmosphere="gost", space_weather="paper")  # the model's density: GOST
     return Track(orbit, sim._kernel_params(gost, orbit, omega0_rad_s), float(t_begin), float(t_begin + span_s))
 
@@ -130,7 +141,10 @@ class SecularH:
         return float(np.linalg.norm(dH) / ((self.t_s[k[-1]] - self.t_s[k[0]]) / DAY_S))
 
 
-CHUNK_S = 10 * DAY_S   # the orbit beyond the run is propagated this much at a time
+# The orbit beyond the run is propagated this much at a time, so that the model, which stops one
+# sample after the capacity, propagates at most this much past it (10 days cost a 15 Nov 2004 solar
+# run 6 days of orbit it never used).
+CHUNK_S = 2 * DAY_S
 
 
 def secular_H(params, t_start_s, H0_TOD, horizon_s, capacity_Nms=None, sample_s=SAMPLE_S,
@@ -140,7 +154,7 @@ def secular_H(params, t_start_s, H0_TOD, horizon_s, capacity_Nms=None, sample_s=
     itself (its decay and its eccentricity vector matter to the aerodynamic mean: the density
     varies by ~±15 % around an orbit of e = 1e-3 at a 50-km scale height): on ``tracks`` where
     given (e.g. the run's own orbit), beyond them propagated on from the last one in CHUNK_S
-    pieces."""
+    pieces at TRACK_RTOL."""
     tracks = list(tracks or [])
     if not tracks:
         tracks.append(track(params, params.initial_state, min(CHUNK_S, t_start_s + horizon_s + 2 * DAY_S),
@@ -160,32 +174,41 @@ def secular_H(params, t_start_s, H0_TOD, horizon_s, capacity_Nms=None, sample_s=
               + np.timedelta64(int(round(tb * 1e6)), "us"))
         st = InitialState(f"{params.initial_state.name} +{tb / DAY_S:.2f} d", str(ep) + "Z",
                           tuple(map(float, r[0])), tuple(map(float, v[0])), float("nan"))
-        tk = track(params, st, CHUNK_S + (t - tb), omega0, c0_m2_kg, t_begin=tb)
+        tk = track(params, st, CHUNK_S + (t - tb), omega0, c0_m2_kg, t_begin=tb,
+                   rtol=TRACK_RTOL, atol=TRACK_ATOL)
         tracks.append(tk)
         return tk, t
 
+    t_end = t_start_s + horizon_s
+    times = [float(t_start_s)]
+    while times[-1] < t_end - 1e-6:
+        times.append(min(times[-1] + sample_s, t_end))
     ts, Ms, Ns, phis = [], [], [], []
     H = [np.asarray(H0_TOD, float)]
-    t = float(t_start_s)
-    t_end = t_start_s + horizon_s
     I2w = None
-    while True:
-        wh = where(t)
-        rv = (orbital_held_torques(params, where=wh) if params.mode == "orbital"
-              else revolution_torques(params, where=wh))
-        M = rv["M_g"] + rv["M_a"]
-        if params.mode == "orbital":   # I ω = I2 ω0 X2' (X2' = ±OX2) turns with the plane
-            I2w = params.satellite.I2_kg_m2 * rv["frame_rate_rad_s"] * params.orbital_signs[1]
-        ts.append(t); Ms.append(M); Ns.append(rv["N"]); phis.append(rv["phi_rad"])
-        if len(ts) > 1:
-            dt = ts[-1] - ts[-2]
-            Hn = H[-1] + 0.5 * dt * (Ms[-1] + Ms[-2])
-            if I2w is not None:
-                Hn = Hn - I2w * (Ns[-1] - Ns[-2])
-            H.append(Hn)
-        if t >= t_end - 1e-6 or (capacity_Nms is not None and np.linalg.norm(H[-1]) >= capacity_Nms):
-            break
-        t = min(t + sample_s, t_end)
+    i = 0
+    while i < len(times):
+        tk, _ = where(times[i])
+        j = i + 1          # the following samples whose revolutions lie on the same track: at once
+        while j < len(times) and times[j] + rev_need <= tk.t_end:
+            j += 1
+        t0s = np.array(times[i:j]) - tk.t_begin
+        rv = (orbital_held_means(params, tk.orbit, tk.p, t0s) if params.mode == "orbital"
+              else revolution_means(params, tk.orbit, tk.p, t0s))
+        for m in range(j - i):
+            M = rv["M_g"][m] + rv["M_a"][m]
+            if params.mode == "orbital":   # I ω = I2 ω0 X2' (X2' = ±OX2) turns with the plane
+                I2w = params.satellite.I2_kg_m2 * rv["frame_rate_rad_s"][m] * params.orbital_signs[1]
+            ts.append(times[i + m]); Ms.append(M); Ns.append(rv["N"][m]); phis.append(float(rv["phi_rad"][m]))
+            if len(ts) > 1:
+                dt = ts[-1] - ts[-2]
+                Hn = H[-1] + 0.5 * dt * (Ms[-1] + Ms[-2])
+                if I2w is not None:
+                    Hn = Hn - I2w * (Ns[-1] - Ns[-2])
+                H.append(Hn)
+            if capacity_Nms is not None and np.linalg.norm(H[-1]) >= capacity_Nms:
+                return SecularH(np.array(ts), np.array(H), np.array(Ms), np.array(phis))
+        i = j
     return SecularH(np.array(ts), np.array(H), np.array(Ms), np.array(phis))
 
 

@@ -75,36 +75,54 @@ def revolution_mean(params, orbit, p, t0=0.0, angle_rad=0.0, n_quad=N_QUAD):
     components, N·m), M_B (their sum in body axes), the mean orbit normal N and Sun s (TOD),
     φ (rad), the mean radius (m), the law's ω0, the frame's mean rate u̇ and its revolution, and
     the reference axes (TOD, columns) at the start."""
+    return _first(revolution_means(params, orbit, p, np.array([float(t0)]), angle_rad, n_quad))
+
+
+def _first(rv):
+    """The first revolution of a ``revolution_means`` dict (scalars as floats)."""
+    return {k: (float(v) if np.ndim(v) == 0 else v[0] if np.ndim(v) > 1 else float(v[0]))
+            for k, v in rv.items()}
+
+
+def revolution_means(params, orbit, p, t0s, angle_rad=0.0, n_quad=N_QUAD):
+    """``revolution_mean`` of the K revolutions starting at t0s (K,) at once (angle: scalar or
+    (K,)): the same dict with a leading axis K (ω0 a float), one pass over K·n_quad instants."""
     epoch = orbit.epoch_utc
     omega0 = float(p.omega0_rad_s)
     rev_s = 2 * math.pi / omega0
+    t0s = np.asarray(t0s, dtype=np.float64)
+    K, j = t0s.size, np.arange(n_quad)
     # the revolution of the orbital frame, not the Kepler 2π/ω0 (J2 makes them differ by 11 s):
     # its mean rate u̇ = ⟨|r × v_abs|/r²⟩
-    t = t0 + np.arange(n_quad) * (rev_s / n_quad)
+    t = (t0s[:, None] + j * (rev_s / n_quad)).ravel()
     r, v = orbit.state(t)
     h_rate = np.linalg.norm(np.cross(r, frames.absolute_velocity_G(r, v)), axis=1) / np.einsum("ni,ni->n", r, r)
-    u_rate = float(h_rate.mean())
-    t = t0 + np.arange(n_quad) * (2 * math.pi / u_rate / n_quad)
+    u_rate = h_rate.reshape(K, n_quad).mean(axis=1)
+    t = (t0s[:, None] + j * (2 * math.pi / u_rate / n_quad)[:, None]).ravel()
     r, v = orbit.state(t)
     s = sun_unit_G(epoch, t)
-    B = turned(frames.nominal_dcm_GB(params.mode, r, v, s, params.orbital_signs), angle_rad, params.mode)
-    y = np.zeros((n_quad, att.N_STATE))
+    ang = np.repeat(np.broadcast_to(np.asarray(angle_rad, dtype=np.float64), (K,)), n_quad)
+    B = turned(frames.nominal_dcm_GB(params.mode, r, v, s, params.orbital_signs), ang, params.mode)
+    y = np.zeros((K * n_quad, att.N_STATE))
     y[:, 0:3], y[:, 3:6] = B[:, 0, :], B[:, 1, :]           # rows b1, b2 of B
     w = att.attitude_terms_many_nb(t, y, p, orbit.dense.rows, orbit.gost_table[None, :])
-    def tod(M_B):
-        return greenwich_to_tod(np.einsum("nij,nj->ni", B, M_B), epoch, t)
+    R = _r3(gast_at(epoch, t))                               # G = R · TOD, so TOD = Rᵀ G
+
+    def mean_tod(v_G):
+        return np.einsum("nji,nj->ni", R, v_G).reshape(K, n_quad, 3).mean(axis=1)
     Mg_B, Ma_B = w["M_g_Nm"], w["M_a_Nm"]
-    Mg = tod(Mg_B).mean(axis=0)
-    Ma = tod(Ma_B).mean(axis=0)
-    N = greenwich_to_tod(frames.orbit_normal_G(r, v), epoch, t).mean(axis=0)
-    N /= np.linalg.norm(N)
-    sT = greenwich_to_tod(s, epoch, t).mean(axis=0)
-    sT /= np.linalg.norm(sT)
-    ref = np.einsum("ji,jk->ik", _r3(gast_at(epoch, t[0]))[0],
-                    frames.nominal_dcm_GB(params.mode, r[0], v[0], s[0], params.orbital_signs))
-    return {"M_g": Mg, "M_a": Ma, "M_B": (Mg_B + Ma_B).mean(axis=0), "N": N, "s": sT,
-            "phi_rad": float(math.asin(np.clip(sT @ N, -1, 1))),
-            "r_m": float(np.linalg.norm(r, axis=1).mean()), "omega0_rad_s": omega0,
+    Mg = mean_tod(np.einsum("nij,nj->ni", B, Mg_B))
+    Ma = mean_tod(np.einsum("nij,nj->ni", B, Ma_B))
+    N = mean_tod(frames.orbit_normal_G(r, v))
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    sT = mean_tod(s)
+    sT /= np.linalg.norm(sT, axis=1, keepdims=True)
+    k0 = n_quad * np.arange(K)                               # each revolution's first instant
+    ref = np.einsum("kji,kjl->kil", R[k0],
+                    frames.nominal_dcm_GB(params.mode, r[k0], v[k0], s[k0], params.orbital_signs))
+    return {"M_g": Mg, "M_a": Ma, "M_B": (Mg_B + Ma_B).reshape(K, n_quad, 3).mean(axis=1), "N": N,
+            "s": sT, "phi_rad": np.arcsin(np.clip(np.einsum("ki,ki->k", sT, N), -1, 1)),
+            "r_m": np.linalg.norm(r, axis=1).reshape(K, n_quad).mean(axis=1), "omega0_rad_s": omega0,
             "frame_rate_rad_s": u_rate, "rev_s": 2 * math.pi / u_rate, "ref_TOD": ref}
 
 
@@ -126,14 +144,20 @@ def orbital_held_mean(params, orbit, p, t0=0.0, bias_rad=0.0, mu=None, n_quad=N_
     (≈ 14 % less than at the nominal attitude for the paper's ξ = 0.005 1/s: the pitch stiffness
     of the law, I2 ξ² = 0.8 N·m/rad, against the gravity gradient's κ = 0.099 N·m/rad).  One
     step of that linearisation from the commanded bias, evaluated again there."""
-    rv = revolution_mean(params, orbit, p, t0, bias_rad, n_quad)
+    return _first(orbital_held_means(params, orbit, p, np.array([float(t0)]), bias_rad, n_quad=n_quad))
+
+
+def orbital_held_means(params, orbit, p, t0s, bias_rad=0.0, n_quad=N_QUAD):
+    """``orbital_held_mean`` of the K revolutions starting at t0s (K,) at once
+    (``revolution_means``)."""
+    rv = revolution_means(params, orbit, p, t0s, bias_rad, n_quad)
     sat = params.satellite
     kappa = pitch_stiffness_gg_Nm_rad(rv["r_m"], sat.inertia, float(p.mu_m3_s2))
     k_c = sat.I2_kg_m2 * params.xi ** 2 if params.control else 0.0
     if k_c == 0.0:
         return rv
-    theta = bias_rad + (rv["M_B"][1] - rate_bias_torque_Nm(params, rv)) / (kappa + k_c)
-    out = revolution_mean(params, orbit, p, t0, theta, n_quad)
+    theta = bias_rad + (rv["M_B"][:, 1] - rate_bias_torque_Nm(params, rv)) / (kappa + k_c)
+    out = revolution_means(params, orbit, p, t0s, theta, n_quad)
     out["held_pitch_rad"] = theta
     return out
 
