@@ -482,7 +482,9 @@ def run_one(args) -> int:
         check_output_file("--csv", args.csv)
     params = _run_params(args)
     room, limit = memory_available()
-    check_fits(params, available_bytes=CLI_MEMORY_SHARE * room, source=limit)
+    # the summary's spectrum of b comes on top of the run (claims.metrics_bytes: ~90 MB for 30
+    # days, ~1.3 GB for a year at 10 s)
+    check_fits(params, available_bytes=CLI_MEMORY_SHARE * room, source=limit, summary=True)
     for target in (args.out, args.csv):
         if target:
             atomic.remove_stale_temporaries(Path(target).absolute().parent)

@@ -66,6 +66,18 @@ class Metrics(dict):
         self.missing = dict(missing or {})
 
 
+def metrics_bytes(steady_rows: float) -> float:
+    """Peak memory (bytes) of ``metrics`` on a run with ``steady_rows`` rows after the first
+    revolution: the spectrum of b (analysis.dominant_frequency pads the series 8× to nfft, a
+    power of two: its spectrum, power and their sum, 16 B per point, and numpy's FFT plan and work
+    buffer, ~15 B) and the series it is made from (b, t, the uniform resampling, the window:
+    ~80 B a row).  A 30-day solar run at 10 s (259 000 steady rows): 88 MB, against 80 MB
+    measured (46 MB of numpy arrays by tracemalloc, ~34 MB in the FFT).  At most
+    simulate.SUMMARY_BYTES_PER_ROW per row (what the CLI's memory check counts)."""
+    nfft = 2.0 ** math.ceil(math.log2(max(8.0 * steady_rows, 16.0)))
+    return 32.0 * nfft + 80.0 * steady_rows
+
+
 def metrics(run: Run, reference: Run | None = None) -> Metrics:
     """The numbers the claims are judged on (steady part = after the first revolution).
 

@@ -610,6 +610,9 @@ BYTES_PER_ROW = 1200        # the measured 1058–1136 B/row peak, rounded up
 # their temporaries stay in memory; one row group of assembled output (ROW_GROUP_ROWS rows) at a
 # time; on disk 57 float64 per row.  Measured (benchmarks/bench_memory.py): 150–170 B/row.
 BYTES_PER_STREAMED_ROW = 200
+# what claims.metrics (the CLI's summary) adds on top of the run, per row: its spectrum of b
+# (claims.metrics_bytes: 340–590 B per steady row, the FFT being 8–16 times the rows)
+SUMMARY_BYTES_PER_ROW = 600
 STREAM_CHUNK_BYTES = 60e6   # one row group assembled, converted and written, and the file's buffers
 DISK_BYTES_PER_ROW = 57 * 8
 BYTES_PER_ATTITUDE_STEP = 98 * 8
@@ -631,15 +634,17 @@ class Estimate:
     bytes_dense: float
     seconds: float
     bytes_per_row: float = BYTES_PER_ROW   # in memory at the peak (BYTES_PER_STREAMED_ROW streamed)
+    streamed: bool = False                 # the rows streamed to disk
 
     @property
     def bytes(self) -> float:
         return self.bytes_rows + self.bytes_dense
 
 
-def estimate(params: Params, streamed: bool | None = None) -> Estimate:
+def estimate(params: Params, streamed: bool | None = None, summary: bool = False) -> Estimate:
     """Output rows, memory (bytes) and run time (s) of ``simulate(params)``, before any work;
-    ``streamed``: of the run with its rows streamed to disk or not (None: as ``simulate`` decides)."""
+    ``streamed``: of the run with its rows streamed to disk or not (None: as ``simulate`` decides);
+    ``summary``: and of claims.metrics on it afterwards (the CLI's ``run``)."""
     rev, dur = params.rev_estimate_s, params.run_duration_s
     first = math.ceil(min(rev, dur) / params.step_first_rev_s)
     after = math.ceil(max(dur - rev, 0.0) / params.step_after_s)
@@ -649,13 +654,13 @@ def estimate(params: Params, streamed: bool | None = None) -> Estimate:
     orbit_steps = days * ORBIT_STEPS_PER_DAY + 100.0
     if streamed is None:
         streamed = rows > STREAM_MIN_ROWS
-    per_row = BYTES_PER_STREAMED_ROW if streamed else BYTES_PER_ROW
+    per_row = (BYTES_PER_STREAMED_ROW if streamed else BYTES_PER_ROW) + (SUMMARY_BYTES_PER_ROW if summary else 0.0)
     keep_dense = dur <= KEEP_DENSE_MAX_S   # simulate's default
     return Estimate(dur, rows, float(first), float(after), steps, orbit_steps,
                     rows * per_row + (STREAM_CHUNK_BYTES if streamed else 0.0),
                     steps * BYTES_PER_ATTITUDE_STEP * keep_dense + orbit_steps * BYTES_PER_ORBIT_STEP,
                     steps * SECONDS_PER_ATTITUDE_STEP + orbit_steps * SECONDS_PER_ORBIT_STEP
-                    + rows * SECONDS_PER_ROW, per_row)
+                    + rows * SECONDS_PER_ROW, per_row, bool(streamed))
 
 
 def _nice_up(x):
@@ -737,7 +742,7 @@ def memory_available(cgroup_root="/sys/fs/cgroup", proc_cgroup="/proc/self/cgrou
 
 
 def check_fits(params: Params, available_bytes: float | None = None, source: str | None = None, *,
-               streamed: bool | None = None, store_dir=None) -> Estimate:
+               streamed: bool | None = None, store_dir=None, summary: bool = False) -> Estimate:
     """Refuse (``DoesNotFitError``) a run that would not fit in memory, or, streamed
     (``streamed``: as ``estimate``), whose rows would not fit on disk in ``store_dir`` (default:
     the temporary folder); say what would fit.
@@ -746,13 +751,13 @@ def check_fits(params: Params, available_bytes: float | None = None, source: str
     ``ulimit -v``, the cgroup's limit, whichever is smallest) unless given; ``source`` names the
     limit that ``available_bytes`` came from.
     """
-    e = estimate(params, streamed)
+    e = estimate(params, streamed, summary)
     per_row = e.bytes_per_row
     if available_bytes is None:
         available_bytes, source = memory_available()
     budget = MEMORY_FRACTION * available_bytes
     if e.bytes <= budget:
-        if per_row == BYTES_PER_STREAMED_ROW:
+        if e.streamed:
             _check_disk(params, e, store_dir)
         return e
     have = (f"more than the {_gb(budget)} this machine can give it now ({MEMORY_FRACTION:.0%} of "
