@@ -103,8 +103,7 @@ def test_cold_cache_compiles_each_kernel_once(tmp_path):
     out = subprocess.run([sys.executable, "-c", COLD], env=env, capture_output=True, text=True, check=True)
     seen = json.loads(out.stdout.strip().splitlines()[-1])
     assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" not in seen   # loaded from the helper's cache
-    assert "workbench.dynamics.attitude.attitude_rhs_nb" not in seen        # compiled only there
-    assert len(seen["workbench.dynamics.integrator.dop853_core_nb"]) == 1    # the orbit's; the attitude's there
+    assert len(seen["workbench.dynamics.integrator.dop853_core_nb"]) == 2    # the orbit's and the attitude's
     for name, sigs in seen.items():
         assert len(sigs) == len(set(sigs)), name
         # the model: the first record's first field (orbit, attitude, Rodas5P's linear test problem)

@@ -3,13 +3,13 @@
 numba compiles a kernel the first time it is called and keeps the machine code in its cache
 (each subpackage's ``__pycache__``, or ``NUMBA_CACHE_DIR``).  ``announce`` looks at the cache on
 disk *before* anything is imported; if it is cold it says so in one line and starts a helper
-process that compiles the attitude's step loops (Rodas5P's ``attitude_stiff.rosenbrock_nb`` and
-DOP853's ``integrator.dop853_core_nb`` for the attitude, which share its right-hand side) from
-the types of their calls (nothing runs) into the same cache, while this process goes on with its
-imports.  ``finish`` compiles the orbit's kernels (a short propagation) and the output assembly
-here meanwhile, waits for the helper, then makes a tiny run of each mode, which loads the
-helper's kernels from the cache and compiles the few small ones left.  With a warm cache it does
-nothing.  If the helper fails, the tiny runs compile what is missing here (the same code, later).
+process that compiles Rodas5P's step loop (``attitude_stiff.rosenbrock_nb``, the largest kernel
+with the attitude's right-hand side and Jacobian inside) from the types of its calls (nothing
+runs) into the same cache, while this process goes on with its imports.  ``finish`` compiles the
+orbit's kernels, the output assembly and DOP853's attitude loop here meanwhile, waits for the
+helper, then makes a tiny run of each mode, which loads the helper's kernel from the cache and
+compiles the few small ones left.  With a warm cache it does nothing.  If the helper fails, the
+solar run compiles what is missing here (the same code, later).
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ PACKAGE = Path(__file__).resolve().parent
 ENTRY_KERNELS = (("dynamics/integrator", "dop853_core_nb"), ("dynamics/integrator", "rhs_nb"),
                  ("dynamics/orbit", "orbit_rhs_nb"), ("dynamics/attitude", "attitude_rhs_nb"),
                  ("dynamics/attitude", "assemble_nb"), ("dynamics/attitude_stiff", "rosenbrock_nb"))
-HELPER_KERNEL = "dynamics/attitude_stiff.rosenbrock_nb"   # compiled by the helper process (and DOP853's attitude loop)
+HELPER_KERNEL = "dynamics/attitude_stiff.rosenbrock_nb"   # compiled by the helper process
 
 
 def _index_files(module: str, name: str) -> list[str]:
@@ -58,11 +58,20 @@ HELPER_CODE = "from workbench import warmup; warmup.compile_helper_kernels()"
 
 
 def compile_helper_kernels() -> None:
-    """What the helper process does (also callable in-process): compile, for the attitude runs'
-    argument types (attitude.example_inputs), Rodas5P's loop and DOP853's loop and first
-    right-hand side, which share the attitude's right-hand side, into the cache."""
-    from workbench.dynamics import attitude, attitude_stiff, integrator
+    """What the helper process does (also callable in-process): compile Rodas5P's loop for the
+    attitude runs' argument types (attitude_stiff.example_signature) into the cache."""
+    from workbench.dynamics import attitude_stiff
     attitude_stiff.rosenbrock_nb.compile(attitude_stiff.example_signature())
+
+
+def _compile_here() -> None:
+    """What this process compiles while the helper runs: the orbit's kernels (a short
+    propagation), the output assembly and DOP853's attitude loop (for the runs' argument types:
+    integrator.example_signatures).  Measured on 2 cores (load 1.3–1.8, December 2026): the
+    helper's part ~17 s of CPU, this ~24 s."""
+    from workbench.dynamics import attitude, integrator, trajectory
+    trajectory.propagate("II", 600.0, 60.0)
+    attitude.assemble_nb.compile(())   # its declared signature
     rhs, core = integrator.example_signatures(*attitude.example_inputs())
     integrator.rhs_nb.compile(rhs)
     integrator.dop853_core_nb.compile(core)
@@ -123,10 +132,8 @@ def finish(say=print) -> float | None:
         return None
     from workbench.study import claims
     from workbench.study.simulate import preset, simulate
-    if _helper:   # meanwhile here: the orbit's kernels and the output assembly
-        from workbench.dynamics import attitude, trajectory
-        trajectory.propagate("II", 600.0, 60.0)
-        attitude.assemble_nb.compile(())   # its declared signature
+    if _helper:
+        _compile_here()
         _wait_helper()
     for orbit, mode in (("II", "orbital"), ("I", "solar")):
         run = simulate(preset(orbit, mode, duration_s=600.0, step_first_rev_s=10.0))
