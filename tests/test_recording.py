@@ -491,3 +491,15 @@ def test_show_puts_nothing_above_the_viewer():
     assert p.stdout == ""
     got = json.loads(p.stderr.strip().splitlines()[-1])
     assert got["viewer_only"], got["leaves"]
+
+
+def test_the_layout_windows_are_the_masks_as_views(runs, transients):
+    """The blueprint's ranges read each window's rows as a view of the run's values (no copy of a
+    long run's columns): the same rows as the masks t ≥ transient, t < revolution, t ≥ revolution."""
+    lay = recording._Layout(runs, transients)
+    for i in range(len(runs)):
+        for w in ("whole", "first", "after"):
+            m = lay.window_mask(i, w)
+            assert np.array_equal(np.flatnonzero(m), np.arange(len(m))[lay.window_rows(i, w)]), (i, w)
+        one = lay.data(i, "whole")["b_norm"]
+        assert np.shares_memory(one, lay.values[i]["series"])

@@ -575,6 +575,13 @@ class _Layout:
             return t >= rev
         raise ValueError(window)
 
+    def window_rows(self, i, window) -> slice:
+        """``window_mask`` as a slice (t is increasing): the rows as a view, not a copy."""
+        t, tr, rev = self.runs[i].t_s, self.transients[i], self.runs[i].rev_s
+        lo = {"whole": tr, "first": tr, "after": rev}[window]
+        hi = len(t) if window != "first" else int(np.searchsorted(t, rev, "left"))
+        return slice(int(np.searchsorted(t, lo, "left")), max(hi, int(np.searchsorted(t, lo, "left"))))
+
     def same_mode(self, i):
         return [j for j, r in enumerate(self.runs) if r.params.mode == self.runs[i].params.mode]
 
@@ -584,10 +591,11 @@ class _Layout:
         if (runs, window) not in self._cache:
             out: dict[str, list] = {}
             for j in runs:
-                v = self.values[j]["series"][self.window_mask(j, window)]
+                v = self.values[j]["series"][self.window_rows(j, window)]
                 for s in series_of(self.runs[j].params.mode):
                     out.setdefault(s.key, []).append(v[:, s.index])
-            self._cache[(runs, window)] = {k: np.concatenate(x) for k, x in out.items()}
+            # one run: views into its values (a 30-day run's columns are ~40 MB a window)
+            self._cache[(runs, window)] = {k: x[0] if len(x) == 1 else np.concatenate(x) for k, x in out.items()}
         return self._cache[(runs, window)]
 
     def spike(self, i, window, strip, rng):
