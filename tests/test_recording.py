@@ -474,6 +474,7 @@ print(json.dumps({"viewer_only": leaves == [viewer._viewer], "leaves": [type(w).
 """
 
 
+@pytest.mark.slow   # 8 s: the inline asset (the viewer's wasm, base64) is built in the fresh interpreter
 def test_show_puts_nothing_above_the_viewer():
     """The real inline viewer (rerun-notebook) in a fresh interpreter, as in a new kernel: show()
     prints nothing (rerun_notebook's import prints a "Loading inline widget …" line) and what it
