@@ -18,7 +18,6 @@ share of the mean run; and the resident memory of each worker after the campaign
 import argparse
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -28,6 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from workbench import campaign as c  # noqa: E402
 from workbench import simulate  # noqa: E402
+from _common import base_tree  # noqa: E402
 
 
 SERIAL = r'''
@@ -57,11 +57,6 @@ print(json.dumps({"run_one_cpu_s": cpu_all / len(plist), "simulate_cpu_s": cpu_s
 def compare_with_base(base_commit, days, n_epochs):
     """{tree: {"run_one_cpu_s", "simulate_cpu_s"}} per run, this tree and the base, alternating."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    tmp = tempfile.mkdtemp(prefix="bench_campaign_")
-    base = os.path.join(tmp, "tree")
-    subprocess.run(["git", "-C", root, "worktree", "add", "--detach", base, base_commit], check=True,
-                   capture_output=True)
-    trees = {"this": root, "base": base}
 
     def measure(tree, n):
         env = dict(os.environ, PYTHONPATH=tree, OPENBLAS_NUM_THREADS="1")
@@ -71,16 +66,11 @@ def compare_with_base(base_commit, days, n_epochs):
             raise RuntimeError(f"serial sample in {tree} failed:\n{out.stderr[-3000:]}")
         return json.loads(out.stdout.strip().splitlines()[-1])
 
-    try:
+    with base_tree(base_commit) as base:
+        trees = {"this": root, "base": base}
         for t in trees.values():
             measure(t, 1)                    # each tree's numba cache warm (not measured)
-        res = {}
-        for k, t in trees.items():
-            res[k] = measure(t, n_epochs)
-        return res
-    finally:
-        subprocess.run(["git", "-C", root, "worktree", "remove", "--force", base], capture_output=True)
-        shutil.rmtree(tmp, ignore_errors=True)
+        return {k: measure(t, n_epochs) for k, t in trees.items()}
 
 
 def main():

@@ -23,10 +23,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
+
+from _common import base_tree
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -94,15 +95,11 @@ def main():
     ap.add_argument("--no-year", action="store_true", help="the 30-day solar run only")
     ap.add_argument("--cli-year", action="store_true", help="also the command line of the year-long run")
     a = ap.parse_args()
-    tmp = tempfile.mkdtemp(prefix="bench_memory_")
-    base = os.path.join(tmp, "tree")
-    subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", base, a.base], check=True,
-                   capture_output=True)
-    trees = {"this": ROOT, "base": base}
     cases = [("30-day solar (orbit I)", "solar", "I", 30.0, ["--orbit", "I", "--mode", "solar"])]
     if not a.no_year:
         cases.append(("year-long orbital (orbit II)", "orbital", "II", 365.0, ["--orbit", "II", "--mode", "orbital"]))
-    try:
+    with base_tree(a.base) as base, tempfile.TemporaryDirectory(prefix="bench_memory_") as tmp:
+        trees = {"this": ROOT, "base": base}
         for t in trees.values():   # warm each tree's numba cache (not measured)
             measured(t, ["-c", SIMULATE, "solar", "I", "0.05"])
         print(f"load average at the start: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
@@ -139,9 +136,6 @@ def main():
         for label, res in rows:
             (m1, w1), (m0, w0) = res["this"], res["base"]
             print(f"| {label:44s} | {m1:.0f} | {m0:.0f} | {m1 / m0:.2f} | {w1:.1f} | {w0:.1f} | {w1 / w0:.2f} |")
-    finally:
-        subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", base], capture_output=True)
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

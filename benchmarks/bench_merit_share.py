@@ -11,12 +11,13 @@ measures this tree and commit C (a temporary git worktree) in fresh interpreters
 ``--repeat`` times each, after one unmeasured round per tree (numba caches complete).
 """
 import argparse
+import contextlib
 import json
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
+
+from _common import base_tree
 
 MEASURE = r'''
 import json, sys, time
@@ -50,14 +51,11 @@ def main():
     ap.add_argument("--repeat", type=int, default=2, help="measurements per tree (default 2)")
     a = ap.parse_args()
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    trees, tmp = {"this": root}, None
-    if a.base:
-        tmp = tempfile.mkdtemp(prefix="bench_merit_share_")
-        trees["base"] = os.path.join(tmp, "tree")
-        subprocess.run(["git", "-C", root, "worktree", "add", "--detach", trees["base"], a.base],
-                       check=True, capture_output=True)
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
-    try:
+    with contextlib.ExitStack() as stack:
+        trees = {"this": root}
+        if a.base:
+            trees["base"] = stack.enter_context(base_tree(a.base))
         for t in trees.values():                 # each tree's numba cache complete (not measured)
             measure(t, a.days)
         res = {k: [] for k in trees}
@@ -70,10 +68,6 @@ def main():
             m = sum(r["merit_cpu_s"] for r in rs) / len(rs)
             label = "this tree" if k == "this" else f"base {a.base}"
             print(f"| {label} | {s:.3f} | {m:.3f} | {100 * m / (s + m):.1f} % |")
-    finally:
-        if tmp:
-            subprocess.run(["git", "-C", root, "worktree", "remove", "--force", trees["base"]], capture_output=True)
-            shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -13,11 +13,11 @@ from __future__ import annotations
 import argparse
 import os
 import resource
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
+
+from _common import base_tree
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -41,12 +41,8 @@ def main():
     ap.add_argument("--base", default="ad8aed6")
     ap.add_argument("--repeat", type=int, default=1)
     a = ap.parse_args()
-    tmp = tempfile.mkdtemp(prefix="bench_suite_")
-    base = os.path.join(tmp, "tree")
-    subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", base, a.base], check=True,
-                   capture_output=True)
-    trees = {"this": ROOT, "base": base}
-    try:
+    with base_tree(a.base) as base:
+        trees = {"this": ROOT, "base": base}
         for k, t in trees.items():
             print(f"warming {k}: {suite(t)[2]}", flush=True)
         best = {}
@@ -72,9 +68,6 @@ def main():
                 print(line)
             if keep and "durations" in line and "slowest" not in line:
                 break
-    finally:
-        subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", base], capture_output=True)
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

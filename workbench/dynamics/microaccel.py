@@ -264,14 +264,20 @@ def microaccel(d_B, G, b_drag, out=None):
     return out
 
 
-def field_stats(d_B, G, b_drag, first=0):
-    """Per point (P,3): max|b| (P,) and the extent of b's box (P,3) over rows >= first, m/s²."""
+def _rows_from(d_B, G, b_drag, first):
+    """The checked inputs of the per-point statistics over rows >= first: points (P,3), G, b_drag, first."""
     d = np.ascontiguousarray(np.atleast_2d(body_points(d_B)))
     G, b_drag = np.asarray(G), np.asarray(b_drag)
     _check_terms(G, b_drag)
     first = int(first)
     if not 0 <= first < G.shape[0]:
         raise ValueError(f"first={first} leaves no rows: allowed 0 <= first < {G.shape[0]}")
+    return d, G, b_drag, first
+
+
+def field_stats(d_B, G, b_drag, first=0):
+    """Per point (P,3): max|b| (P,) and the extent of b's box (P,3) over rows >= first, m/s²."""
+    d, G, b_drag, first = _rows_from(d_B, G, b_drag, first)
     mx = np.empty(len(d))
     lo = np.empty((len(d), 3))
     hi = np.empty((len(d), 3))
@@ -282,12 +288,7 @@ def field_stats(d_B, G, b_drag, first=0):
 def field_max(d_B, G, b_drag, first=0):
     """Per point (P,3): max|b| (P,) over rows >= first, m/s² (``field_stats`` without the
     extents, rows outside and points inside: for a grid of points)."""
-    d = np.atleast_2d(body_points(d_B))
-    G, b_drag = np.asarray(G), np.asarray(b_drag)
-    _check_terms(G, b_drag)
-    first = int(first)
-    if not 0 <= first < G.shape[0]:
-        raise ValueError(f"first={first} leaves no rows: allowed 0 <= first < {G.shape[0]}")
+    d, G, b_drag, first = _rows_from(d_B, G, b_drag, first)
     out = np.empty(len(d))
     _norm2_max_rows(np.ascontiguousarray(G, np.float64), np.ascontiguousarray(b_drag, np.float64),
                     *_coordinates(d), first, BLOCK_ROWS, out)

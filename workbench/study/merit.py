@@ -69,20 +69,23 @@ def _below_lengths(t, y, thr):
     return dt * np.clip(np.where(hi <= thr, 1.0, np.where(lo > thr, 0.0, part)), 0.0, 1.0)
 
 
+@nb.njit(cache=True, inline="always")
+def _fraction_below(a, c, thr):
+    # of an interval on which y runs linearly from a to c: the fraction with y <= thr
+    lo, hi = min(a, c), max(a, c)
+    if hi <= thr:
+        return 1.0
+    if lo > thr:
+        return 0.0
+    return min(max((thr - lo) / (hi - lo), 0.0), 1.0)
+
+
 @nb.njit(cache=True)
 def _below_total(t, y, thr):
     # Σ _below_lengths(t, y, thr) in one pass (time_quantile's bisection calls it ~90 times)
     total = 0.0
     for k in range(t.size - 1):
-        a, c = y[k], y[k + 1]
-        lo, hi = min(a, c), max(a, c)
-        if hi <= thr:
-            f = 1.0
-        elif lo > thr:
-            f = 0.0
-        else:
-            f = min(max((thr - lo) / (hi - lo), 0.0), 1.0)
-        total += (t[k + 1] - t[k]) * f
+        total += (t[k + 1] - t[k]) * _fraction_below(y[k], y[k + 1], thr)
     return total
 
 
@@ -315,14 +318,7 @@ def _perp_revolutions(tw, bw, off, means, limit):
             perp_max = max(perp_max, pp)
             dev_max = max(dev_max, np.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
             if r > off[k]:
-                lo, hi = min(prev, pp), max(prev, pp)
-                if hi <= limit:
-                    f = 1.0
-                elif lo > limit:
-                    f = 0.0
-                else:
-                    f = min(max((limit - lo) / (hi - lo), 0.0), 1.0)
-                below += (tw[r] - tw[r - 1]) * f
+                below += (tw[r] - tw[r - 1]) * _fraction_below(prev, pp, limit)
             prev = pp
     return perp_max, dev_max, below
 
