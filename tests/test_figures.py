@@ -329,6 +329,13 @@ def test_fig3a_notes_sit_above_the_curves_and_the_wrap_is_no_peak():
     assert notes
     for ax, txt in notes:
         assert txt.get_transform() == ax.transAxes and txt.get_position()[1] >= 1.0, txt.get_text()
+    # … and no legend covers a note (both sit above the axes)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax, txt in notes:
+        if ax.get_legend() is not None:
+            box, leg = txt.get_window_extent(renderer), ax.get_legend().get_window_extent(renderer)
+            assert not box.overlaps(leg), (txt.get_text(), box, leg)
     for ax in fig.axes:
         if ax.get_ylabel().startswith("δ"):
             y = np.concatenate([ln.get_ydata() for ln in ax.get_lines()])

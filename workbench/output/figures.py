@@ -215,7 +215,9 @@ def _plot(ax, t, y, decimate, **kw):
 
 
 def _legend(ax, handles):
-    ax.legend(handles=handles, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=len(handles),
+    # above the axes' top centre: the off-scale note holds the top right corner, the axis
+    # multiplier ("1e−4") the top left
+    ax.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=len(handles),
               frameon=False, fontsize=9, handlelength=1.6, columnspacing=1.2, borderaxespad=0.1)
 
 
