@@ -125,3 +125,87 @@ def test_perpendicular_stats_of_all_revolutions_at_once_equal_the_loop(run):
     assert s["perp_max_m_s2"] == pytest.approx(perp_max, rel=1e-12)
     assert s["dev_max_m_s2"] == pytest.approx(dev_max, rel=1e-12)
     assert s["frac_perp_le_limit"] == pytest.approx(below / (edges[-1] - edges[0]), rel=1e-12, abs=1e-15)
+
+
+# --- verdicts only (``levels``): what run_merit reports from the grid, decided early ---
+
+def _levels_at(exact, rng):
+    """Levels that test every edge: cells' exact maxima (a tie complies), the next float below
+    and above them, and levels between and beyond."""
+    picks = rng.choice(exact[np.isfinite(exact)], 4, replace=False)
+    return np.concatenate([picks, np.nextafter(picks, 0), np.nextafter(picks, np.inf),
+                           np.quantile(exact, [0.0, 0.3, 0.7, 1.0]) * 1.0000001])
+
+
+def _assert_same_verdicts(kernel, exact, levels):
+    """kernel(levels) against the exact field, with all the levels and with those below the
+    median only (most points then pass the top level and are dropped early)."""
+    for lvs in (levels, levels[levels <= np.median(exact)]):
+        lower = kernel(lvs)
+        assert np.all(lower <= exact) and np.array_equal(np.isnan(lower), np.isnan(exact))
+        for lv in lvs:
+            np.testing.assert_array_equal(lower <= lv, exact <= lv, err_msg=f"level {lv!r}")
+
+
+@pytest.mark.parametrize("coarse", [5, 32, 128])
+def test_grid_verdicts_equal_the_exact_maxima(run, long_orbital, coarse):
+    """With ``levels`` the kernels stop at a point once its verdicts are known: the value is at
+    most the exact maximum (the kernels' own, = formula (1) at every row to 1e-14 above) and
+    <= L exactly when that maximum is, for levels at cells' maxima (ties), one float either
+    side of them, and between."""
+    rng = np.random.default_rng(coarse)
+    pts = _grid()
+    for r in (run, long_orbital):
+        first = int(np.searchsorted(r.t_s, r.rev_s))
+        exact = merit.grid_max(pts, r.G, r.b_drag, first, coarse=coarse)
+        np.testing.assert_allclose(exact, _full_max(pts, r.G[first:], r.b_drag[first:]), rtol=1e-14, atol=0)
+        lv = _levels_at(exact, rng)
+        _assert_same_verdicts(lambda v: merit.grid_max(pts, r.G, r.b_drag, first, coarse=coarse, levels=v), exact, lv)
+        lo = first - 1
+        args = (r.t_s[lo:], r.G[lo:], r.b_drag[lo:], r.rev_s, r.rev_s)
+        exact = merit.compartment_perp_max(pts, *args, coarse=coarse)
+        np.testing.assert_allclose(exact, _per_revolution_perp_max(pts, *args), rtol=1e-12, atol=0)
+        lv = _levels_at(exact, rng)
+        _assert_same_verdicts(lambda v: merit.compartment_perp_max(pts, *args, coarse=coarse, levels=v), exact, lv)
+
+
+def test_grid_verdicts_on_rough_data():
+    rng = np.random.default_rng(13)
+    G, b = rng.normal(size=(997, 3, 3)) * 1e-6, rng.normal(size=(997, 3)) * 1e-6
+    t = np.cumsum(rng.uniform(0.5, 2.0, 997))
+    pts = _grid()
+    rev = (t[-1] - t[3]) / 3.3
+    for coarse in (4, 64):
+        exact = merit.grid_max(pts, G, b, 5, coarse=coarse)
+        lv = _levels_at(exact, rng)
+        _assert_same_verdicts(lambda v: merit.grid_max(pts, G, b, 5, coarse=coarse, levels=v), exact, lv)
+        exact = merit.compartment_perp_max(pts, t, G, b, t[3] + 0.25, rev, coarse=coarse)
+        lv = _levels_at(exact, rng)
+        _assert_same_verdicts(lambda v: merit.compartment_perp_max(pts, t, G, b, t[3] + 0.25, rev, coarse=coarse,
+                                                                   levels=v), exact, lv)
+
+
+def test_compartment_stats_from_verdicts_are_the_exact_ones(run, long_orbital):
+    """``verdicts_only`` (what run_merit uses) gives every number of the exact fields: the
+    volume fractions at the default thresholds and at thresholds on cells' maxima, the ISS
+    verdict with the perpendicular part decided at its limit, the quietest cell and its max."""
+    pts = _grid()
+    for r in (run, long_orbital):
+        first = int(np.searchsorted(r.t_s, r.rev_s))
+        exact = merit.grid_max(pts, r.G, r.b_drag, first)
+        perp = merit.run_perp_field(r, pts)
+        for thr in (merit.THRESHOLDS_M_S2, {"a": float(np.median(exact)), "b": float(np.nextafter(exact[7], 0))}):
+            for limit in (merit.ISS_PERP_LIMIT_M_S2, float(np.median(perp))):
+                want = merit.compartment_stats(pts, r.G, r.b_drag, first, thr, perp, limit)[0]
+                got = merit.compartment_stats(pts, r.G, r.b_drag, first, thr,
+                                              merit.run_perp_field(r, pts, levels=(limit,)), limit,
+                                              verdicts_only=True)[0]
+                assert got == want
+
+
+def test_run_merit_grid_numbers_are_the_exact_fields(run):
+    cells = merit.compartment_grid(1.05, 7.3, 0.3)
+    first = int(np.searchsorted(run.t_s, run.rev_s))
+    want = merit.compartment_stats(cells, run.G, run.b_drag, first, perp_max=merit.run_perp_field(run, cells))[0]
+    got = merit.run_merit(run)
+    assert {k: got[k] for k in want} == want

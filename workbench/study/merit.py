@@ -396,7 +396,17 @@ def compartment_grid(R_m, L_m, z_c_m, spacing_m=0.25):
     return pts[pts[:, 1] ** 2 + pts[:, 2] ** 2 <= R_m**2]
 
 
-def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None):
+def _levels(levels):
+    """The verdict levels of the grid kernels (sorted float64; empty: the exact maximum)."""
+    if levels is None:
+        return np.zeros(0)
+    lv = np.sort(np.asarray(levels, dtype=np.float64).ravel())
+    if not np.all(np.isfinite(lv) & (lv >= 0)):
+        raise ValueError(f"levels={levels} must be finite and >= 0 (m/s²)")
+    return lv
+
+
+def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None, levels=None):
     """Per grid point (P, 3): the largest part of b(d) = G d + b_drag perpendicular to its own
     revolution's average, over the whole revolutions after t_start (as ``perpendicular_stats``
     does at one point): (P,) m/s², NaN when there is no whole revolution.
@@ -405,7 +415,13 @@ def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None
     averages of G and b_drag (exact for the piecewise-linear interpolant).  |b × ê| is convex
     along each linear piece, so its maximum is at a sample or a window edge: exact too.  Every
     revolution in one kernel against one running maximum per point (``_grid_max2``; ``coarse``
-    its coarse block in rows, which does not change the result)."""
+    its coarse block in rows, which does not change the result).
+
+    ``levels`` (m/s²): only the verdicts "the maximum <= L" are wanted, for each level L.  Then
+    a point's value is the largest one evaluated, at most its maximum, and <= L exactly when
+    the maximum is: a point is left as soon as its verdicts are known (above every level, or
+    no block's bound reaches the level above its value), most of them after the coarse pass."""
+    lv = _levels(levels)
     t, b_drag = _check_series(t_s, b_drag)
     G = np.asarray(G, dtype=np.float64)
     pts = np.ascontiguousarray(np.atleast_2d(microaccel.body_points(points_B_m)))
@@ -418,7 +434,7 @@ def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None
     out = np.empty(len(pts))
     _grid_max2(np.ascontiguousarray(xw[:, :9].reshape(-1, 3, 3)), np.ascontiguousarray(xw[:, 9:]),
                off.astype(np.int64), E, valid, True, *(np.ascontiguousarray(pts[:, j]) for j in range(3)),
-               coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, out)
+               coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, lv, out)
     return np.sqrt(out)
 
 
@@ -429,12 +445,57 @@ def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None
 # the points, a 32-row one at 12 %); in orbital mode G is nearly fixed in body axes and the
 # perpendicular part's 64-row blocks pass at 1 %.
 COARSE_ROWS = {"solar": (32, 32), "orbital": (32, 64)}
+# For verdicts only (``levels``) most points are decided by the coarse pass, and coarser blocks
+# pay in orbital mode (10-day runs: max|b| 64 rows 7.6 ms against 14 at 32; the perpendicular
+# part, far below its 0.2 µg there, 128 rows 6.3 ms against 9.3 at 64); in solar mode 32 rows
+# stay the fastest for max|b| (18 ms; 64: 29) and the perpendicular part, above 0.2 µg almost
+# everywhere, is decided within the first revolution at any size.
+VERDICT_COARSE_ROWS = {"solar": (32, 32), "orbital": (64, 128)}
 COARSE_ROWS_DEFAULT = 64
 FINE_ROWS = 8
 
 
+@nb.njit(cache=True, inline="always")
+def _level(best2, thr, thr2):
+    # the squared level below which a block's rows cannot change a point's answer: best2 itself
+    # for the exact maximum (thr empty); for verdicts only, fl(T²) for the least level T >=
+    # sqrt(best2) (at least best2: sqrt rounds) -- the maximum is <= T exactly when best is --,
+    # inf once best is above every level (the point is decided)
+    if thr.size == 0:
+        return best2
+    rb = np.sqrt(max(best2, 0.0))
+    for j in range(thr.size):
+        if thr[j] >= rb:
+            return max(best2, thr2[j])
+    return np.inf
+
+
+@nb.njit(cache=True, inline="always")
+def _active_row_values(G, b, n, x, y, z, e0, e1, e2, across, na, out):
+    # microaccel._row_values on the first na points (the same arithmetic)
+    g00, g01, g02 = G[n, 0, 0], G[n, 0, 1], G[n, 0, 2]
+    g10, g11, g12 = G[n, 1, 0], G[n, 1, 1], G[n, 1, 2]
+    g20, g21, g22 = G[n, 2, 0], G[n, 2, 1], G[n, 2, 2]
+    d0, d1, d2 = b[n, 0], b[n, 1], b[n, 2]
+    if across:
+        for k in range(na):
+            b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
+            b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
+            b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
+            c0 = b1 * e2[k] - b2 * e1[k]
+            c1 = b2 * e0[k] - b0 * e2[k]
+            c2 = b0 * e1[k] - b1 * e0[k]
+            out[k] = c0 * c0 + c1 * c1 + c2 * c2
+    else:
+        for k in range(na):
+            b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
+            b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
+            b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
+            out[k] = b0 * b0 + b1 * b1 + b2 * b2
+
+
 @nb.njit(cache=True)
-def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, out):
+def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, thr, out):
     # out[p] = max over the windows k (rows off[k]..off[k+1]-1) and their rows n of |b_n(d_p)|²,
     # or of |b_n(d_p) × ê_k(d_p)|² when ``across`` (ê_k = E[k, :, p]; a window where valid[k, p]
     # is False does not count; NaN where none counts).  Exact: every row that could hold a
@@ -445,36 +506,70 @@ def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, out):
     # bound reaches it is cut into fine blocks, and a fine block whose bound reaches it is
     # evaluated row by row.  In a long run only the blocks near a point's largest value remain,
     # and most of the work is one evaluation per coarse block and point.
+    #   thr (sorted levels, m/s²; empty: the exact maximum): only the verdicts max <= T are
+    # wanted.  A block is then skipped when its bound stays below the least level at or above
+    # the running maximum (``_level``), and a point whose running maximum passes the highest
+    # level is dropped after the window in which it does: out[p] is then the largest value
+    # evaluated, <= the maximum, with sqrt(out[p]) <= T exactly when the maximum's root is (for
+    # every level T) -- the same verdicts, most points decided by the first pass's block ends.
     K = off.size - 1
     P = x.size
     r = np.sqrt(x * x + y * y + z * z)
+    thr2 = thr * thr
+    top = thr[thr.size - 1] if thr.size else np.inf
     for p in range(P):
         out[p] = -1.0
-    v0 = np.empty(P)
     n_ends = 0
     for k in range(K):
         n_ends += (off[k + 1] - 1 - off[k] + coarse - 1) // coarse + 1
     # the block ends' values kept for pass 2's bounds, as float32 rounded up (an upper bound of
     # the root: the relative error of the rounding is < 6e-8 < the 2e-7 added), half the memory
     S = np.empty((n_ends, P), dtype=np.float32)
+    act = np.arange(P)                               # the points not yet decided
+    na = P
+    xa, ya, za = x.copy(), y.copy(), z.copy()
+    ea0, ea1, ea2 = np.empty(P), np.empty(P), np.empty(P)
+    v0 = np.empty(P)
     row = 0
     for k in range(K):                               # pass 1: every window's coarse block ends
+        for j in range(na):
+            ea0[j], ea1[j], ea2[j] = E[k, 0, act[j]], E[k, 1, act[j]], E[k, 2, act[j]]
         ends = np.append(np.arange(off[k], off[k + 1] - 1, coarse), off[k + 1] - 1)
         for n in ends:
-            microaccel._row_values(G, b, n, x, y, z, E[k, 0], E[k, 1], E[k, 2], across, v0)
-            for p in range(P):
-                if valid[k, p] and v0[p] > out[p]:
-                    out[p] = v0[p]
-                S[row, p] = np.float32(np.sqrt(v0[p]) * (1.0 + 2e-7))
+            _active_row_values(G, b, n, xa, ya, za, ea0, ea1, ea2, across, na, v0)
+            Sr = S[row]
+            if na == P:                              # none dropped yet: no indirection
+                for p in range(P):
+                    if valid[k, p] and v0[p] > out[p]:
+                        out[p] = v0[p]
+                    Sr[p] = np.float32(np.sqrt(v0[p]) * (1.0 + 2e-7))
+            else:
+                for j in range(na):
+                    p = act[j]
+                    if valid[k, p] and v0[j] > out[p]:
+                        out[p] = v0[j]
+                    Sr[p] = np.float32(np.sqrt(v0[j]) * (1.0 + 2e-7))
             row += 1
+        if thr.size:                                 # drop the points above every level
+            m = 0
+            for j in range(na):
+                p = act[j]
+                if not np.sqrt(max(out[p], 0.0)) > top:
+                    act[m], xa[m], ya[m], za[m] = p, xa[j], ya[j], za[j]
+                    m += 1
+            na = m
+    lev = np.empty(P)
+    for p in range(P):
+        lev[p] = _level(out[p], thr, thr2)
     n_fine = (coarse + fine - 1) // fine
     fdg = np.empty(n_fine)
     fdc = np.empty(n_fine)
     fend = np.empty(n_fine + 1, dtype=np.int64)
     fval = np.empty(n_fine + 1)
+    cand = np.empty(P, dtype=np.int64)
     grow = 1.0 + microaccel.BOUND_MARGIN
     row = 0
-    for k in range(K):                               # pass 2: the blocks that could exceed it
+    for k in range(K if na else 0):                  # pass 2: the blocks that could exceed it
         e0, e1, e2 = E[k, 0], E[k, 1], E[k, 2]
         ends = np.append(np.arange(off[k], off[k + 1] - 1, coarse), off[k + 1] - 1)
         for i in range(ends.size - 1):
@@ -489,31 +584,48 @@ def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, out):
                     nf += 1
                     m += fine
                 fend[nf] = n1
+                # the points whose bound reaches their level (two loops: an indirection in
+                # this one, the most frequent, costs a quarter of the kernel)
+                nc = 0
+                if na == P:
+                    for p in range(P):
+                        ub = (max(s0[p], s1[p]) + dg * r[p] + dc) * grow
+                        if valid[k, p] and ub * ub >= lev[p]:
+                            cand[nc] = p
+                            nc += 1
+                else:
+                    for jp in range(na):
+                        p = act[jp]
+                        ub = (max(s0[p], s1[p]) + dg * r[p] + dc) * grow
+                        if valid[k, p] and ub * ub >= lev[p]:
+                            cand[nc] = p
+                            nc += 1
+                if nc == 0:
+                    continue
                 for j in range(nf):
                     if fend[j + 1] - fend[j] >= 2:
                         fdg[j], fdc[j] = microaccel._chord_departures(G, b, fend[j], fend[j + 1])
                     else:
                         fdg[j], fdc[j] = 0.0, 0.0
-                for p in range(P):
-                    if not valid[k, p]:
-                        continue
-                    ub = (max(s0[p], s1[p]) + dg * r[p] + dc) * grow
-                    if ub * ub < out[p]:
-                        continue
+                for c in range(nc):
+                    p = cand[c]
                     best = out[p]
                     fval[0], fval[nf] = float(s0[p]) ** 2, float(s1[p]) ** 2
                     for j in range(1, nf):
                         fval[j] = microaccel._value(G, b, fend[j], x[p], y[p], z[p], e0[p], e1[p], e2[p], across)
                         best = fval[j] if fval[j] > best else best
+                    lv = _level(best, thr, thr2)
                     for j in range(nf):
                         if fend[j + 1] - fend[j] < 2:
                             continue
                         ubf = (np.sqrt(max(fval[j], fval[j + 1])) + fdg[j] * r[p] + fdc[j]) * grow
-                        if ubf * ubf >= best:
+                        if ubf * ubf >= lv:
                             for n in range(fend[j] + 1, fend[j + 1]):
-                                s = microaccel._value(G, b, n, x[p], y[p], z[p], e0[p], e1[p], e2[p], across)
-                                best = s if s > best else best
+                                v = microaccel._value(G, b, n, x[p], y[p], z[p], e0[p], e1[p], e2[p], across)
+                                best = v if v > best else best
+                            lv = _level(best, thr, thr2)
                     out[p] = best
+                    lev[p] = lv
         row += ends.size
     for p in range(P):
         if out[p] < 0.0:
@@ -528,10 +640,12 @@ def _directions(pts, Gbar, bbar):
     return np.ascontiguousarray(m / np.where(valid, n, 1.0)[:, None, :]), valid
 
 
-def grid_max(points_B_m, G, b_drag, first=0, coarse=None):
+def grid_max(points_B_m, G, b_drag, first=0, coarse=None, levels=None):
     """max|b| over rows >= first at every point (P, 3) of b(d) = G d + b_drag: (P,) m/s², the
     same number as ``microaccel.field_max`` (every row that could hold it is evaluated), with the
-    rows skipped on two levels (``_grid_max2``)."""
+    rows skipped on two levels (``_grid_max2``).  ``levels``: only the verdicts max <= L are
+    exact, as in ``compartment_perp_max``."""
+    lv = _levels(levels)
     pts = np.ascontiguousarray(np.atleast_2d(microaccel.body_points(points_B_m)))
     G, b_drag = np.asarray(G, dtype=np.float64), np.asarray(b_drag, dtype=np.float64)
     microaccel._check_terms(G, b_drag)
@@ -541,12 +655,12 @@ def grid_max(points_B_m, G, b_drag, first=0, coarse=None):
     out = np.empty(len(pts))
     _grid_max2(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), np.array([first, G.shape[0]], np.int64),
                np.zeros((1, 3, len(pts))), np.ones((1, len(pts)), dtype=np.bool_), False,
-               *(np.ascontiguousarray(pts[:, j]) for j in range(3)), coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, out)
+               *(np.ascontiguousarray(pts[:, j]) for j in range(3)), coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, lv, out)
     return np.sqrt(out)
 
 
 def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2, perp_max=None,
-                      perp_limit_m_s2=ISS_PERP_LIMIT_M_S2, coarse=None):
+                      perp_limit_m_s2=ISS_PERP_LIMIT_M_S2, coarse=None, verdicts_only=False):
     """Over grid points (P, 3) of equal cell volume, from b(d) = G d + b_drag (rows >= first):
     per threshold the fraction of the volume where max|b| <= threshold all the time, and the
     quietest point (least max|b|) with its max|b|.
@@ -554,9 +668,25 @@ def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2
     With ``perp_max`` (P,) (``compartment_perp_max``) also the ISS quasi-steady verdict, both
     criteria of SSP 41000 at once: ``vol_frac_iss``, the share of the volume where max|b| <= 1 µg
     **and** the part perpendicular to the orbital average stays <= 0.2 µg all the time, and
-    ``vol_frac_perp_le_limit`` (the second criterion alone)."""
+    ``vol_frac_perp_le_limit`` (the second criterion alone).
+
+    ``verdicts_only``: the same numbers, faster: max|b| is found only as far as the thresholds'
+    verdicts need (``grid_max(levels=...)``) and exactly at the cells that could be the quietest
+    (those whose lower bound is at most the exact maximum of the least bound); the field
+    returned is then that lower bound (exact at the quietest cell, the verdicts exact)."""
     pts = np.asarray(points_B_m, dtype=np.float64)
-    mx = grid_max(pts, G, b_drag, first, coarse)
+    if verdicts_only:
+        lv = list(thresholds.values()) + ([MICRO_G_M_S2] if perp_max is not None else [])
+        mx = grid_max(pts, G, b_drag, first, coarse, levels=lv)
+        # the quietest cell: every cell's exact maximum is >= its value here, so only the cells
+        # whose value is at most one exact maximum can hold the least one (ties included)
+        c0 = int(np.argmin(mx))
+        m0 = grid_max(pts[c0:c0 + 1], G, b_drag, first, coarse)[0]
+        cand = np.nonzero(mx <= m0)[0]
+        mx = mx.copy()
+        mx[cand] = grid_max(pts[cand], G, b_drag, first, coarse)
+    else:
+        mx = grid_max(pts, G, b_drag, first, coarse)
     out = {}
     if perp_max is not None:
         pm = np.asarray(perp_max, dtype=np.float64)
@@ -717,14 +847,16 @@ def solar_array_stats(t_s, s_B, shadow):
 # the top layer: everything from one simulate.Run
 # ---------------------------------------------------------------------------
 
-def run_perp_field(run, points_B_m):
+def run_perp_field(run, points_B_m, levels=None, coarse=None):
     """``compartment_perp_max`` of a ``simulate.Run`` at body points (P, 3) over the whole
-    revolutions of its steady part [rev_s, end] (the window of ``run_merit``): (P,) m/s²."""
+    revolutions of its steady part [rev_s, end] (the window of ``run_merit``): (P,) m/s²
+    (``levels``: only the verdicts <= each level exact, as there; ``coarse``: its block, default
+    ``COARSE_ROWS`` of the run's mode)."""
     t = np.asarray(run.t_s, dtype=np.float64)
     lo = max(int(np.searchsorted(t, run.rev_s)) - 1, 0)
     t0 = max(float(run.rev_s), float(t[0]))
     return compartment_perp_max(points_B_m, t[lo:], run.G[lo:], run.b_drag[lo:], t0, run.rev_s,
-                                COARSE_ROWS.get(run.params.mode, (None, None))[1])
+                                coarse or COARSE_ROWS.get(run.params.mode, (None, None))[1], levels)
 
 
 def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_PERP_LIMIT_M_S2,
@@ -769,9 +901,12 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
     if grid:
         sat = run.params.satellite
         cells = compartment_grid(sat.R_m, sat.L_m, sat.z_c_m, grid_spacing_m)
-        pmax = run_perp_field(run, cells)
-        out.update(compartment_stats(cells, run.G, run.b_drag, first, thresholds, pmax,
-                                     perp_limit_m_s2, COARSE_ROWS.get(run.params.mode, (None, None))[0])[0])
+        # only the verdicts and the quietest cell are reported: the same numbers as the exact
+        # fields give (compartment_stats' verdicts_only), most cells decided by the coarse pass
+        coarse = VERDICT_COARSE_ROWS.get(run.params.mode, (None, None))
+        pmax = run_perp_field(run, cells, levels=(perp_limit_m_s2,), coarse=coarse[1])
+        out.update(compartment_stats(cells, run.G, run.b_drag, first, thresholds, pmax, perp_limit_m_s2,
+                                     coarse[0], verdicts_only=True)[0])
     df = run.df
     H = np.column_stack([df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
     cap = float(run.params.capacity_Nms if capacity_Nms is None else capacity_Nms)
