@@ -209,3 +209,47 @@ def test_run_merit_grid_numbers_are_the_exact_fields(run):
     want = merit.compartment_stats(cells, run.G, run.b_drag, first, perp_max=merit.run_perp_field(run, cells))[0]
     got = merit.run_merit(run)
     assert {k: got[k] for k in want} == want
+
+
+# --- the one-pass statistics of a long series (issue 22.3) against numpy's own ---
+
+def test_one_pass_statistics_equal_numpys(run):
+    """magnitude_stats' one pass (fraction below and longest chain, quantiles summing only the
+    pieces that straddle their bracket), time_mean's compensated trapezoid, the line fit of the
+    wheels' rate, the rows' norms, rotations, the revolutions' edge rows and directions, against
+    numpy's own evaluations (pairwise sums, np.linalg.lstsq, einsum, np.interp, matmul)."""
+    rng = np.random.default_rng(5)
+    t = np.concatenate([np.arange(0, 600.0), np.arange(600.0, 20000.0, 10.0)])
+    y = np.abs(np.sin(t / 900.0)) + 0.05 * rng.normal(size=t.size)
+    s = merit.magnitude_stats(t, y, {"a": 0.3, "b": 0.9})
+    for name, thr in (("a", 0.3), ("b", 0.9)):
+        assert s[f"frac_le_{name}"] == pytest.approx(merit._below_lengths(t, y, thr).sum() / (t[-1] - t[0]), rel=1e-14)
+        assert s[f"longest_le_{name}_s"] == merit.longest_interval_below(t, y, thr)
+    for q, key in ((0.5, "b_median_m_s2"), (0.95, "b_p95_m_s2")):
+        f = lambda x: merit._below_lengths(t, y, x).sum() / (t[-1] - t[0])   # F(x) >= q at the root, < q below it
+        x = s[key]
+        assert f(x) >= q - 1e-15 and f(x * (1 - 1e-12)) < q
+    X = rng.normal(size=(t.size, 4)) + 3.0
+    np.testing.assert_allclose(merit.time_mean(t, X), np.trapezoid(X, t, axis=0) / (t[-1] - t[0]), rtol=1e-14)
+    assert merit.time_mean(t, X[:, 0]) == pytest.approx(np.trapezoid(X[:, 0], t) / (t[-1] - t[0]), rel=1e-14)
+    H = np.column_stack([40.0 * t / 86400 + 5 * np.sin(t / 900.0), -3.0 * t / 86400, 2 + 0 * t]) + rng.normal(size=(t.size, 3))
+    A = np.column_stack([np.ones_like(t), t / merit.DAY_S])
+    (a, sl), *_ = np.linalg.lstsq(A, H, rcond=None)
+    rate, a2, s2 = merit.H_rate_Nms_per_day(t, H)
+    np.testing.assert_allclose(s2, sl, rtol=1e-11)
+    np.testing.assert_allclose(a2, a, rtol=1e-11)
+    np.testing.assert_array_equal(merit._row_norms(H), np.linalg.norm(H, axis=1))
+    R = run.dcm_GB
+    v = rng.normal(size=(len(R), 3))
+    np.testing.assert_allclose(merit._rotate_rows(R, v), np.einsum("nij,nj->ni", R, v), rtol=1e-14, atol=1e-15)
+    te = np.sort(rng.uniform(t[0], t[-1], 50))
+    te[:3] = t[0], t[700], t[-1]                       # edges on samples, and the last one
+    rows = merit._interp_rows(te, t, X, np.searchsorted(t, te, side="right"))
+    want = np.column_stack([np.interp(te, t, X[:, j]) for j in range(4)])
+    np.testing.assert_allclose(rows, want, rtol=1e-15)
+    pts = _grid()
+    Gb, bb = rng.normal(size=(7, 3, 3)), rng.normal(size=(7, 3))
+    E, valid = merit._directions(pts, Gb, bb)
+    m = np.matmul(Gb, pts.T) + bb[:, :, None]
+    np.testing.assert_allclose(E, m / np.linalg.norm(m, axis=1)[:, None, :], rtol=1e-14, atol=1e-15)
+    assert valid.all()

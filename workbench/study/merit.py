@@ -89,6 +89,27 @@ def _below_total(t, y, thr):
     return total
 
 
+@nb.njit(cache=True)
+def _below_stats(t, y, thr):
+    # the time at or below thr (a compensated sum: as exact as numpy's pairwise one) and the
+    # longest chain of it (``longest_interval_below``: a sample above breaks a chain), one pass
+    total = 0.0
+    comp = 0.0
+    chain = 0.0
+    longest = 0.0
+    last = t.size - 2
+    for k in range(t.size - 1):
+        piece = (t[k + 1] - t[k]) * _fraction_below(y[k], y[k + 1], thr)
+        s = total + piece                     # Neumaier
+        comp += (total - s) + piece if abs(total) >= abs(piece) else (piece - s) + total
+        total = s
+        chain += piece
+        if k < last and y[k + 1] > thr:
+            longest = max(longest, chain)
+            chain = 0.0
+    return total + comp, max(longest, chain)
+
+
 def time_fraction_below(t_s, y, threshold):
     """Fraction of the span [t_0, t_N-1] during which y (linear between samples) is <= threshold."""
     t, y = _check_series(t_s, y)
@@ -129,22 +150,40 @@ def _quantile(t, y, q, lo, hi, span):
     # F is continuous, monotone and linear between the sample values, so a secant (Illinois,
     # every third step a bisection) lands on the root once the bracket is inside one linear
     # piece, and a probe just below (or above) it closes the bracket there (~10 passes over the
-    # series where halving the bracket takes ~45)
+    # series where halving the bracket takes ~45).  Each pass sums only the pieces whose values
+    # straddle the bracket: at every x in it the others add their whole length (all at or below
+    # its lower end) or nothing (all above its upper end), a constant kept aside, so the passes
+    # after the first few run over a small part of the series.
     flo = _below_total(t, y, lo) / span - q
     if flo >= 0.0:
         return lo
     fhi = _below_total(t, y, hi) / span - q
+    n = t.size - 1
+    A, C, D = y[:-1].copy(), y[1:].copy(), np.empty(n)
+    for k in range(n):
+        D[k] = t[k + 1] - t[k]
+    m = n
+    base = 0.0
     side = 0
     for it in range(300):
         scale = max(abs(hi), abs(lo), 1e-300)
         if hi - lo <= QUANTILE_REL_TOL * scale:
             break
+        kept = 0                                  # the pieces that straddle [lo, hi]
+        for k in range(m):
+            a, c = A[k], C[k]
+            if max(a, c) <= lo:
+                base += D[k]
+            elif min(a, c) <= hi:
+                A[kept], C[kept], D[kept] = a, c, D[k]
+                kept += 1
+        m = kept
         x = 0.5 * (lo + hi)
         if it % 3 != 2 and fhi > flo:
             xs = hi - fhi * (hi - lo) / (fhi - flo)
             if lo < xs < hi:
                 x = xs
-        fx = _below_total(t, y, x) / span - q
+        fx = (base + _below_pieces(A, C, D, m, x)) / span - q
         if fx >= 0.0:
             hi, fhi = x, fx
             if side == 1:
@@ -152,7 +191,7 @@ def _quantile(t, y, q, lo, hi, span):
             side = 1
             probe = hi - 0.5 * QUANTILE_REL_TOL * scale
             if lo < probe:
-                fp = _below_total(t, y, probe) / span - q
+                fp = (base + _below_pieces(A, C, D, m, probe)) / span - q
                 if fp < 0.0:
                     lo, flo = probe, fp
                 else:
@@ -164,7 +203,7 @@ def _quantile(t, y, q, lo, hi, span):
             side = -1
             probe = lo + 0.5 * QUANTILE_REL_TOL * scale
             if probe < hi:
-                fp = _below_total(t, y, probe) / span - q
+                fp = (base + _below_pieces(A, C, D, m, probe)) / span - q
                 if fp >= 0.0:
                     hi, fhi = probe, fp
                 else:
@@ -172,10 +211,41 @@ def _quantile(t, y, q, lo, hi, span):
     return hi
 
 
+@nb.njit(cache=True, inline="always")
+def _below_pieces(A, C, D, m, x):
+    # Σ over the first m pieces (values A -> C, length D) of the time at or below x
+    total = 0.0
+    for k in range(m):
+        total += D[k] * _fraction_below(A[k], C[k], x)
+    return total
+
+
 def time_mean(t_s, x):
     """Time average (trapezoid) of x (N,) or (N, k) over [t_0, t_N-1]."""
     t, x = _check_series(t_s, x)
-    return np.trapezoid(x, t, axis=0) / (t[-1] - t[0])
+    X = np.ascontiguousarray(x.reshape(len(t), -1), dtype=np.float64)
+    mean = _trapezoid_cols(np.ascontiguousarray(t), X) / (t[-1] - t[0])
+    return mean[0] if x.ndim == 1 else mean.reshape(x.shape[1:])
+
+
+@nb.njit(cache=True)
+def _trapezoid_cols(t, X):
+    # np.trapezoid(X, t, axis=0) in one pass, each column a compensated (Neumaier) sum: as
+    # exact as numpy's pairwise one (numpy's reduction over a short axis cost 2 ms a long run)
+    m = X.shape[1]
+    tot = np.zeros(m)
+    comp = np.zeros(m)
+    for n in range(t.size - 1):
+        h = 0.5 * (t[n + 1] - t[n])
+        for j in range(m):
+            piece = h * (X[n + 1, j] + X[n, j])
+            s = tot[j] + piece
+            if abs(tot[j]) >= abs(piece):
+                comp[j] += (tot[j] - s) + piece
+            else:
+                comp[j] += (piece - s) + tot[j]
+            tot[j] = s
+    return tot + comp
 
 
 def window(t_s, x, t0, t1, checked=False):
@@ -214,16 +284,34 @@ def _interp_row(te, t, X, i):
     return row
 
 
+def _interp_rows(te, t, X, i):
+    """``_interp_row`` at many edges te (with their i) at once: the same numbers."""
+    last = i >= len(t)
+    j = np.where(last, len(t) - 1, i)                  # a valid upper index everywhere
+    x0, x1, t0, t1 = X[j - 1], X[j], t[j - 1], t[j]
+    with np.errstate(all="ignore"):
+        rows = (x1 - x0) / (t1 - t0)[:, None] * (te - t0)[:, None] + x0
+    rows[te == t0] = x0[te == t0]
+    rows[last] = X[-1]
+    bad = ~np.all(np.isfinite(rows), axis=1)
+    for k in np.nonzero(bad)[0]:                       # np.interp's own answer there
+        rows[k] = _interp_row(te[k], t, X, i[k])
+    return rows
+
+
 def magnitude_stats(t_s, b_norm, thresholds=THRESHOLDS_M_S2):
     """|b| statistics: max, median and 95th percentile (time-weighted), and for each named
     threshold the fraction of time at or below it and the longest interval at or below it (s)."""
     t, y = _check_series(t_s, b_norm)
-    out = {"b_max_m_s2": float(y.max()),
-           "b_median_m_s2": time_quantile(t, y, 0.5),
-           "b_p95_m_s2": time_quantile(t, y, 0.95)}
+    t, y = np.ascontiguousarray(t), np.ascontiguousarray(y)
+    lo, hi, span = float(y.min()), float(y.max()), float(t[-1] - t[0])
+    out = {"b_max_m_s2": hi,
+           "b_median_m_s2": _quantile(t, y, 0.5, lo, hi, span),
+           "b_p95_m_s2": _quantile(t, y, 0.95, lo, hi, span)}
     for name, thr in thresholds.items():
-        out[f"frac_le_{name}"] = time_fraction_below(t, y, thr)
-        out[f"longest_le_{name}_s"] = longest_interval_below(t, y, thr)
+        below, longest = _below_stats(t, y, float(thr))
+        out[f"frac_le_{name}"] = float(below / span)
+        out[f"longest_le_{name}_s"] = float(longest)
     return out
 
 
@@ -263,7 +351,7 @@ def revolution_windows(t, X, edges):
     if not (t[0] <= e[0] and e[-1] <= t[-1] and np.all(np.diff(e) > 0)):
         raise ValueError(f"revolutions [{e[0]}, {e[-1]}] are not inside the series' span [{t[0]}, {t[-1]}]")
     i = np.searchsorted(t, e, side="right")
-    ends = np.array([_interp_row(te, t, X, j) for te, j in zip(e, i)])   # K+1 rows: numpy's own rule
+    ends = _interp_rows(e, t, X, i)                                       # K+1 rows: numpy's own rule
     inner_lo, inner_hi = i[:-1], np.searchsorted(t, e[1:], side="left")   # e_k < t[lo:hi] < e_k+1
     off = np.concatenate([[0], np.cumsum(inner_hi - inner_lo + 2)]).astype(np.int64)
     tw = np.empty(off[-1])
@@ -634,10 +722,27 @@ def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, thr, out):
 
 def _directions(pts, Gbar, bbar):
     """ê_k(d) = (Ḡ_k d + b̄_k)/|…| for every window k and point: (K, 3, P) and where it exists (K, P)."""
-    m = np.matmul(Gbar, pts.T) + bbar[:, :, None]
-    n = np.linalg.norm(m, axis=1)
-    valid = n != 0.0
-    return np.ascontiguousarray(m / np.where(valid, n, 1.0)[:, None, :]), valid
+    E = np.empty((len(Gbar), 3, len(pts)))
+    valid = np.empty((len(Gbar), len(pts)), dtype=np.bool_)
+    _directions_nb(np.ascontiguousarray(pts, dtype=np.float64), np.ascontiguousarray(Gbar, dtype=np.float64),
+                   np.ascontiguousarray(bbar, dtype=np.float64), E, valid)
+    return E, valid
+
+
+@nb.njit(cache=True)
+def _directions_nb(pts, Gbar, bbar, E, valid):
+    # numpy's matmul, norm and division here made three (K, 3, P) temporaries
+    for k in range(Gbar.shape[0]):
+        g, c = Gbar[k], bbar[k]
+        for p in range(pts.shape[0]):
+            x, y, z = pts[p, 0], pts[p, 1], pts[p, 2]
+            m0 = g[0, 0] * x + g[0, 1] * y + g[0, 2] * z + c[0]
+            m1 = g[1, 0] * x + g[1, 1] * y + g[1, 2] * z + c[1]
+            m2 = g[2, 0] * x + g[2, 1] * y + g[2, 2] * z + c[2]
+            n = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+            valid[k, p] = n != 0.0
+            n = n if n != 0.0 else 1.0
+            E[k, 0, p], E[k, 1, p], E[k, 2, p] = m0 / n, m1 / n, m2 / n
 
 
 def grid_max(points_B_m, G, b_drag, first=0, coarse=None, levels=None):
@@ -713,10 +818,40 @@ def H_rate_Nms_per_day(t_s, H_Nms):
     of a component's fit but biases a fit of the magnitude (and |H(end)|/days counts the
     transient's momentum as accumulation).  Returns (rate, intercept a, slope s per day)."""
     t, H = _check_series(t_s, H_Nms)
-    td = t / DAY_S
-    A = np.column_stack([np.ones_like(td), td])
-    (a, s), *_ = np.linalg.lstsq(A, H, rcond=None)
+    # the normal equations about the mean time (centred: as well conditioned as a QR of the
+    # design matrix; np.linalg.lstsq's SVD of the (N, 2) matrix was a tenth of a run's merit)
+    a, s = _line_fit(np.ascontiguousarray(t / DAY_S), np.ascontiguousarray(H, dtype=np.float64))
     return float(np.linalg.norm(s)), a, s
+
+
+@nb.njit(cache=True)
+def _line_fit(x, Y):
+    # least-squares lines Y[:, j] ≈ a_j + s_j x, from sums about the means
+    n, m = Y.shape
+    xm = x.mean()
+    ym = np.zeros(m)
+    for i in range(n):
+        for j in range(m):
+            ym[j] += Y[i, j]
+    ym /= n
+    sxx = 0.0
+    sxy = np.zeros(m)
+    for i in range(n):
+        d = x[i] - xm
+        sxx += d * d
+        for j in range(m):
+            sxy[j] += d * (Y[i, j] - ym[j])
+    s = sxy / sxx
+    return ym - s * xm, s
+
+
+@nb.njit(cache=True)
+def _row_norms(X):
+    # np.linalg.norm(X, axis=1) for (N, 3) (numpy's was 2 ms a long run)
+    out = np.empty(X.shape[0])
+    for n in range(X.shape[0]):
+        out[n] = np.sqrt(X[n, 0] * X[n, 0] + X[n, 1] * X[n, 1] + X[n, 2] * X[n, 2])
+    return out
 
 
 def wheel_stats(t_s, H_Nms, capacity_Nms=DEFAULT_H_CAPACITY_NMS, t_fit_from_s=None):
@@ -733,7 +868,7 @@ def wheel_stats(t_s, H_Nms, capacity_Nms=DEFAULT_H_CAPACITY_NMS, t_fit_from_s=No
     t, H = _check_series(t_s, H_Nms)
     if not (np.isfinite(capacity_Nms) and capacity_Nms > 0):
         raise ValueError(f"capacity_Nms={capacity_Nms} must be > 0")
-    Hn = np.linalg.norm(H, axis=1)
+    Hn = _row_norms(np.ascontiguousarray(H, dtype=np.float64))
     sel = t >= (t[0] if t_fit_from_s is None else t_fit_from_s)
     if sel.sum() < 2:
         raise ValueError(f"t_fit_from_s={t_fit_from_s} leaves fewer than 2 samples to fit")
@@ -785,7 +920,7 @@ def _H_inertial(run):
     matrices (a 10-day run has 91 000 rows)."""
     from workbench.study.momentum_law import gast_at
     H_B = np.column_stack([run.df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
-    H_G = np.einsum("nij,nj->ni", run.dcm_GB, H_B)
+    H_G = _rotate_rows(np.ascontiguousarray(run.dcm_GB), H_B)
     # GAST at hourly nodes, linear between (unwrapped): it is GMST's uniform rate plus the
     # equation of the equinoxes, whose fastest term (0.23", 13.7 days) departs from an hour's
     # chord by < 1e-9 rad; evaluating it at every row was a tenth of a long run's merit
@@ -794,6 +929,16 @@ def _H_inertial(run):
     th = np.interp(t, nodes, np.unwrap(gast_at(run.params.initial_state.epoch_utc, nodes)))
     c, s = np.cos(th), np.sin(th)
     return np.column_stack([c * H_G[:, 0] - s * H_G[:, 1], s * H_G[:, 0] + c * H_G[:, 1], H_G[:, 2]])
+
+
+@nb.njit(cache=True)
+def _rotate_rows(R, v):
+    # R[n] @ v[n] for every row (np.einsum("nij,nj->ni") took 3 ms on a 10-day run's rows)
+    out = np.empty((v.shape[0], 3))
+    for n in range(v.shape[0]):
+        for i in range(3):
+            out[n, i] = R[n, i, 0] * v[n, 0] + R[n, i, 1] * v[n, 1] + R[n, i, 2] * v[n, 2]
+    return out
 
 
 UNLOADING_WINDOW_DAYS = 30.0   # unloadings are counted per 30 days (issue 19), in runs that long
@@ -889,7 +1034,7 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
     for k, d in enumerate(pts):
         tw, b = window(ts, microaccel.microaccel(d, run.G[lo:], run.b_drag[lo:]), t0, t[-1])
         pre = f"pt{k}_"
-        for key, v in magnitude_stats(tw, np.linalg.norm(b, axis=1), thresholds).items():
+        for key, v in magnitude_stats(tw, _row_norms(b), thresholds).items():
             out[pre + key] = v
         perp = perpendicular_stats(tw, b, t0, run.rev_s, perp_limit_m_s2)
         bbar = perp.pop("bbar_m_s2")
@@ -925,7 +1070,7 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
     wheels.update(unloading_stats(run, cap))
     out.update(wheels)
     s_B = run.s_B[lo:]
-    s_G = np.einsum("nij,nj->ni", run.dcm_GB[lo:], s_B)
+    s_G = _rotate_rows(np.ascontiguousarray(run.dcm_GB[lo:]), np.ascontiguousarray(s_B))
     r_G, _ = run.orbit.state(ts)
     shadow = in_shadow_cylindrical(r_G, s_G).astype(float)
     tw, sw = window(ts, np.column_stack([s_B, shadow]), t0, t[-1])
