@@ -74,20 +74,37 @@ def test_solve_takes_any_array_flavour(both_modes):
 
 
 COLD = r"""
-import json
+import json, sys
 import numba.core.event as ev
 from workbench import warmup
 with ev.install_recorder("numba:compile") as rec:
-    warmup.announce(say=lambda *a, **k: None)
-    warmup.finish(say=lambda *a, **k: None)
+    if sys.argv[1:] == ["helper"]:
+        warmup.compile_helper_kernels()
+    else:
+        warmup.announce(say=lambda *a, **k: None)
+        warmup.finish(say=lambda *a, **k: None)
 seen = {}
 for _, e in rec.buffer:
     if e.is_start:
         d = e.data["dispatcher"]
-        if d.py_func.__module__.startswith("workbench"):
-            seen.setdefault(f"{d.py_func.__module__}.{d.py_func.__qualname__}", []).append(str(e.data["args"]))
+        seen.setdefault(f"{d.py_func.__module__}.{d.py_func.__qualname__}", []).append(str(e.data["args"]))
 print(json.dumps(seen))
 """
+
+# numba's text of a shape-mismatch error (an array assigned to a slice or row) and the string
+# functions it needs: seconds of the first run's compilation for a message no run prints
+ERROR_TEXT = ("raise_with_shape_context", "numba.cpython.unicode.")
+
+
+def _cold_compilations(tmp_path, *args):
+    import json
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", COLD, *args], env=env, capture_output=True, text=True,
+                         check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 @pytest.mark.slow
@@ -95,13 +112,9 @@ def test_cold_cache_compiles_each_kernel_once(tmp_path):
     """A first run (empty cache, warmup.py with its helper process) compiles every kernel of the
     package once, or once per model for the step loops that take either (their parameter record
     differs); the helper's kernel is not compiled here at all."""
-    import json
-    import os
-    import subprocess
-    import sys
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    out = subprocess.run([sys.executable, "-c", COLD], env=env, capture_output=True, text=True, check=True)
-    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    everything = _cold_compilations(tmp_path)
+    assert not [n for n in everything if any(k in n for k in ERROR_TEXT)]
+    seen = {n: s for n, s in everything.items() if n.startswith("workbench")}
     assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" not in seen   # loaded from the helper's cache
     assert len(seen["workbench.dynamics.integrator.dop853_core_nb"]) == 2    # the orbit's and the attitude's
     for name, sigs in seen.items():
@@ -109,6 +122,16 @@ def test_cold_cache_compiles_each_kernel_once(tmp_path):
         # the model: the first record's first field (orbit, attitude, Rodas5P's linear test problem)
         models = [s.split("Record(")[1][:30] if "Record(" in s else None for s in sigs]
         assert len(models) == len(set(models)), (name, sigs)
+
+
+@pytest.mark.slow
+def test_helper_kernel_compiles_no_error_text(tmp_path):
+    """What the first run's helper process compiles (Rodas5P's loop with the attitude model and
+    its Jacobian) includes no string formatting: each array row or slice is copied element by
+    element, so numba has no shape-mismatch message to compile."""
+    everything = _cold_compilations(tmp_path, "helper")
+    assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" in everything
+    assert not [n for n in everything if any(k in n for k in ERROR_TEXT)]
 
 
 def test_declared_kernel_first_called_from_two_threads():

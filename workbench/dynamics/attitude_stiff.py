@@ -396,7 +396,8 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
     t = t0
     k_out = 0
     while k_out < t_out.size and t_out[k_out] <= t0:
-        y_out[k_out] = y0
+        for j in range(n):   # elementwise (see the rows below)
+            y_out[k_out, j] = y0[j]
         k_out += 1
     if not finite_nb(f):
         return STATUS_NONFINITE, t, y_out, k_out, rows[:0], 0, nfev, njev
@@ -491,7 +492,9 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
         if n_rows == cap:
             cap *= 2
             grown = np.empty((cap, width))
-            grown[:n_rows] = rows[:n_rows]
+            for i in range(n_rows):   # elementwise: a slice assignment compiles numba's shape-error message
+                for j in range(width):
+                    grown[i, j] = rows[i, j]
             rows = grown
         row = rows[n_rows]
         row[0] = t

@@ -162,7 +162,8 @@ def dop853_core_nb(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, k_out, 
                 break
             t_new, h = step_end_nb(t, h_abs, t_bound)
             h_abs = abs(h)
-            K[0] = f
+            for j in range(n):   # elementwise: a row assignment compiles numba's shape-error message (~3 s)
+                K[0, j] = f[j]
             for s in range(1, N_STAGES):
                 _stage(s, t, h, y, K, ytmp, p, args)
             for j in range(n):
