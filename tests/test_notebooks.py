@@ -5,6 +5,12 @@ unless CI=true or --runslow, when they run in full.  The viewer is off in the qu
 (WORKBENCH_VIEWER=off): the inline viewer embeds ~70 MB of assets per notebook.  After the
 notebook, one extra cell prints the quantities a test asserts on, computed from the notebook's
 own variables.
+
+The full runs go through a Jupyter kernel of their own (nbclient), as a reader's do.  The quick ones
+run in an IPython kernel inside the test process (ipykernel.inprocess: the same shell class, the
+inline matplotlib backend, display publisher and stream messages, a fresh namespace per notebook),
+which finds numpy, pandas, matplotlib, Rerun and the loaded numba kernels already imported by the
+worker: a kernel process per notebook spent ~4 s of its ~10 s starting and importing them.
 """
 import ast
 import json
@@ -31,8 +37,11 @@ def execute(name, probe, tmp_path, full):
     old = {k: os.environ.get(k) for k in env}
     os.environ.update(env)
     try:
-        NotebookClient(nb, timeout=900, kernel_name="python3",
-                       resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
+        if full:
+            NotebookClient(nb, timeout=900, kernel_name="python3",
+                           resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
+        else:
+            _execute_in_process(nb, NOTEBOOKS)
     finally:
         for k, v in old.items():
             if v is None:
@@ -47,6 +56,85 @@ def execute(name, probe, tmp_path, full):
                                  for c in nb.cells[:-1] if c.cell_type == "code"]
             return probed
     raise AssertionError(f"{name}: the probe cell printed nothing")
+
+
+def _execute_in_process(nb, cwd):
+    """Run ``nb``'s code cells top to bottom in an in-process IPython kernel, filling each cell's
+    outputs as nbclient does (streams, displays, results); a cell's error fails with its traceback.
+    What a notebook may change in this process is put back afterwards: the working directory, the
+    environment, matplotlib's backend and rcParams, pandas' and numpy's display options, signal
+    handlers, the sys hooks; warnings behave as in a kernel process (Python's default filters,
+    not this suite's "error")."""
+    import atexit
+    import signal
+    import sys
+    import warnings
+
+    import matplotlib
+    import numpy as np
+    import pandas as pd
+    from ipykernel.inprocess.ipkernel import InProcessInteractiveShell
+    from ipykernel.inprocess.manager import InProcessKernelManager
+
+    pd_options = {k: pd.get_option(k) for k in pd._config.config._registered_options
+                  if k not in pd._config.config._deprecated_options}
+    np_options = np.get_printoptions()
+    saved = dict(cwd=os.getcwd(), environ=dict(os.environ), backend=matplotlib.rcParams._get_backend_or_none(),
+                 sigint=signal.getsignal(signal.SIGINT),
+                 sys={k: getattr(sys, k) for k in ("stdout", "stderr", "displayhook", "excepthook")})
+    km = InProcessKernelManager()
+    km.start_kernel()
+    kc = km.client()
+    kc.start_channels()
+    shell = km.kernel.shell
+    try:
+        with matplotlib.rc_context(), warnings.catch_warnings():
+            warnings.resetwarnings()                 # a kernel process's filters (Python's defaults)
+            for action, category in (("ignore", ResourceWarning), ("ignore", ImportWarning),
+                                     ("ignore", PendingDeprecationWarning), ("ignore", DeprecationWarning)):
+                warnings.simplefilter(action, category)
+            warnings.filterwarnings("default", category=DeprecationWarning, module="__main__")
+            os.chdir(cwd)
+            for cell in nb.cells:
+                if cell.cell_type != "code":
+                    continue
+                msg_id = kc.execute(cell.source)       # runs here and now
+                reply = kc.get_shell_msg(timeout=1)
+                for stream in (km.kernel.stdout, km.kernel.stderr):
+                    stream.flush()                     # what the cell printed, before its messages are read
+                outputs = []
+                for msg in kc.iopub_channel.get_msgs():
+                    if msg["parent_header"].get("msg_id", msg_id) != msg_id:
+                        continue
+                    if msg["msg_type"] == "clear_output":
+                        outputs.clear()
+                    elif msg["msg_type"] in ("stream", "display_data", "execute_result", "error"):
+                        outputs.append(nbformat.v4.output_from_msg(msg))
+                cell.outputs = outputs
+                c = reply["content"]
+                if c["status"] != "ok":
+                    raise AssertionError(f"cell failed:\n{cell.source}\n" + "\n".join(c.get("traceback", []))
+                                         + f"\n{c.get('ename')}: {c.get('evalue')}")
+    finally:
+        kc.stop_channels()
+        shell.atexit_operations()                      # the namespace released, the history closed
+        atexit.unregister(shell.atexit_operations)
+        km.shutdown_kernel()
+        InProcessInteractiveShell.clear_instance()
+        os.chdir(saved["cwd"])
+        os.environ.clear()
+        os.environ.update(saved["environ"])
+        if "matplotlib.pyplot" in sys.modules:
+            import matplotlib.pyplot as plt
+            plt.close("all")
+            plt.switch_backend(saved["backend"] or matplotlib.rcsetup._auto_backend_sentinel)
+        for k, v in pd_options.items():
+            if pd.get_option(k) != v:
+                pd.set_option(k, v)
+        np.set_printoptions(**np_options)
+        signal.signal(signal.SIGINT, saved["sigint"])
+        for k, v in saved["sys"].items():
+            setattr(sys, k, v)
 
 
 # --- what each figure shows (docs/model.md §7), on the notebook's own arrays -------------------------------
