@@ -819,30 +819,14 @@ def H_rate_Nms_per_day(t_s, H_Nms):
     transient's momentum as accumulation).  Returns (rate, intercept a, slope s per day)."""
     t, H = _check_series(t_s, H_Nms)
     # the normal equations about the mean time (centred: as well conditioned as a QR of the
-    # design matrix; np.linalg.lstsq's SVD of the (N, 2) matrix was a tenth of a run's merit)
-    a, s = _line_fit(np.ascontiguousarray(t / DAY_S), np.ascontiguousarray(H, dtype=np.float64))
+    # design matrix; np.linalg.lstsq's SVD of the (N, 2) matrix took 3 ms on a 10-day run).
+    # numpy, not compiled: ``reproduce`` calls it (claims), and a cold cache would compile it
+    td = t / DAY_S
+    tm = td.mean()
+    dt = td - tm
+    s = (H.T @ dt) / (dt @ dt)                # Σ (t − t̄) H = Σ (t − t̄)(H − H̄)
+    a = H.sum(axis=0) / len(td) - s * tm
     return float(np.linalg.norm(s)), a, s
-
-
-@nb.njit(cache=True)
-def _line_fit(x, Y):
-    # least-squares lines Y[:, j] ≈ a_j + s_j x, from sums about the means
-    n, m = Y.shape
-    xm = x.mean()
-    ym = np.zeros(m)
-    for i in range(n):
-        for j in range(m):
-            ym[j] += Y[i, j]
-    ym /= n
-    sxx = 0.0
-    sxy = np.zeros(m)
-    for i in range(n):
-        d = x[i] - xm
-        sxx += d * d
-        for j in range(m):
-            sxy[j] += d * (Y[i, j] - ym[j])
-    s = sxy / sxx
-    return ym - s * xm, s
 
 
 @nb.njit(cache=True)
