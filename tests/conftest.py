@@ -14,7 +14,15 @@ def pytest_addoption(parser):
     parser.addoption("--runslow", action="store_true", help="also run tests marked slow")
 
 
+# pytest-xdist (--dist loadgroup) hands out the xdist_group modules first (the largest first), then
+# the other tests one by one in collection order to whichever worker is free.  The modules whose
+# tests run notebooks or start processes (several seconds each) go first among those, so that the
+# last tests a worker takes are short ones and neither idles at the end waiting for the other.
+LONG_FIRST = ("test_notebook", "test_robustness.py", "test_campaign.py")
+
+
 def pytest_collection_modifyitems(config, items):
+    items.sort(key=lambda item: not item.path.name.startswith(LONG_FIRST))   # stable: modules stay whole
     if config.getoption("--runslow") or os.environ.get("CI", "").lower() in ("1", "true", "yes"):
         return
     skip = pytest.mark.skip(reason="slow: run with --runslow (CI runs it)")

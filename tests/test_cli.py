@@ -29,12 +29,41 @@ def _run_cli(*args):
     (["run", "--Ap", "999"], "Ap"),
     (["bogus"], "command"),
 ])
-def test_bad_argument_prints_one_line_and_exits_2(args, names):
-    p = _run_cli(*args)
-    assert p.returncode == 2
-    lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and names in lines[0], p.stderr
-    assert "Traceback" not in p.stderr
+def test_bad_argument_prints_one_line_and_exits_2(args, names, capsys):
+    if names in IN_THIS_PROCESS:
+        returncode, stderr = _main_here(args, capsys)
+    else:
+        p = _run_cli(*args)
+        returncode, stderr = p.returncode, p.stderr
+    assert returncode == 2
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and names in lines[0], stderr
+    assert "Traceback" not in stderr
+
+
+# The model parameters' checks run after the models load (~1 s of a new interpreter's CPU): one of
+# them (xi_1_s) goes through `python -m workbench` like the parser's errors, the others through the
+# same cli.main in this process, whose status `python -m workbench` exits with.
+IN_THIS_PROCESS = {"duration_s", "step_after_s", "points_B_m", "Ap"}
+
+
+def _main_here(args, capsys):
+    import os
+    env = dict(os.environ)
+    capsys.readouterr()
+    try:
+        try:
+            code = cli.main(args)
+        except SystemExit as exc:
+            code = exc.code
+        except BaseException:        # what would reach the interpreter: a traceback
+            import traceback
+            traceback.print_exc()
+            code = 1
+    finally:
+        os.environ.clear()
+        os.environ.update(env)       # cli.main sets OPENBLAS_NUM_THREADS and RUST_LOG for its process
+    return code, capsys.readouterr().err
 
 
 def test_help_is_clear():
