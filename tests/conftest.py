@@ -1,5 +1,6 @@
 """Slow tests run when asked (``--runslow``) and always in CI (CI=true)."""
 import os
+import sys
 
 import pytest
 
@@ -8,6 +9,12 @@ import pytest
 # for the same cores made the small matrix products of the linear-theory tests 10–30× slower
 # (loaded 2-core machine: 158 s → 7 s for the four transient tests).  Set before numpy loads.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+# nbformat imports jsonschema, which imports rfc3987_syntax if it is installed, to check the "iri"
+# string format, and that builds a parser (lark) at import: 1.4 s of CPU in each worker, 90 % of
+# nbformat's import.  The notebook schema uses no "format" keyword, so jsonschema without that
+# check validates the notebooks alike.
+sys.modules.setdefault("rfc3987_syntax", None)
 
 
 def pytest_addoption(parser):
