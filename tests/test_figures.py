@@ -122,10 +122,15 @@ def test_unknown_panel_is_rejected(run, panel):
         figures.figure(run, panel)
 
 
-def test_save_paper_figures_writes_valid_pngs(run, tmp_path):
-    out = tmp_path / "figs"
-    runs = {("II", "solar"): run, ("I", "orbital"): run}
-    paths = figures.save_paper_figures(runs, out)
+@pytest.fixture(scope="module")
+def saved(run, tmp_path_factory):
+    """save_paper_figures of two runs into a new folder: (the folder, the paths it returned)."""
+    out = tmp_path_factory.mktemp("saved") / "figs"
+    return out, figures.save_paper_figures({("II", "solar"): run, ("I", "orbital"): run}, out)
+
+
+def test_save_paper_figures_writes_valid_pngs(saved):
+    out, paths = saved
     expected = [f"fig2{c}.png" for c in "abcd"] + [f"orbitI_orbital_{c}.png" for c in "abcd"]
     assert [p.name for p in paths] == expected
     assert all(isinstance(p, Path) and p.parent == out for p in paths)
@@ -140,8 +145,10 @@ def test_paper_figure_numbers():
     assert figures.PAPER_FIGURES == {("I", "solar"): "1", ("II", "solar"): "2", ("II", "orbital"): "3"}
 
 
-def test_interrupted_save_keeps_the_old_png_and_leaves_no_temp(run, tmp_path, monkeypatch):
-    figures.save_paper_figures({("II", "solar"): run}, tmp_path)
+def test_interrupted_save_keeps_the_old_png_and_leaves_no_temp(run, saved, tmp_path, monkeypatch):
+    import shutil
+    for c in "abcd":                                # the set save_paper_figures wrote for this run
+        shutil.copy(saved[0] / f"fig2{c}.png", tmp_path)
     before = (tmp_path / "fig2a.png").read_bytes()
 
     def broken_savefig(self, fname, **kw):

@@ -66,7 +66,7 @@ def test_tabs_windows_and_one_scale_per_quantity(made):
     assert tabs[0] == "whole run: none, limit"                  # it opens on the whole run
     transients = [figures.transient_s(r) for r in runs]
     end, rev = float(runs[0].t_s[-1]), min(r.rev_s for r in runs)
-    checked = 0
+    checked, read = 0, {}
     for v in _series(views):
         window = {"whole run: none, limit": "whole", "first revolution": "first", "last revolution": "last"}[v["tab"]]
         # the time axis spans the window's data, and not much more
@@ -82,7 +82,10 @@ def test_tabs_windows_and_one_scale_per_quantity(made):
         assert len(v["visible"]) == len(runs)                   # managed and unmanaged in every view
         data = []
         for run, tr in zip(runs, transients):
-            _, val = recording.read_scalars(path, f"{recording.run_prefix(run)}/momentum/{name}")
+            key = f"{recording.run_prefix(run)}/momentum/{name}"
+            if key not in read:                 # each entity read from the file once, not once a view
+                read[key] = recording.read_scalars(path, key)[1]
+            val = read[key]
             t = recording.momentum_indices(run)
             t = run.t_s[t]
             start = tr if name == "b" else -1.0
