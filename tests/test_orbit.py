@@ -169,3 +169,20 @@ def test_bad_atmosphere_indices():
         tr.AtmosphereIndices(F81=-5)
     with pytest.raises(ValueError, match="Ap"):
         tr.AtmosphereIndices(Ap=500)
+
+
+def test_dop853_tables_are_scipys_and_a_run_loads_no_scipy_integrate():
+    """numerics/tableaux executes SciPy's dop853_coefficients on its own (issue 22.2: importing
+    it through scipy.integrate loads integrate, optimize, sparse, ~13 MB that no run uses): the
+    tables are SciPy's bit for bit, and a run's imports leave scipy.integrate unloaded."""
+    import subprocess
+    import sys
+    from scipy.integrate._ivp import dop853_coefficients as dc
+    from workbench.numerics import tableaux
+    for name in ("A", "B", "C", "E3", "E5", "D"):
+        assert np.array_equal(getattr(tableaux, name), getattr(dc, name)), name
+    assert (tableaux.N_STAGES, tableaux.N_EXT) == (dc.N_STAGES, dc.N_STAGES_EXTENDED)
+    code = ("import sys\nfrom workbench.study import simulate, claims\nimport workbench.cli\n"
+            "print(sorted(m for m in ('scipy.integrate', 'scipy.optimize') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -495,12 +495,43 @@ def test_show_puts_nothing_above_the_viewer():
 
 
 def test_the_layout_windows_are_the_masks_as_views(runs, transients):
-    """The blueprint's ranges read each window's rows as a view of the run's values (no copy of a
-    long run's columns): the same rows as the masks t ≥ transient, t < revolution, t ≥ revolution."""
+    """The blueprint's windows are the rows of the masks t ≥ transient, t < revolution,
+    t ≥ revolution, and it keeps of each only the extremes of every series (a long run's
+    columns are never held whole: issue 22.2), those of the rows the masks select."""
     lay = recording._Layout(runs, transients)
     for i in range(len(runs)):
         for w in ("whole", "first", "after"):
             m = lay.window_mask(i, w)
             assert np.array_equal(np.flatnonzero(m), np.arange(len(m))[lay.window_rows(i, w)]), (i, w)
-        one = lay.data(i, "whole")["b_norm"]
-        assert np.shares_memory(one, lay.values[i]["series"])
+            b = runs[i].df["b_norm_m_s2"].to_numpy()[m] * recording.UM_S2_PER_M_S2
+            one = lay.data(i, w)["b_norm"]
+            assert len(one) <= 2 and (one.min(), one.max()) == (b.min(), b.max()), (i, w)
+        assert not hasattr(lay, "values")
+
+
+def test_a_windows_stand_in_answers_what_the_layout_asks_as_its_values_do():
+    """The blueprint keeps per window only each series' extremes (recording._Extremes, filled a
+    piece at a time: issue 22.2): the y ranges, the strips (group_by_scale), max|b| and whether
+    the window is empty come out as from the whole values, NaN and ±inf included."""
+    from workbench.output.figures import group_by_scale
+    rng = np.random.default_rng(7)
+    v = rng.standard_normal((5000, 4)) * [1.0, 1e-3, 50.0, 2.0] + [0.0, -154.0, 3.0, 0.0]
+    v[[10, 4000], 1] = np.nan
+    v[77, 2] = np.inf
+    v[:, 3] = np.nan                       # a column with no finite value at all
+    for pieces in ([5000], [1, 999, 1700, 2300], [2500, 2500]):
+        ext = recording._Extremes(4)
+        a = 0
+        for n in pieces:
+            ext.add(v[a:a + n])
+            a += n
+        stand = [ext.column(c) for c in range(4)]
+        for c in range(4):
+            fin = v[np.isfinite(v[:, c]), c]
+            assert recording.finite_bounds([v[:, c]]) == ((fin.min(), fin.max()) if len(fin) else None)
+            assert recording.y_range([stand[c]]) == recording.y_range([v[:, c]])
+            assert recording.y_range([stand[c]], max_ticks=3) == recording.y_range([v[:, c]], max_ticks=3)
+            np.testing.assert_array_equal(np.abs(stand[c]).max(), np.abs(v[:, c]).max())   # NaN as NaN
+        assert group_by_scale(stand) == group_by_scale(list(v.T))
+        assert recording.y_range(stand[:3]) == recording.y_range(list(v.T[:3]))
+    assert len(recording._Extremes(4).column(0)) == 0     # no rows: empty, as the window's values

@@ -131,3 +131,62 @@ def test_swept_region_by_blocks_is_the_diameter_of_the_whole_set(monkeypatch):
     monkeypatch.setattr(analysis, "HULL_BLOCK", 512)
     monkeypatch.setattr(analysis, "DISTANCE_BLOCK", 1000)
     assert analysis.swept_region_size(b) == whole
+
+
+def test_blocks_and_array_rows_are_the_tables_and_arrays_rows(pair):
+    """Run.block and Run.array_rows (what a recording of a long run reads) against the whole
+    table and arrays, inside one row group and across them."""
+    mem, st = pair
+    names = ["b1_m_s2", "gamma_deg", "H_norm_Nms"]
+    for a, b in ((0, 10), (650, 1500), (6000, None)):
+        want = mem.df[names].iloc[a:b].to_numpy()
+        for run in pair:
+            got = run.block(names, a, b)
+            assert got.flags.writeable and np.array_equal(got, want)
+    n = len(mem.t_s)
+    rows = np.r_[0, 3, 699, 700, 701, 2500, np.arange(4000, n, 97), n - 1]
+    for name in ARRAYS:
+        for run in pair:
+            assert np.array_equal(run.array_rows(name, rows), getattr(mem, name)[rows]), name
+
+
+def test_a_recording_read_in_pieces_is_the_recording_of_the_whole_arrays(pair, tmp_path, monkeypatch):
+    """The recording reads a run a piece at a time (issue 22.2): with pieces of 500 rows (the
+    transient, the windows and the row groups of 700 all cut across) the streamed run's
+    recording has the series of the whole table (unwrapped, b in µm/s²) and the blueprint of
+    one piece holding every row (the layout of the whole arrays)."""
+    from workbench.output import recording
+    from workbench.output.figures import unwrap_deg
+    mem, st = pair
+    cols = recording._series_columns(mem)
+    want = mem.df[cols].to_numpy(dtype=np.float64, copy=True)
+    for k in range(4):
+        want[:, k] = unwrap_deg(want[:, k])
+    want[:, 7:11] *= recording.UM_S2_PER_M_S2
+    views = {}
+    for rows, run in ((10**9, mem), (500, st)):
+        monkeypatch.setattr(recording, "SERIES_READ_ROWS", rows)
+        monkeypatch.setattr(recording, "SERIES_CHUNK_ROWS", 300)
+        path = tmp_path / f"{rows}.rrd"
+        recording.write_recording(path, [run], recording_id="pieces")
+        t, v = recording.read_scalars(path, f"{recording.run_prefix(run)}/series")
+        assert np.array_equal(t, np.round(mem.t_s * 1e9).astype(np.int64)) and np.array_equal(v, want)
+        views[rows] = (recording.blueprint_views(path), _contents(path))
+    assert views[500][0] == views[10**9][0]
+    assert views[500][1] == views[10**9][1]      # the scene, hodograph, φ, drag: every row the same
+
+
+def _contents(path):
+    """Every logged row of a recording: (entity, component, static) -> sorted (times, value)."""
+    import pyarrow as pa
+    import rerun as rr
+    out = {}
+    for chunk in rr.chunk.RrdReader(str(path)).stream():
+        rb = chunk.to_record_batch()
+        times = [n for n in ("t", "utc") if n in rb.schema.names]
+        when = list(zip(*[rb.column(n).cast(pa.int64()).to_pylist() for n in times])) or [()] * rb.num_rows
+        for name in rb.schema.names:
+            if ":" in name and not name.startswith("RecordingInfo:start_time"):
+                out.setdefault((str(chunk.entity_path), name, chunk.is_static), []).extend(
+                    zip(when, map(repr, rb.column(name).to_pylist())))
+    return {k: sorted(v) for k, v in out.items()}

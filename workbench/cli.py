@@ -513,7 +513,8 @@ def run_one(args) -> int:
             from workbench.output import recording   # Rerun: ~36 MB resident, only when asked for
             staged[args.out] = atomic.temporary_name(args.out)
             with _writing(args.out):
-                recording.write_recording(staged[args.out], [r], recording_id=Path(args.out).stem)
+                recording.write_recording(staged[args.out], [r], recording_id=Path(args.out).stem,
+                                          release=release_freed_memory)
             release_freed_memory()
         if args.csv:
             staged[args.csv] = atomic.temporary_name(args.csv)

@@ -8,10 +8,31 @@ benchmarks within the Julia Differential Equations package", BIT Numer. Math. 63
 tabulated in OrdinaryDiffEq.jl (``Rodas5PTableau``), in the transformed form of Hairer & Wanner
 (see ``dynamics/attitude_stiff.py``), with rodas.f's step-factor limits.
 """
+import importlib.util
+import sys
+from pathlib import Path
+
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dc
 
 from workbench.numerics.dense import N_POLY
+
+
+def _scipy_dop853_tables():
+    """SciPy's ``dop853_coefficients`` module (it imports only numpy), executed on its own:
+    importing it through ``scipy.integrate`` would load scipy.integrate, optimize, sparse and
+    special as well — ~1 s and ~13 MB resident that no run uses (issue 22.2)."""
+    name = "scipy.integrate._ivp.dop853_coefficients"
+    if name in sys.modules:
+        return sys.modules[name]
+    import scipy       # light: its subpackages load only when asked for
+    path = Path(scipy.__file__).parent / "integrate" / "_ivp" / "dop853_coefficients.py"
+    spec = importlib.util.spec_from_file_location("workbench.numerics._scipy_dop853_coefficients", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_dc = _scipy_dop853_tables()
 
 # --- DOP853 ------------------------------------------------------------------------------
 assert N_POLY == _dc.INTERPOLATOR_POWER

@@ -254,21 +254,47 @@ def _steady_limits(ax, t, ys, t_from, unit):
 SPLIT_RATIO = 20.0   # a strip's span over a series' span above this: the series gets its own strip
 
 
+BOUNDS_BLOCK = 65536     # values looked at a time by finite_bounds
+
+
+def finite_bounds(arrays):
+    """(min, max) of the finite values of ``arrays`` as floats (None if there are none), read a
+    block at a time: no copy of a whole series (a 30-day run's column is 2 MB, a strip's 8 MB;
+    a recording's layout takes hundreds of these)."""
+    lo = hi = None
+    for a in arrays:
+        a = np.asarray(a)
+        if a.ndim != 1:
+            a = a.reshape(-1)
+        for i in range(0, len(a), BOUNDS_BLOCK):
+            blk = a[i:i + BOUNDS_BLOCK]
+            ok = np.isfinite(blk)
+            if not ok.all():
+                blk = blk[ok]
+                if len(blk) == 0:
+                    continue
+            b_lo, b_hi = float(blk.min()), float(blk.max())
+            lo = b_lo if lo is None else min(lo, b_lo)
+            hi = b_hi if hi is None else max(hi, b_hi)
+    return None if lo is None else (lo, hi)
+
+
+def finite_span(arrays):
+    """max − min of the finite values of ``arrays`` (0 if there are none)."""
+    bounds = finite_bounds(arrays)
+    return 0.0 if bounds is None else bounds[1] - bounds[0]
+
+
 def group_by_scale(arrays, ratio=SPLIT_RATIO):
     """Indices of ``arrays`` split into strips in which no series is flat beside the others:
     greedily, in order, a series joins the first strip whose span over every member's stays
     ≤ ``ratio`` (spans over finite values)."""
-    def span(a):
-        a = np.asarray(a)
-        a = a[np.isfinite(a)]
-        return float(a.max() - a.min()) if len(a) else 0.0
-
     strips: list[list[int]] = []
     for k in range(len(arrays)):
         for strip in strips:
             members = strip + [k]
-            total = span(np.concatenate([np.ravel(arrays[m]) for m in members]))
-            if all(total <= ratio * max(span(arrays[m]), 1e-300) for m in members):
+            total = finite_span([arrays[m] for m in members])
+            if all(total <= ratio * max(finite_span([arrays[m]]), 1e-300) for m in members):
                 strip.append(k)
                 break
         else:

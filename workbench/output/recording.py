@@ -42,12 +42,33 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-import rerun as rr
+
+
+@contextlib.contextmanager
+def _purging_allocator():
+    """Rerun's Rust side allocates with its own mimalloc, which keeps freed pages for
+    ``purge_delay`` (1 s) before handing them back: a recording's writes are one burst, so what
+    it has freed stays resident on top of what it holds (a 30-day run's recording: +35 MB peak).
+    mimalloc reads its options from the environment when the library loads; the variable is
+    set for that import only (a viewer started later keeps mimalloc's default)."""
+    key = "MIMALLOC_PURGE_DELAY"
+    before = os.environ.get(key)
+    if before is None:
+        os.environ[key] = "0"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(key, None)
+
+
+with _purging_allocator():
+    import rerun as rr
 import rerun.blueprint as rrb
 
 from workbench.atomic import atomic_target
 from workbench.output import style
-from workbench.output.figures import group_by_scale, transient_s, unwrap_deg   # shared with the PNG figures (no Rerun there)
+from workbench.output.figures import finite_bounds, finite_span, group_by_scale, transient_s, unwrap_deg   # shared with the PNG figures (no Rerun there)
 
 APP_ID = "microaccel_workbench"
 UM_S2_PER_M_S2 = 1e6        # b and its hodograph are logged in µm/s²
@@ -161,18 +182,46 @@ DF_COLUMNS = {"gamma": "gamma_deg", "beta": "beta_deg", "theta": "theta_deg",
 _unwrap_180 = unwrap_deg     # the PNG figures' rule (figures.unwrap_deg): no ±180° square waves
 
 
-def entity_values(run) -> dict[str, np.ndarray]:
-    """entity (under the prefix) -> (N, k) float64 in the logged units (b in µm/s²)."""
-    cols = [DF_COLUMNS.get(s.key) or ("delta_prime_deg" if run.params.mode == "solar" else "delta_deg")
+def _series_columns(run) -> list[str]:
+    """The table's columns of the ``series`` entity, in its order."""
+    return [DF_COLUMNS.get(s.key) or ("delta_prime_deg" if run.params.mode == "solar" else "delta_deg")
             for s in series_of(run.params.mode)]
-    v = run.columns(cols).to_numpy(dtype=np.float64, copy=True)   # only these (a long run: from disk)
+
+
+SERIES_READ_ROWS = 32768    # rows read from the run at a time (a streamed run's row group)
+
+
+def series_pieces(run, rows: int = SERIES_READ_ROWS):
+    """(start, stop, rows start..stop of the ``series`` entity (k, 18) float64, b in µm/s²), in
+    consecutive pieces of ``rows``: a long run's series is never whole in memory.  The angles
+    are unwrapped over the whole run first (``unwrap_deg`` looks at all of it: a median)."""
+    cols = _series_columns(run)
+    n = len(run.t_s)
+    angles = np.empty((n, 4))
     for k in range(4):                  # γ, δ′/δ, β, ϑ: no square waves from the ±180° wrap
-        v[:, k] = _unwrap_180(v[:, k])
-    v[:, 7:11] *= UM_S2_PER_M_S2
+        angles[:, k] = _unwrap_180(_run_column(run, cols[k]).astype(np.float64))
+    for a in range(0, n, rows):
+        b = min(a + rows, n)
+        v = run.block(cols, a, b)       # a new array (a long run: from its file)
+        v[:, :4] = angles[a:b]
+        v[:, 7:11] *= UM_S2_PER_M_S2
+        yield a, b, v
+
+
+def entity_values(run) -> dict[str, np.ndarray]:
+    """entity (under the prefix) -> (N, k) float64 in the logged units (b in µm/s²), filled a
+    piece at a time (the table's columns are never read whole beside it)."""
+    v = np.empty((len(run.t_s), len(series_of(run.params.mode))))
+    for a, b, piece in series_pieces(run):
+        v[a:b] = piece
     return {"series": v}
 
 
-SERIES_CHUNK_ROWS = 32768   # rows per Rerun chunk of a run's series
+# Rows per Rerun chunk of a run's series, each flushed to the file before the next is made:
+# send_columns hands a chunk to the SDK's sink thread through an unbounded channel, so chunks
+# made faster than the file writer encodes them pile up in memory (a 30-day run's 264 000 rows:
+# +80 MB without the flushes; with them +47 MB at 32 768 rows a chunk, +9 MB at 8 192).
+SERIES_CHUNK_ROWS = 8192
 
 
 def _run_column(run, name):
@@ -180,8 +229,19 @@ def _run_column(run, name):
     return run.columns([name])[name].to_numpy()
 
 
-def _b_columns(run):
-    return run.columns(["b1_m_s2", "b2_m_s2", "b3_m_s2"]).to_numpy()
+B_COLUMNS = ["b1_m_s2", "b2_m_s2", "b3_m_s2"]
+
+
+def _table_rows(run, names, rows) -> np.ndarray:
+    """Rows ``rows`` (increasing indices) of the table's columns ``names``, (len(rows), k),
+    read a piece at a time (a long run's whole columns are not read beside them)."""
+    rows = np.asarray(rows, dtype=np.intp)
+    parts = [np.empty((0, len(names)))]
+    for a in range(0, len(run.t_s), SERIES_READ_ROWS):
+        k = rows[(rows >= a) & (rows < a + SERIES_READ_ROWS)]
+        if len(k):
+            parts.append(run.block(names, a, a + SERIES_READ_ROWS)[k - a])
+    return np.concatenate(parts)
 
 
 def _every(t_s, step_s):
@@ -277,21 +337,25 @@ def parameters_document(run, transient: float | None = None) -> str:
 
 # --- logging -----------------------------------------------------------------------------------
 def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: float | None = None,
-            hodograph_half: float | None = None) -> str:
+            hodograph_half: float | None = None, release=None) -> str:
     """Log one finished run under ``prefix`` (default ``run_prefix(run)``); returns the prefix.
-    ``hodograph_half``: the half side of the hodograph's cube (µm/s²; default its own)."""
+    ``hodograph_half``: the half side of the hodograph's cube (µm/s²; default its own);
+    ``release``: called after the series (``write_recording``)."""
     prefix = prefix or run_prefix(run)
     transient = transient_s(run) if transient is None else transient
     series = series_of(run.params.mode)
     path = f"{prefix}/series"
     rec.log(path, rr.SeriesLines(names=[f"{s.label}, {s.unit}" for s in series], colors=SERIES_COLORS),
             static=True)
-    t_s, utc, v = run.t_s, run.utc, entity_values(run)["series"]
-    for a in range(0, len(t_s), SERIES_CHUNK_ROWS):   # one Rerun chunk per piece: no second whole copy
-        b = a + SERIES_CHUNK_ROWS
-        rec.send_columns(path, indexes=[_t_col(t_s[a:b]), rr.TimeColumn("utc", timestamp=utc[a:b])],
-                         columns=rr.Scalars.columns(scalars=v[a:b]))
-    del v
+    t_s, utc = run.t_s, run.utc
+    for a, b, v in series_pieces(run):      # read a piece at a time, sent a chunk at a time
+        for c in range(a, b, SERIES_CHUNK_ROWS):
+            d = min(c + SERIES_CHUNK_ROWS, b)
+            rec.send_columns(path, indexes=[_t_col(t_s[c:d]), rr.TimeColumn("utc", timestamp=utc[c:d])],
+                             columns=rr.Scalars.columns(scalars=v[c - a:d - a]))
+            rec.flush()                     # written before the next is made (SERIES_CHUNK_ROWS)
+    if release is not None:
+        release()
     slow = _every(run.t_s, SLOW_STEP_S)
     rec.log(f"{prefix}/phi", rr.SeriesLines(names=["φ, deg"], colors=[BRIGHT]), static=True)
     rec.send_columns(f"{prefix}/phi", indexes=[_t_col(run.t_s[slow])],
@@ -379,8 +443,10 @@ def _log_scene(rec, run, prefix):
                                                labels=["x1 (body)", "x2 (body)", "x3 (body)"]), static=True)
     k = _every(run.t_s, SCENE_STEP_S)
     t_col = _t_col(run.t_s[k])
-    rec.send_columns(body, indexes=[t_col], columns=rr.Transform3D.columns(quaternion=_quat_xyzw(run.dcm_OB[k])))
-    b_um = _b_columns(run)[k] * UM_S2_PER_M_S2
+    # the sampled rows only (a long run's whole dcm_OB is 19 MB a month)
+    rec.send_columns(body, indexes=[t_col],
+                     columns=rr.Transform3D.columns(quaternion=_quat_xyzw(run.array_rows("dcm_OB", k))))
+    b_um = _table_rows(run, B_COLUMNS, k) * UM_S2_PER_M_S2
     P = np.asarray(run.params.points_B_m[0], float)
     # 1 µm/s² of b is drawn as 0.5 m of arrow at P
     rec.log(f"{body}/b_at_P", rr.Arrows3D.from_fields(origins=[P], colors=[[255, 140, 0]]), static=True)
@@ -388,7 +454,7 @@ def _log_scene(rec, run, prefix):
     rec.send_columns(f"{body}/b_at_P", indexes=[t_col],
                      columns=rr.Arrows3D.columns(vectors=b_um * 0.5).partition([1] * len(k)))
     ks = _every(run.t_s, SUN_STEP_S)
-    s_O = np.einsum("nij,nj->ni", run.dcm_OB[ks], run.s_B[ks])       # Sun in the orbital frame
+    s_O = np.einsum("nij,nj->ni", run.array_rows("dcm_OB", ks), run.array_rows("s_B", ks))   # Sun in the orbital frame
     rec.log(f"{scene}/sun", rr.Arrows3D.from_fields(colors=[[250, 200, 0]]), static=True)
     rec.send_columns(f"{scene}/sun", indexes=[_t_col(run.t_s[ks])],
                      columns=rr.Arrows3D.columns(vectors=s_O * 20.0).partition([1] * len(ks)))
@@ -409,11 +475,11 @@ def _log_hodograph(rec, run, prefix, half=None):
     """The tip of b in body axes (µm/s²): the steady part as one static line, a box with
     numbered ticks around it, and the current tip (every SCENE_STEP_S)."""
     hod = f"{prefix}/hodograph"
-    b = _b_columns(run) * UM_S2_PER_M_S2
-    steady = b[run.t_s >= run.rev_s]
-    if len(steady) > 1:
-        step = max(1, -(-len(steady) // TRAIL_POINTS))
-        rec.log(f"{hod}/steady", rr.LineStrips3D([steady[::step]], radii=[rr.Radius.ui_points(1.0)],
+    first, n = int(np.searchsorted(run.t_s, run.rev_s, "left")), len(run.t_s)   # t ≥ 2π/ω0 from here
+    if n - first > 1:
+        step = max(1, -(-(n - first) // TRAIL_POINTS))
+        trail = _table_rows(run, B_COLUMNS, np.arange(first, n, step)) * UM_S2_PER_M_S2
+        rec.log(f"{hod}/steady", rr.LineStrips3D([trail], radii=[rr.Radius.ui_points(1.0)],
                                                  colors=[[170, 170, 170]]), static=True)
     lo, hi = hodograph_box(run, half)
     rec.log(f"{hod}/box", rr.Boxes3D(mins=[lo], sizes=[hi - lo], colors=[[110, 110, 110]],
@@ -437,7 +503,8 @@ def _log_hodograph(rec, run, prefix, half=None):
     rec.log(f"{hod}/tip", rr.Points3D.from_fields(radii=[rr.Radius.ui_points(6.0)], colors=[[255, 140, 0]]),
             static=True)
     rec.send_columns(f"{hod}/tip", indexes=[_t_col(run.t_s[k])],
-                     columns=rr.Points3D.columns(positions=b[k]).partition([1] * len(k)))
+                     columns=rr.Points3D.columns(positions=_table_rows(run, B_COLUMNS, k) * UM_S2_PER_M_S2
+                                                 ).partition([1] * len(k)))
 
 
 # --- blueprint: the paper's figure layout ------------------------------------------------------
@@ -465,11 +532,10 @@ def y_range(arrays, margin=MARGIN, max_ticks=None):
     ten, so the range stays within 2.5× the data's extent (the blueprint tests ask ≤ 4.5×) —
     except for a short strip (``max_ticks``: more numbered ticks would sit too close to be
     labelled), which takes the next power of ten where that widens it at most ``COARSE_MAX``×."""
-    vals = np.concatenate([np.ravel(a) for a in arrays]) if arrays else np.array([])
-    vals = vals[np.isfinite(vals)]
-    if len(vals) == 0:
+    bounds = finite_bounds(arrays)
+    if bounds is None:
         return None
-    lo, hi = float(vals.min()), float(vals.max())
+    lo, hi = bounds
     span = hi - lo
     if span <= 1e-9 * max(abs(lo), abs(hi)) or span == 0.0:      # a constant: a small band around it
         span = abs(hi) * 1e-3 if hi != 0 else 1.0     # exactly 0 (a flag, a share): ±0.5, not ±1e-9
@@ -513,12 +579,6 @@ def _ticked(lo, hi, d=None):
     return lo, hi
 
 
-def _span(a):
-    a = np.asarray(a)
-    a = a[np.isfinite(a)]
-    return float(a.max() - a.min()) if len(a) else 0.0
-
-
 def _groups(series, data, ratio=SPLIT_RATIO):
     """``series`` split into strips in which no series is flat beside the others (the rule of
     the PNG figures, ``figures.group_by_scale``)."""
@@ -536,8 +596,56 @@ def _fit(parts, cell_px):
     return title
 
 
+class _Extremes:
+    """Per column of values seen a piece at a time: the smallest and largest finite value and
+    whether NaN, +inf or −inf occur — all that the layout asks of a window of a series (its
+    range and span over the finite values, max|b|), without keeping the values."""
+
+    def __init__(self, k):
+        self.rows = 0
+        self.lo, self.hi = np.full(k, np.inf), np.full(k, -np.inf)
+        self.finite, self.nan, self.pinf, self.ninf = (np.zeros(k, bool) for _ in range(4))
+
+    def add(self, v):
+        self.rows += len(v)
+        ok = np.isfinite(v)
+        self.lo = np.minimum(self.lo, np.where(ok, v, np.inf).min(axis=0))
+        self.hi = np.maximum(self.hi, np.where(ok, v, -np.inf).max(axis=0))
+        self.finite |= ok.any(axis=0)
+        self.nan |= np.isnan(v).any(axis=0)
+        self.pinf |= (v == np.inf).any(axis=0)
+        self.ninf |= (v == -np.inf).any(axis=0)
+
+    def column(self, c) -> np.ndarray:
+        """Column c's stand-in: [min, max] of its finite values, then one NaN, +inf, −inf for
+        each that occurs (empty: no rows).  Its finite extremes, |·|'s max and emptiness are
+        those of the column."""
+        if self.rows == 0:
+            return np.empty(0)
+        parts = [self.lo[c], self.hi[c]] if self.finite[c] else []
+        parts += [np.nan] * bool(self.nan[c]) + [np.inf] * bool(self.pinf[c]) + [-np.inf] * bool(self.ninf[c])
+        return np.array(parts, dtype=np.float64)
+
+
+def _window_extremes(run, windows, head_rows):
+    """(the first ``head_rows`` rows of the run's series, {window: _Extremes of its rows}) for
+    ``windows`` {name: slice of rows}, from the series read a piece at a time."""
+    k = len(series_of(run.params.mode))
+    ext = {w: _Extremes(k) for w in windows}
+    head = [np.empty((0, k))]
+    for a, b, v in series_pieces(run):
+        if a < head_rows:
+            head.append(v[:min(b, head_rows) - a].copy())
+        for w, rows in windows.items():
+            lo, hi = max(rows.start, a), min(rows.stop, b)
+            if lo < hi:
+                ext[w].add(v[lo - a:hi - a])
+    return np.concatenate(head), ext
+
+
 class _Layout:
-    """The runs, their logged values and transients, colours, and the ranges shared per mode."""
+    """The runs, what the views ask of their series (each window's extremes), their transients,
+    colours, and the ranges shared per mode."""
 
     def __init__(self, runs, transients, width_px=style.WINDOW_PX):
         self.runs = list(runs)
@@ -547,17 +655,26 @@ class _Layout:
         self.colors = [list(c) for c in run_colors(self.runs)]
         self.words = run_color_words(self.runs)
         self.transients = list(transients)
-        self.values = [entity_values(r) for r in self.runs]
+        # one hodograph box size per mode (the same scale for the orbits); the boxes before the
+        # values, so that reading b does not come on top of them
+        self.hod_half = {}
+        for r in self.runs:
+            lo, hi = hodograph_box(r)
+            self.hod_half[r.params.mode] = max(self.hod_half.get(r.params.mode, 0.0), float((hi - lo).max()) / 2)
+        self.hod_boxes = [hodograph_box(r, self.hod_half[r.params.mode]) for r in self.runs]
+        # what the views ask of the series, read a piece at a time (a 30-day run's series is
+        # 38 MB): each window's extremes per series, and the rows before the transient ended
+        self.heads, self.extremes = [], []
+        for i, r in enumerate(self.runs):
+            windows = {w: self.window_rows(i, w) for w in WINDOW_TEXT}
+            head, ext = _window_extremes(r, windows, int(np.searchsorted(r.t_s, self.transients[i], "left")))
+            self.heads.append(head)
+            self.extremes.append(ext)
         self.rev = min(r.rev_s for r in self.runs)
         self.end = max(float(r.t_s[-1]) for r in self.runs)
         self.mixed_modes = len({r.params.mode for r in self.runs}) > 1
         self.grid_cols = max(2, min(4, int(width_px // GRID_CELL_PX)))   # 2 in the 1100-px notebook viewer
         self._cache: dict = {}
-        # one hodograph box size per mode (the same scale for the orbits)
-        self.hod_half = {}
-        for r in self.runs:
-            lo, hi = hodograph_box(r)
-            self.hod_half[r.params.mode] = max(self.hod_half.get(r.params.mode, 0.0), float((hi - lo).max()) / 2)
 
     def tab_name(self, i):
         """A short name of run i for a tab: 'I: GOST, observed', 'II solar: ξ = 0.05 1/s'."""
@@ -586,15 +703,15 @@ class _Layout:
         return [j for j, r in enumerate(self.runs) if r.params.mode == self.runs[i].params.mode]
 
     def data(self, i, window, runs=None):
-        """key -> values after the transient within ``window``, for run i or pooled over ``runs``."""
+        """key -> the values after the transient within ``window``, for run i or pooled over
+        ``runs``, as their stand-in (``_Extremes.column``: what ranges, spans and max|b| see)."""
         runs = tuple(runs if runs is not None else [i])
         if (runs, window) not in self._cache:
             out: dict[str, list] = {}
             for j in runs:
-                v = self.values[j]["series"][self.window_rows(j, window)]
+                ext = self.extremes[j][window]
                 for s in series_of(self.runs[j].params.mode):
-                    out.setdefault(s.key, []).append(v[:, s.index])
-            # one run: views into its values (a 30-day run's columns are ~40 MB a window)
+                    out.setdefault(s.key, []).append(ext.column(s.index))
             self._cache[(runs, window)] = {k: x[0] if len(x) == 1 else np.concatenate(x) for k, x in out.items()}
         return self._cache[(runs, window)]
 
@@ -605,7 +722,7 @@ class _Layout:
         m = run.t_s < tr
         if window == "after" or not m.any() or rng is None:
             return None
-        v = np.concatenate([self.values[i]["series"][m, s.index] for s in strip])
+        v = np.concatenate([self.heads[i][:, s.index] for s in strip])    # the rows where m
         v = v[np.isfinite(v)]
         out = np.maximum(v - rng[1], rng[0] - v)
         return float(v[np.argmax(out)]) if len(v) and out.max() > 0 else None
@@ -635,14 +752,14 @@ def _shared_range(lay, i, strip, window, max_ticks=None):
     levels lie apart by more than LEVEL_RATIO times their variation (γ of orbit I at −154°, of
     orbit II at −94°), the same extent (one scale) about run i's own data."""
     members = lay.same_mode(i)
-    own = {j: np.concatenate([lay.data(j, window)[s.key] for s in strip]) for j in members}
-    own = {j: v[np.isfinite(v)] for j, v in own.items() if np.isfinite(v).any()}
+    own = {j: [lay.data(j, window)[s.key] for s in strip] for j in members}   # stand-ins, no copies
+    own = {j: v for j, v in own.items() if finite_bounds(v) is not None}
     if i not in own:
         return None
-    pooled = np.concatenate(list(own.values()))
-    if _span(pooled) <= LEVEL_RATIO * max(_span(v) for v in own.values()):
-        return y_range([pooled], max_ticks=max_ticks)
-    ranges = {j: y_range([v], max_ticks=max_ticks) for j, v in own.items()}
+    pooled = [a for v in own.values() for a in v]
+    if finite_span(pooled) <= LEVEL_RATIO * max(finite_span(v) for v in own.values()):
+        return y_range(pooled, max_ticks=max_ticks)
+    ranges = {j: y_range(v, max_ticks=max_ticks) for j, v in own.items()}
     extent = max(hi - lo for lo, hi in ranges.values())
     lo, hi = ranges[i]
     c = (lo + hi) / 2
@@ -801,7 +918,7 @@ def _comparison(lay, members, title=""):
             contents=[f"+ {lay.prefixes[j]}/series" for j in members], overrides=ov, axis_x=FULL_RANGE,
             axis_y=None if rng is None else rrb.ScalarAxis(range=rng, zoom_lock=False),
             plot_legend=legend))
-    phi = [lay.runs[j].df["phi_deg"].to_numpy()[lay.window_mask(j, "whole")] for j in members]
+    phi = [_run_column(lay.runs[j], "phi_deg")[lay.window_rows(j, "whole")] for j in members]   # not the whole table
     views.append(rrb.TimeSeriesView(
         name=f"φ, Sun to orbit plane (deg){suffix}" if len(f"φ, Sun to orbit plane (deg){suffix}")
         <= style.title_chars(cell) else f"φ (deg){suffix}", origin="/",
@@ -837,7 +954,7 @@ def drag_values(run):
     """(indices of the slow grid, (n, 4): ρ (ng/m³), |b_drag| (µm/s²), |b| at P (µm/s²), |H| (N·m·s))."""
     k = _every(run.t_s, SLOW_STEP_S)
     rho = _run_column(run, "rho_kg_m3")[k] * NG_M3_PER_KG_M3
-    drag = np.linalg.norm(run.b_drag[k], axis=1) * UM_S2_PER_M_S2
+    drag = np.linalg.norm(run.array_rows("b_drag", k), axis=1) * UM_S2_PER_M_S2
     return k, np.column_stack([rho, drag, _run_column(run, "b_norm_m_s2")[k] * UM_S2_PER_M_S2,
                                _run_column(run, "H_norm_Nms")[k]])
 
@@ -889,11 +1006,14 @@ def hodograph_box(run, half=None):
     """(lower, upper) corners (µm/s²) of the cube drawn around the steady hodograph of b; ``half``:
     the cube's half side (default: 0.55 × the hodograph's largest extent; a recording gives the
     runs of one mode one size, so that the orbits compare on one scale)."""
-    b_all = _b_columns(run)
-    b = b_all[run.t_s >= run.rev_s] * UM_S2_PER_M_S2
-    if len(b) == 0:
-        b = b_all * UM_S2_PER_M_S2
-    lo, hi = b.min(axis=0), b.max(axis=0)
+    n = len(run.t_s)
+    first = int(np.searchsorted(run.t_s, run.rev_s, "left"))   # t ≥ 2π/ω0 from here
+    first = 0 if first >= n else first                          # no steady part: the whole run
+    lo = hi = None
+    for a in range(first, n, SERIES_READ_ROWS):                 # a piece at a time
+        b = run.block(B_COLUMNS, a, a + SERIES_READ_ROWS) * UM_S2_PER_M_S2
+        lo = b.min(axis=0) if lo is None else np.minimum(lo, b.min(axis=0))
+        hi = b.max(axis=0) if hi is None else np.maximum(hi, b.max(axis=0))
     if half is None:   # a cube (true proportions; ticks on all three edges spread alike) around the steady tip
         half = 0.55 * max(float((hi - lo).max()), 1e-6)
     c = (lo + hi) / 2
@@ -901,8 +1021,7 @@ def hodograph_box(run, half=None):
 
 
 def _hodograph_view(lay, i, cell_px):
-    run = lay.runs[i]
-    lo, hi = hodograph_box(run, lay.hod_half[run.params.mode])
+    lo, hi = lay.hod_boxes[i]
     c = (lo + hi) / 2
     size = float((hi - lo).max())
     eye = rrb.EyeControls3D(kind="Orbital", look_target=c.tolist(),
@@ -994,7 +1113,7 @@ def log_keys(rec, runs, transients=None):
                                                   media_type=rr.MediaType.MARKDOWN), static=True)
 
 
-def log_runs(rec, runs, transients):
+def log_runs(rec, runs, transients, release=None):
     """Every run (``log_run``, hodograph cubes one size per mode), the atmosphere variants' ratios
     to the paper's run, and the colour keys."""
     runs = list(runs)
@@ -1003,7 +1122,7 @@ def log_runs(rec, runs, transients):
         lo, hi = hodograph_box(r)
         half[r.params.mode] = max(half.get(r.params.mode, 0.0), float((hi - lo).max()) / 2)
     for run, tr in zip(runs, transients):
-        log_run(rec, run, transient=tr, hodograph_half=half[run.params.mode])
+        log_run(rec, run, transient=tr, hodograph_half=half[run.params.mode], release=release)
     for b, others in variant_groups(runs):
         for j in others:
             t, v = ratio_values(runs[j], runs[b])
@@ -1014,14 +1133,19 @@ def log_runs(rec, runs, transients):
     log_keys(rec, runs, transients)
 
 
-def write_recording(path, runs, recording_id: str, *, title: str = "") -> Path:
-    """Write runs side by side into one .rrd with the blueprint embedded; atomic replace."""
+def write_recording(path, runs, recording_id: str, *, title: str = "", release=None) -> Path:
+    """Write runs side by side into one .rrd with the blueprint embedded; atomic replace.
+    ``release``: called between the phases (the blueprint, each run's series, the rest) to hand
+    freed memory back to the system (the CLI's ``release_freed_memory``)."""
     runs = list(runs)
     transients = [transient_s(r) for r in runs]
+    release = release or (lambda: None)
     with atomic_target(path) as tmp:
+        blueprint = blueprint_for(runs, title, transients)
+        release()
         with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
-            rec.save(str(tmp), default_blueprint=blueprint_for(runs, title, transients))
-            log_runs(rec, runs, transients)
+            rec.save(str(tmp), default_blueprint=blueprint)
+            log_runs(rec, runs, transients, release=release)
     return Path(path)
 
 

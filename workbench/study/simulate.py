@@ -478,6 +478,28 @@ class Run:
         return _frame(t, self.store.read(names, start, start + len(t)), names,
                       _utc(self.orbit, t) if utc else None)
 
+    def block(self, names, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """The columns ``names`` over rows start..stop as a new (n, k) float64 array, no frame
+        around it (a streamed run's values straight from its file, held once)."""
+        names = list(names)
+        if not self.streamed:
+            return self.df_[names].iloc[start:stop].to_numpy(dtype=np.float64, copy=True)
+        return self.store.read(names, start, start + len(self.t_s[start:stop]))
+
+    def array_rows(self, name: str, rows) -> np.ndarray:
+        """Rows ``rows`` (increasing indices) of the array ``name`` (``G``, ``b_drag``,
+        ``dcm_GB``, ``dcm_OB``, ``s_B``): a streamed run reads only the row groups that hold
+        them, one at a time, not the whole array."""
+        rows = np.asarray(rows, dtype=np.intp)
+        if not self.streamed:
+            return getattr(self, name + "_")[rows]
+        parts = [np.empty((0,) + runstore.ARRAY_SHAPES[name])]
+        for a, b in self.store.row_groups():
+            k = rows[(rows >= a) & (rows < b)]
+            if len(k):
+                parts.append(self.store.array(name, a, b)[k - a])
+        return np.concatenate(parts)
+
     def iter_rows(self, names=None, rows: int = runstore.ROW_GROUP_ROWS):
         """The table (or its columns ``names``, with utc) in consecutive pieces of about ``rows``
         rows (a streamed run's row groups): what a long run's consumers read one at a time."""
