@@ -89,6 +89,27 @@ def _below_total(t, y, thr):
     return total
 
 
+@nb.njit(cache=True)
+def _below_stats(t, y, thr):
+    # the time at or below thr (a compensated sum: as exact as numpy's pairwise one) and the
+    # longest chain of it (``longest_interval_below``: a sample above breaks a chain), one pass
+    total = 0.0
+    comp = 0.0
+    chain = 0.0
+    longest = 0.0
+    last = t.size - 2
+    for k in range(t.size - 1):
+        piece = (t[k + 1] - t[k]) * _fraction_below(y[k], y[k + 1], thr)
+        s = total + piece                     # Neumaier
+        comp += (total - s) + piece if abs(total) >= abs(piece) else (piece - s) + total
+        total = s
+        chain += piece
+        if k < last and y[k + 1] > thr:
+            longest = max(longest, chain)
+            chain = 0.0
+    return total + comp, max(longest, chain)
+
+
 def time_fraction_below(t_s, y, threshold):
     """Fraction of the span [t_0, t_N-1] during which y (linear between samples) is <= threshold."""
     t, y = _check_series(t_s, y)
@@ -129,22 +150,40 @@ def _quantile(t, y, q, lo, hi, span):
     # F is continuous, monotone and linear between the sample values, so a secant (Illinois,
     # every third step a bisection) lands on the root once the bracket is inside one linear
     # piece, and a probe just below (or above) it closes the bracket there (~10 passes over the
-    # series where halving the bracket takes ~45)
+    # series where halving the bracket takes ~45).  Each pass sums only the pieces whose values
+    # straddle the bracket: at every x in it the others add their whole length (all at or below
+    # its lower end) or nothing (all above its upper end), a constant kept aside, so the passes
+    # after the first few run over a small part of the series.
     flo = _below_total(t, y, lo) / span - q
     if flo >= 0.0:
         return lo
     fhi = _below_total(t, y, hi) / span - q
+    n = t.size - 1
+    A, C, D = y[:-1].copy(), y[1:].copy(), np.empty(n)
+    for k in range(n):
+        D[k] = t[k + 1] - t[k]
+    m = n
+    base = 0.0
     side = 0
     for it in range(300):
         scale = max(abs(hi), abs(lo), 1e-300)
         if hi - lo <= QUANTILE_REL_TOL * scale:
             break
+        kept = 0                                  # the pieces that straddle [lo, hi]
+        for k in range(m):
+            a, c = A[k], C[k]
+            if max(a, c) <= lo:
+                base += D[k]
+            elif min(a, c) <= hi:
+                A[kept], C[kept], D[kept] = a, c, D[k]
+                kept += 1
+        m = kept
         x = 0.5 * (lo + hi)
         if it % 3 != 2 and fhi > flo:
             xs = hi - fhi * (hi - lo) / (fhi - flo)
             if lo < xs < hi:
                 x = xs
-        fx = _below_total(t, y, x) / span - q
+        fx = (base + _below_pieces(A, C, D, m, x)) / span - q
         if fx >= 0.0:
             hi, fhi = x, fx
             if side == 1:
@@ -152,7 +191,7 @@ def _quantile(t, y, q, lo, hi, span):
             side = 1
             probe = hi - 0.5 * QUANTILE_REL_TOL * scale
             if lo < probe:
-                fp = _below_total(t, y, probe) / span - q
+                fp = (base + _below_pieces(A, C, D, m, probe)) / span - q
                 if fp < 0.0:
                     lo, flo = probe, fp
                 else:
@@ -164,7 +203,7 @@ def _quantile(t, y, q, lo, hi, span):
             side = -1
             probe = lo + 0.5 * QUANTILE_REL_TOL * scale
             if probe < hi:
-                fp = _below_total(t, y, probe) / span - q
+                fp = (base + _below_pieces(A, C, D, m, probe)) / span - q
                 if fp >= 0.0:
                     hi, fhi = probe, fp
                 else:
@@ -172,10 +211,41 @@ def _quantile(t, y, q, lo, hi, span):
     return hi
 
 
+@nb.njit(cache=True, inline="always")
+def _below_pieces(A, C, D, m, x):
+    # Σ over the first m pieces (values A -> C, length D) of the time at or below x
+    total = 0.0
+    for k in range(m):
+        total += D[k] * _fraction_below(A[k], C[k], x)
+    return total
+
+
 def time_mean(t_s, x):
     """Time average (trapezoid) of x (N,) or (N, k) over [t_0, t_N-1]."""
     t, x = _check_series(t_s, x)
-    return np.trapezoid(x, t, axis=0) / (t[-1] - t[0])
+    X = np.ascontiguousarray(x.reshape(len(t), -1), dtype=np.float64)
+    mean = _trapezoid_cols(np.ascontiguousarray(t), X) / (t[-1] - t[0])
+    return mean[0] if x.ndim == 1 else mean.reshape(x.shape[1:])
+
+
+@nb.njit(cache=True)
+def _trapezoid_cols(t, X):
+    # np.trapezoid(X, t, axis=0) in one pass, each column a compensated (Neumaier) sum: as
+    # exact as numpy's pairwise one (numpy's reduction over a short axis cost 2 ms a long run)
+    m = X.shape[1]
+    tot = np.zeros(m)
+    comp = np.zeros(m)
+    for n in range(t.size - 1):
+        h = 0.5 * (t[n + 1] - t[n])
+        for j in range(m):
+            piece = h * (X[n + 1, j] + X[n, j])
+            s = tot[j] + piece
+            if abs(tot[j]) >= abs(piece):
+                comp[j] += (tot[j] - s) + piece
+            else:
+                comp[j] += (piece - s) + tot[j]
+            tot[j] = s
+    return tot + comp
 
 
 def window(t_s, x, t0, t1, checked=False):
@@ -214,16 +284,34 @@ def _interp_row(te, t, X, i):
     return row
 
 
+def _interp_rows(te, t, X, i):
+    """``_interp_row`` at many edges te (with their i) at once: the same numbers."""
+    last = i >= len(t)
+    j = np.where(last, len(t) - 1, i)                  # a valid upper index everywhere
+    x0, x1, t0, t1 = X[j - 1], X[j], t[j - 1], t[j]
+    with np.errstate(all="ignore"):
+        rows = (x1 - x0) / (t1 - t0)[:, None] * (te - t0)[:, None] + x0
+    rows[te == t0] = x0[te == t0]
+    rows[last] = X[-1]
+    bad = ~np.all(np.isfinite(rows), axis=1)
+    for k in np.nonzero(bad)[0]:                       # np.interp's own answer there
+        rows[k] = _interp_row(te[k], t, X, i[k])
+    return rows
+
+
 def magnitude_stats(t_s, b_norm, thresholds=THRESHOLDS_M_S2):
     """|b| statistics: max, median and 95th percentile (time-weighted), and for each named
     threshold the fraction of time at or below it and the longest interval at or below it (s)."""
     t, y = _check_series(t_s, b_norm)
-    out = {"b_max_m_s2": float(y.max()),
-           "b_median_m_s2": time_quantile(t, y, 0.5),
-           "b_p95_m_s2": time_quantile(t, y, 0.95)}
+    t, y = np.ascontiguousarray(t), np.ascontiguousarray(y)
+    lo, hi, span = float(y.min()), float(y.max()), float(t[-1] - t[0])
+    out = {"b_max_m_s2": hi,
+           "b_median_m_s2": _quantile(t, y, 0.5, lo, hi, span),
+           "b_p95_m_s2": _quantile(t, y, 0.95, lo, hi, span)}
     for name, thr in thresholds.items():
-        out[f"frac_le_{name}"] = time_fraction_below(t, y, thr)
-        out[f"longest_le_{name}_s"] = longest_interval_below(t, y, thr)
+        below, longest = _below_stats(t, y, float(thr))
+        out[f"frac_le_{name}"] = float(below / span)
+        out[f"longest_le_{name}_s"] = float(longest)
     return out
 
 
@@ -263,7 +351,7 @@ def revolution_windows(t, X, edges):
     if not (t[0] <= e[0] and e[-1] <= t[-1] and np.all(np.diff(e) > 0)):
         raise ValueError(f"revolutions [{e[0]}, {e[-1]}] are not inside the series' span [{t[0]}, {t[-1]}]")
     i = np.searchsorted(t, e, side="right")
-    ends = np.array([_interp_row(te, t, X, j) for te, j in zip(e, i)])   # K+1 rows: numpy's own rule
+    ends = _interp_rows(e, t, X, i)                                       # K+1 rows: numpy's own rule
     inner_lo, inner_hi = i[:-1], np.searchsorted(t, e[1:], side="left")   # e_k < t[lo:hi] < e_k+1
     off = np.concatenate([[0], np.cumsum(inner_hi - inner_lo + 2)]).astype(np.int64)
     tw = np.empty(off[-1])
@@ -396,7 +484,17 @@ def compartment_grid(R_m, L_m, z_c_m, spacing_m=0.25):
     return pts[pts[:, 1] ** 2 + pts[:, 2] ** 2 <= R_m**2]
 
 
-def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None):
+def _levels(levels):
+    """The verdict levels of the grid kernels (sorted float64; empty: the exact maximum)."""
+    if levels is None:
+        return np.zeros(0)
+    lv = np.sort(np.asarray(levels, dtype=np.float64).ravel())
+    if not np.all(np.isfinite(lv) & (lv >= 0)):
+        raise ValueError(f"levels={levels} must be finite and >= 0 (m/s²)")
+    return lv
+
+
+def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None, levels=None):
     """Per grid point (P, 3): the largest part of b(d) = G d + b_drag perpendicular to its own
     revolution's average, over the whole revolutions after t_start (as ``perpendicular_stats``
     does at one point): (P,) m/s², NaN when there is no whole revolution.
@@ -405,7 +503,13 @@ def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None
     averages of G and b_drag (exact for the piecewise-linear interpolant).  |b × ê| is convex
     along each linear piece, so its maximum is at a sample or a window edge: exact too.  Every
     revolution in one kernel against one running maximum per point (``_grid_max2``; ``coarse``
-    its coarse block in rows, which does not change the result)."""
+    its coarse block in rows, which does not change the result).
+
+    ``levels`` (m/s²): only the verdicts "the maximum <= L" are wanted, for each level L.  Then
+    a point's value is the largest one evaluated, at most its maximum, and <= L exactly when
+    the maximum is: a point is left as soon as its verdicts are known (above every level, or
+    no block's bound reaches the level above its value), most of them after the coarse pass."""
+    lv = _levels(levels)
     t, b_drag = _check_series(t_s, b_drag)
     G = np.asarray(G, dtype=np.float64)
     pts = np.ascontiguousarray(np.atleast_2d(microaccel.body_points(points_B_m)))
@@ -418,7 +522,7 @@ def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None
     out = np.empty(len(pts))
     _grid_max2(np.ascontiguousarray(xw[:, :9].reshape(-1, 3, 3)), np.ascontiguousarray(xw[:, 9:]),
                off.astype(np.int64), E, valid, True, *(np.ascontiguousarray(pts[:, j]) for j in range(3)),
-               coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, out)
+               coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, lv, out)
     return np.sqrt(out)
 
 
@@ -429,12 +533,57 @@ def compartment_perp_max(points_B_m, t_s, G, b_drag, t_start, rev_s, coarse=None
 # the points, a 32-row one at 12 %); in orbital mode G is nearly fixed in body axes and the
 # perpendicular part's 64-row blocks pass at 1 %.
 COARSE_ROWS = {"solar": (32, 32), "orbital": (32, 64)}
+# For verdicts only (``levels``) most points are decided by the coarse pass, and coarser blocks
+# pay in orbital mode (10-day runs: max|b| 64 rows 7.6 ms against 14 at 32; the perpendicular
+# part, far below its 0.2 µg there, 128 rows 6.3 ms against 9.3 at 64); in solar mode 32 rows
+# stay the fastest for max|b| (18 ms; 64: 29) and the perpendicular part, above 0.2 µg almost
+# everywhere, is decided within the first revolution at any size.
+VERDICT_COARSE_ROWS = {"solar": (32, 32), "orbital": (64, 128)}
 COARSE_ROWS_DEFAULT = 64
 FINE_ROWS = 8
 
 
+@nb.njit(cache=True, inline="always")
+def _level(best2, thr, thr2):
+    # the squared level below which a block's rows cannot change a point's answer: best2 itself
+    # for the exact maximum (thr empty); for verdicts only, fl(T²) for the least level T >=
+    # sqrt(best2) (at least best2: sqrt rounds) -- the maximum is <= T exactly when best is --,
+    # inf once best is above every level (the point is decided)
+    if thr.size == 0:
+        return best2
+    rb = np.sqrt(max(best2, 0.0))
+    for j in range(thr.size):
+        if thr[j] >= rb:
+            return max(best2, thr2[j])
+    return np.inf
+
+
+@nb.njit(cache=True, inline="always")
+def _active_row_values(G, b, n, x, y, z, e0, e1, e2, across, na, out):
+    # microaccel._row_values on the first na points (the same arithmetic)
+    g00, g01, g02 = G[n, 0, 0], G[n, 0, 1], G[n, 0, 2]
+    g10, g11, g12 = G[n, 1, 0], G[n, 1, 1], G[n, 1, 2]
+    g20, g21, g22 = G[n, 2, 0], G[n, 2, 1], G[n, 2, 2]
+    d0, d1, d2 = b[n, 0], b[n, 1], b[n, 2]
+    if across:
+        for k in range(na):
+            b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
+            b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
+            b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
+            c0 = b1 * e2[k] - b2 * e1[k]
+            c1 = b2 * e0[k] - b0 * e2[k]
+            c2 = b0 * e1[k] - b1 * e0[k]
+            out[k] = c0 * c0 + c1 * c1 + c2 * c2
+    else:
+        for k in range(na):
+            b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
+            b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
+            b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
+            out[k] = b0 * b0 + b1 * b1 + b2 * b2
+
+
 @nb.njit(cache=True)
-def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, out):
+def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, thr, out):
     # out[p] = max over the windows k (rows off[k]..off[k+1]-1) and their rows n of |b_n(d_p)|²,
     # or of |b_n(d_p) × ê_k(d_p)|² when ``across`` (ê_k = E[k, :, p]; a window where valid[k, p]
     # is False does not count; NaN where none counts).  Exact: every row that could hold a
@@ -445,36 +594,70 @@ def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, out):
     # bound reaches it is cut into fine blocks, and a fine block whose bound reaches it is
     # evaluated row by row.  In a long run only the blocks near a point's largest value remain,
     # and most of the work is one evaluation per coarse block and point.
+    #   thr (sorted levels, m/s²; empty: the exact maximum): only the verdicts max <= T are
+    # wanted.  A block is then skipped when its bound stays below the least level at or above
+    # the running maximum (``_level``), and a point whose running maximum passes the highest
+    # level is dropped after the window in which it does: out[p] is then the largest value
+    # evaluated, <= the maximum, with sqrt(out[p]) <= T exactly when the maximum's root is (for
+    # every level T) -- the same verdicts, most points decided by the first pass's block ends.
     K = off.size - 1
     P = x.size
     r = np.sqrt(x * x + y * y + z * z)
+    thr2 = thr * thr
+    top = thr[thr.size - 1] if thr.size else np.inf
     for p in range(P):
         out[p] = -1.0
-    v0 = np.empty(P)
     n_ends = 0
     for k in range(K):
         n_ends += (off[k + 1] - 1 - off[k] + coarse - 1) // coarse + 1
     # the block ends' values kept for pass 2's bounds, as float32 rounded up (an upper bound of
     # the root: the relative error of the rounding is < 6e-8 < the 2e-7 added), half the memory
     S = np.empty((n_ends, P), dtype=np.float32)
+    act = np.arange(P)                               # the points not yet decided
+    na = P
+    xa, ya, za = x.copy(), y.copy(), z.copy()
+    ea0, ea1, ea2 = np.empty(P), np.empty(P), np.empty(P)
+    v0 = np.empty(P)
     row = 0
     for k in range(K):                               # pass 1: every window's coarse block ends
+        for j in range(na):
+            ea0[j], ea1[j], ea2[j] = E[k, 0, act[j]], E[k, 1, act[j]], E[k, 2, act[j]]
         ends = np.append(np.arange(off[k], off[k + 1] - 1, coarse), off[k + 1] - 1)
         for n in ends:
-            microaccel._row_values(G, b, n, x, y, z, E[k, 0], E[k, 1], E[k, 2], across, v0)
-            for p in range(P):
-                if valid[k, p] and v0[p] > out[p]:
-                    out[p] = v0[p]
-                S[row, p] = np.float32(np.sqrt(v0[p]) * (1.0 + 2e-7))
+            _active_row_values(G, b, n, xa, ya, za, ea0, ea1, ea2, across, na, v0)
+            Sr = S[row]
+            if na == P:                              # none dropped yet: no indirection
+                for p in range(P):
+                    if valid[k, p] and v0[p] > out[p]:
+                        out[p] = v0[p]
+                    Sr[p] = np.float32(np.sqrt(v0[p]) * (1.0 + 2e-7))
+            else:
+                for j in range(na):
+                    p = act[j]
+                    if valid[k, p] and v0[j] > out[p]:
+                        out[p] = v0[j]
+                    Sr[p] = np.float32(np.sqrt(v0[j]) * (1.0 + 2e-7))
             row += 1
+        if thr.size:                                 # drop the points above every level
+            m = 0
+            for j in range(na):
+                p = act[j]
+                if not np.sqrt(max(out[p], 0.0)) > top:
+                    act[m], xa[m], ya[m], za[m] = p, xa[j], ya[j], za[j]
+                    m += 1
+            na = m
+    lev = np.empty(P)
+    for p in range(P):
+        lev[p] = _level(out[p], thr, thr2)
     n_fine = (coarse + fine - 1) // fine
     fdg = np.empty(n_fine)
     fdc = np.empty(n_fine)
     fend = np.empty(n_fine + 1, dtype=np.int64)
     fval = np.empty(n_fine + 1)
+    cand = np.empty(P, dtype=np.int64)
     grow = 1.0 + microaccel.BOUND_MARGIN
     row = 0
-    for k in range(K):                               # pass 2: the blocks that could exceed it
+    for k in range(K if na else 0):                  # pass 2: the blocks that could exceed it
         e0, e1, e2 = E[k, 0], E[k, 1], E[k, 2]
         ends = np.append(np.arange(off[k], off[k + 1] - 1, coarse), off[k + 1] - 1)
         for i in range(ends.size - 1):
@@ -489,31 +672,48 @@ def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, out):
                     nf += 1
                     m += fine
                 fend[nf] = n1
+                # the points whose bound reaches their level (two loops: an indirection in
+                # this one, the most frequent, costs a quarter of the kernel)
+                nc = 0
+                if na == P:
+                    for p in range(P):
+                        ub = (max(s0[p], s1[p]) + dg * r[p] + dc) * grow
+                        if valid[k, p] and ub * ub >= lev[p]:
+                            cand[nc] = p
+                            nc += 1
+                else:
+                    for jp in range(na):
+                        p = act[jp]
+                        ub = (max(s0[p], s1[p]) + dg * r[p] + dc) * grow
+                        if valid[k, p] and ub * ub >= lev[p]:
+                            cand[nc] = p
+                            nc += 1
+                if nc == 0:
+                    continue
                 for j in range(nf):
                     if fend[j + 1] - fend[j] >= 2:
                         fdg[j], fdc[j] = microaccel._chord_departures(G, b, fend[j], fend[j + 1])
                     else:
                         fdg[j], fdc[j] = 0.0, 0.0
-                for p in range(P):
-                    if not valid[k, p]:
-                        continue
-                    ub = (max(s0[p], s1[p]) + dg * r[p] + dc) * grow
-                    if ub * ub < out[p]:
-                        continue
+                for c in range(nc):
+                    p = cand[c]
                     best = out[p]
                     fval[0], fval[nf] = float(s0[p]) ** 2, float(s1[p]) ** 2
                     for j in range(1, nf):
                         fval[j] = microaccel._value(G, b, fend[j], x[p], y[p], z[p], e0[p], e1[p], e2[p], across)
                         best = fval[j] if fval[j] > best else best
+                    lv = _level(best, thr, thr2)
                     for j in range(nf):
                         if fend[j + 1] - fend[j] < 2:
                             continue
                         ubf = (np.sqrt(max(fval[j], fval[j + 1])) + fdg[j] * r[p] + fdc[j]) * grow
-                        if ubf * ubf >= best:
+                        if ubf * ubf >= lv:
                             for n in range(fend[j] + 1, fend[j + 1]):
-                                s = microaccel._value(G, b, n, x[p], y[p], z[p], e0[p], e1[p], e2[p], across)
-                                best = s if s > best else best
+                                v = microaccel._value(G, b, n, x[p], y[p], z[p], e0[p], e1[p], e2[p], across)
+                                best = v if v > best else best
+                            lv = _level(best, thr, thr2)
                     out[p] = best
+                    lev[p] = lv
         row += ends.size
     for p in range(P):
         if out[p] < 0.0:
@@ -522,16 +722,35 @@ def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, out):
 
 def _directions(pts, Gbar, bbar):
     """ê_k(d) = (Ḡ_k d + b̄_k)/|…| for every window k and point: (K, 3, P) and where it exists (K, P)."""
-    m = np.matmul(Gbar, pts.T) + bbar[:, :, None]
-    n = np.linalg.norm(m, axis=1)
-    valid = n != 0.0
-    return np.ascontiguousarray(m / np.where(valid, n, 1.0)[:, None, :]), valid
+    E = np.empty((len(Gbar), 3, len(pts)))
+    valid = np.empty((len(Gbar), len(pts)), dtype=np.bool_)
+    _directions_nb(np.ascontiguousarray(pts, dtype=np.float64), np.ascontiguousarray(Gbar, dtype=np.float64),
+                   np.ascontiguousarray(bbar, dtype=np.float64), E, valid)
+    return E, valid
 
 
-def grid_max(points_B_m, G, b_drag, first=0, coarse=None):
+@nb.njit(cache=True)
+def _directions_nb(pts, Gbar, bbar, E, valid):
+    # numpy's matmul, norm and division here made three (K, 3, P) temporaries
+    for k in range(Gbar.shape[0]):
+        g, c = Gbar[k], bbar[k]
+        for p in range(pts.shape[0]):
+            x, y, z = pts[p, 0], pts[p, 1], pts[p, 2]
+            m0 = g[0, 0] * x + g[0, 1] * y + g[0, 2] * z + c[0]
+            m1 = g[1, 0] * x + g[1, 1] * y + g[1, 2] * z + c[1]
+            m2 = g[2, 0] * x + g[2, 1] * y + g[2, 2] * z + c[2]
+            n = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+            valid[k, p] = n != 0.0
+            n = n if n != 0.0 else 1.0
+            E[k, 0, p], E[k, 1, p], E[k, 2, p] = m0 / n, m1 / n, m2 / n
+
+
+def grid_max(points_B_m, G, b_drag, first=0, coarse=None, levels=None):
     """max|b| over rows >= first at every point (P, 3) of b(d) = G d + b_drag: (P,) m/s², the
     same number as ``microaccel.field_max`` (every row that could hold it is evaluated), with the
-    rows skipped on two levels (``_grid_max2``)."""
+    rows skipped on two levels (``_grid_max2``).  ``levels``: only the verdicts max <= L are
+    exact, as in ``compartment_perp_max``."""
+    lv = _levels(levels)
     pts = np.ascontiguousarray(np.atleast_2d(microaccel.body_points(points_B_m)))
     G, b_drag = np.asarray(G, dtype=np.float64), np.asarray(b_drag, dtype=np.float64)
     microaccel._check_terms(G, b_drag)
@@ -541,12 +760,12 @@ def grid_max(points_B_m, G, b_drag, first=0, coarse=None):
     out = np.empty(len(pts))
     _grid_max2(np.ascontiguousarray(G), np.ascontiguousarray(b_drag), np.array([first, G.shape[0]], np.int64),
                np.zeros((1, 3, len(pts))), np.ones((1, len(pts)), dtype=np.bool_), False,
-               *(np.ascontiguousarray(pts[:, j]) for j in range(3)), coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, out)
+               *(np.ascontiguousarray(pts[:, j]) for j in range(3)), coarse or COARSE_ROWS_DEFAULT, FINE_ROWS, lv, out)
     return np.sqrt(out)
 
 
 def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2, perp_max=None,
-                      perp_limit_m_s2=ISS_PERP_LIMIT_M_S2, coarse=None):
+                      perp_limit_m_s2=ISS_PERP_LIMIT_M_S2, coarse=None, verdicts_only=False):
     """Over grid points (P, 3) of equal cell volume, from b(d) = G d + b_drag (rows >= first):
     per threshold the fraction of the volume where max|b| <= threshold all the time, and the
     quietest point (least max|b|) with its max|b|.
@@ -554,9 +773,25 @@ def compartment_stats(points_B_m, G, b_drag, first=0, thresholds=THRESHOLDS_M_S2
     With ``perp_max`` (P,) (``compartment_perp_max``) also the ISS quasi-steady verdict, both
     criteria of SSP 41000 at once: ``vol_frac_iss``, the share of the volume where max|b| <= 1 µg
     **and** the part perpendicular to the orbital average stays <= 0.2 µg all the time, and
-    ``vol_frac_perp_le_limit`` (the second criterion alone)."""
+    ``vol_frac_perp_le_limit`` (the second criterion alone).
+
+    ``verdicts_only``: the same numbers, faster: max|b| is found only as far as the thresholds'
+    verdicts need (``grid_max(levels=...)``) and exactly at the cells that could be the quietest
+    (those whose lower bound is at most the exact maximum of the least bound); the field
+    returned is then that lower bound (exact at the quietest cell, the verdicts exact)."""
     pts = np.asarray(points_B_m, dtype=np.float64)
-    mx = grid_max(pts, G, b_drag, first, coarse)
+    if verdicts_only:
+        lv = list(thresholds.values()) + ([MICRO_G_M_S2] if perp_max is not None else [])
+        mx = grid_max(pts, G, b_drag, first, coarse, levels=lv)
+        # the quietest cell: every cell's exact maximum is >= its value here, so only the cells
+        # whose value is at most one exact maximum can hold the least one (ties included)
+        c0 = int(np.argmin(mx))
+        m0 = grid_max(pts[c0:c0 + 1], G, b_drag, first, coarse)[0]
+        cand = np.nonzero(mx <= m0)[0]
+        mx = mx.copy()
+        mx[cand] = grid_max(pts[cand], G, b_drag, first, coarse)
+    else:
+        mx = grid_max(pts, G, b_drag, first, coarse)
     out = {}
     if perp_max is not None:
         pm = np.asarray(perp_max, dtype=np.float64)
@@ -583,10 +818,40 @@ def H_rate_Nms_per_day(t_s, H_Nms):
     of a component's fit but biases a fit of the magnitude (and |H(end)|/days counts the
     transient's momentum as accumulation).  Returns (rate, intercept a, slope s per day)."""
     t, H = _check_series(t_s, H_Nms)
-    td = t / DAY_S
-    A = np.column_stack([np.ones_like(td), td])
-    (a, s), *_ = np.linalg.lstsq(A, H, rcond=None)
+    # the normal equations about the mean time (centred: as well conditioned as a QR of the
+    # design matrix; np.linalg.lstsq's SVD of the (N, 2) matrix was a tenth of a run's merit)
+    a, s = _line_fit(np.ascontiguousarray(t / DAY_S), np.ascontiguousarray(H, dtype=np.float64))
     return float(np.linalg.norm(s)), a, s
+
+
+@nb.njit(cache=True)
+def _line_fit(x, Y):
+    # least-squares lines Y[:, j] ≈ a_j + s_j x, from sums about the means
+    n, m = Y.shape
+    xm = x.mean()
+    ym = np.zeros(m)
+    for i in range(n):
+        for j in range(m):
+            ym[j] += Y[i, j]
+    ym /= n
+    sxx = 0.0
+    sxy = np.zeros(m)
+    for i in range(n):
+        d = x[i] - xm
+        sxx += d * d
+        for j in range(m):
+            sxy[j] += d * (Y[i, j] - ym[j])
+    s = sxy / sxx
+    return ym - s * xm, s
+
+
+@nb.njit(cache=True)
+def _row_norms(X):
+    # np.linalg.norm(X, axis=1) for (N, 3) (numpy's was 2 ms a long run)
+    out = np.empty(X.shape[0])
+    for n in range(X.shape[0]):
+        out[n] = np.sqrt(X[n, 0] * X[n, 0] + X[n, 1] * X[n, 1] + X[n, 2] * X[n, 2])
+    return out
 
 
 def wheel_stats(t_s, H_Nms, capacity_Nms=DEFAULT_H_CAPACITY_NMS, t_fit_from_s=None):
@@ -603,7 +868,7 @@ def wheel_stats(t_s, H_Nms, capacity_Nms=DEFAULT_H_CAPACITY_NMS, t_fit_from_s=No
     t, H = _check_series(t_s, H_Nms)
     if not (np.isfinite(capacity_Nms) and capacity_Nms > 0):
         raise ValueError(f"capacity_Nms={capacity_Nms} must be > 0")
-    Hn = np.linalg.norm(H, axis=1)
+    Hn = _row_norms(np.ascontiguousarray(H, dtype=np.float64))
     sel = t >= (t[0] if t_fit_from_s is None else t_fit_from_s)
     if sel.sum() < 2:
         raise ValueError(f"t_fit_from_s={t_fit_from_s} leaves fewer than 2 samples to fit")
@@ -655,7 +920,7 @@ def _H_inertial(run):
     matrices (a 10-day run has 91 000 rows)."""
     from workbench.study.momentum_law import gast_at
     H_B = np.column_stack([run.df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
-    H_G = np.einsum("nij,nj->ni", run.dcm_GB, H_B)
+    H_G = _rotate_rows(np.ascontiguousarray(run.dcm_GB), H_B)
     # GAST at hourly nodes, linear between (unwrapped): it is GMST's uniform rate plus the
     # equation of the equinoxes, whose fastest term (0.23", 13.7 days) departs from an hour's
     # chord by < 1e-9 rad; evaluating it at every row was a tenth of a long run's merit
@@ -664,6 +929,16 @@ def _H_inertial(run):
     th = np.interp(t, nodes, np.unwrap(gast_at(run.params.initial_state.epoch_utc, nodes)))
     c, s = np.cos(th), np.sin(th)
     return np.column_stack([c * H_G[:, 0] - s * H_G[:, 1], s * H_G[:, 0] + c * H_G[:, 1], H_G[:, 2]])
+
+
+@nb.njit(cache=True)
+def _rotate_rows(R, v):
+    # R[n] @ v[n] for every row (np.einsum("nij,nj->ni") took 3 ms on a 10-day run's rows)
+    out = np.empty((v.shape[0], 3))
+    for n in range(v.shape[0]):
+        for i in range(3):
+            out[n, i] = R[n, i, 0] * v[n, 0] + R[n, i, 1] * v[n, 1] + R[n, i, 2] * v[n, 2]
+    return out
 
 
 UNLOADING_WINDOW_DAYS = 30.0   # unloadings are counted per 30 days (issue 19), in runs that long
@@ -717,14 +992,16 @@ def solar_array_stats(t_s, s_B, shadow):
 # the top layer: everything from one simulate.Run
 # ---------------------------------------------------------------------------
 
-def run_perp_field(run, points_B_m):
+def run_perp_field(run, points_B_m, levels=None, coarse=None):
     """``compartment_perp_max`` of a ``simulate.Run`` at body points (P, 3) over the whole
-    revolutions of its steady part [rev_s, end] (the window of ``run_merit``): (P,) m/s²."""
+    revolutions of its steady part [rev_s, end] (the window of ``run_merit``): (P,) m/s²
+    (``levels``: only the verdicts <= each level exact, as there; ``coarse``: its block, default
+    ``COARSE_ROWS`` of the run's mode)."""
     t = np.asarray(run.t_s, dtype=np.float64)
     lo = max(int(np.searchsorted(t, run.rev_s)) - 1, 0)
     t0 = max(float(run.rev_s), float(t[0]))
     return compartment_perp_max(points_B_m, t[lo:], run.G[lo:], run.b_drag[lo:], t0, run.rev_s,
-                                COARSE_ROWS.get(run.params.mode, (None, None))[1])
+                                coarse or COARSE_ROWS.get(run.params.mode, (None, None))[1], levels)
 
 
 def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_PERP_LIMIT_M_S2,
@@ -757,7 +1034,7 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
     for k, d in enumerate(pts):
         tw, b = window(ts, microaccel.microaccel(d, run.G[lo:], run.b_drag[lo:]), t0, t[-1])
         pre = f"pt{k}_"
-        for key, v in magnitude_stats(tw, np.linalg.norm(b, axis=1), thresholds).items():
+        for key, v in magnitude_stats(tw, _row_norms(b), thresholds).items():
             out[pre + key] = v
         perp = perpendicular_stats(tw, b, t0, run.rev_s, perp_limit_m_s2)
         bbar = perp.pop("bbar_m_s2")
@@ -769,9 +1046,12 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
     if grid:
         sat = run.params.satellite
         cells = compartment_grid(sat.R_m, sat.L_m, sat.z_c_m, grid_spacing_m)
-        pmax = run_perp_field(run, cells)
-        out.update(compartment_stats(cells, run.G, run.b_drag, first, thresholds, pmax,
-                                     perp_limit_m_s2, COARSE_ROWS.get(run.params.mode, (None, None))[0])[0])
+        # only the verdicts and the quietest cell are reported: the same numbers as the exact
+        # fields give (compartment_stats' verdicts_only), most cells decided by the coarse pass
+        coarse = VERDICT_COARSE_ROWS.get(run.params.mode, (None, None))
+        pmax = run_perp_field(run, cells, levels=(perp_limit_m_s2,), coarse=coarse[1])
+        out.update(compartment_stats(cells, run.G, run.b_drag, first, thresholds, pmax, perp_limit_m_s2,
+                                     coarse[0], verdicts_only=True)[0])
     df = run.df
     H = np.column_stack([df[f"H{i}_Nms"].to_numpy() for i in (1, 2, 3)])
     cap = float(run.params.capacity_Nms if capacity_Nms is None else capacity_Nms)
@@ -790,7 +1070,7 @@ def run_merit(run, points=None, thresholds=THRESHOLDS_M_S2, perp_limit_m_s2=ISS_
     wheels.update(unloading_stats(run, cap))
     out.update(wheels)
     s_B = run.s_B[lo:]
-    s_G = np.einsum("nij,nj->ni", run.dcm_GB[lo:], s_B)
+    s_G = _rotate_rows(np.ascontiguousarray(run.dcm_GB[lo:]), np.ascontiguousarray(s_B))
     r_G, _ = run.orbit.state(ts)
     shadow = in_shadow_cylindrical(r_G, s_G).astype(float)
     tw, sw = window(ts, np.column_stack([s_B, shadow]), t0, t[-1])
