@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from workbench.environment import atmosphere_gost as gost
+from workbench.environment.geopotential import gravity_tables
 from workbench.dynamics import attitude as att
 from workbench.dynamics import frames, integrator, microaccel
 from workbench.study import simulate as sim
@@ -71,7 +72,7 @@ def test_density_follows_the_day_of_the_later_date():
     p2 = [pb for tb, pb in seg_p.items() if tb <= t][-1]
     y = np.r_[r, sol.v_G_m_s[k]]
     with_drag, without = np.empty(6), np.empty(6)
-    arrays = (sol.gravity.C, sol.gravity.S, sol.gost_table[None, :])
+    arrays = (gravity_tables(sol.gravity), sol.gravity.S, sol.gost_table[None, :])
     orb.orbit_rhs_nb(t, y, p2, *arrays, with_drag)
     p0 = replaced(p2, drag_on=0.0)
     orb.orbit_rhs_nb(t, y, p0, *arrays, without)
@@ -240,10 +241,11 @@ def test_gravity_tables_give_the_recursion_of_accel_nb(n_max):
         fast = np.array(gp.accel_tables_nb(*r, m.mu_m3_s2, m.radius_m, T, n_max))
         ref = gp.accel_nb(r, m.mu_m3_s2, m.radius_m, m.C, m.S, n_max)
         assert np.max(np.abs(fast - ref)) <= 2e-14 * np.linalg.norm(ref)
-    # the orbit right-hand side takes either form of the model
+    # the orbit right-hand side takes the tables only, and says so when given C_nm
     sol = tr.propagate("II", 600.0, 300.0, n_max=n_max)
     y = np.r_[sol.r_G_m[1], sol.v_G_m_s[1]]
-    a, b = np.empty(6), np.empty(6)
+    a = np.empty(6)
     orb.orbit_rhs_nb(300.0, y, sol.params, T, m.S, sol.gost_table[None, :], a)
-    orb.orbit_rhs_nb(300.0, y, sol.params, m.C, m.S, sol.gost_table[None, :], b)
-    np.testing.assert_allclose(a, b, rtol=2e-14, atol=1e-20)
+    assert np.all(np.isfinite(a))
+    with pytest.raises(ValueError, match="gravity_tables"):
+        orb.orbit_rhs_nb(300.0, y, sol.params, m.C, m.S, sol.gost_table[None, :], a)

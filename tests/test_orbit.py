@@ -4,7 +4,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from workbench.dynamics import orbit, trajectory as tr
-from workbench.environment.geopotential import load_egm96
+from workbench.environment.geopotential import gravity_tables, load_egm96
 
 # one worker runs this module, so its module-scoped runs are computed once (pytest-xdist)
 pytestmark = pytest.mark.xdist_group("orbit")
@@ -21,10 +21,11 @@ def orbit_I_2d():
 
 def _rhs_py(sol):
     g = sol.gravity
+    T = gravity_tables(g)
     out = np.empty(6)
 
     def f(t, y):
-        orbit.orbit_rhs_nb(t, y, sol.params, g.C, g.S, sol.gost_table[None, :], out)
+        orbit.orbit_rhs_nb(t, y, sol.params, T, g.S, sol.gost_table[None, :], out)
         return out.copy()
     return f
 

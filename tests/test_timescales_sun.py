@@ -17,6 +17,7 @@ import pytest
 from workbench.dynamics import frames
 from workbench.numerics.kernel_types import replaced
 from workbench.environment import sun, timescales as ts
+from workbench.environment.geopotential import gravity_tables
 from workbench import ORBIT_I, ORBIT_II
 
 ARCSEC = math.pi / (180.0 * 3600.0)
@@ -238,7 +239,7 @@ def test_drag_kernel_and_sun_unit_G_use_the_same_sidereal_time():
     np.testing.assert_allclose(rho_sol, rho_sun, rtol=1e-12)
     # the right-hand side itself: the drag term −c0 ρ |v| v gives back ρ
     p_nodrag = replaced(sol.params, drag_on=0.0)
-    arrays = (sol.gravity.C, sol.gravity.S, sol.gost_table[None, :])
+    arrays = (gravity_tables(sol.gravity), sol.gravity.S, sol.gost_table[None, :])
     for t, r, v in zip(sol.t_s, sol.r_G_m, sol.v_G_m_s):
         y = np.concatenate([r, v])
         with_drag, without = np.empty(6), np.empty(6)

@@ -58,47 +58,31 @@ def _rhs_typed(t, y, p, args, out):
     return None
 
 
-@nb.njit(cache=True)
 def _rms(x):
     s = 0.0
-    for v in x:
+    for v in x.tolist():   # summed in order, as the kernels sum (not numpy's pairwise sum)
         s += v * v
     return math.sqrt(s / x.size)
 
 
-# SciPy common.select_initial_step, order 7, in two halves around the one right-hand side it
-# evaluates (``_initial_step``: that call from Python): neither half depends on the model, so
-# each compiles once, not once per model with the model's whole right-hand side inside
-@nb.njit(cache=True)
-def _initial_step_h0(t0, y0, f0, t_bound, rtol, atol):
-    """(h0, y1 = y0 + h0 f0, d1) of SciPy's select_initial_step."""
+def _initial_step(t0, y0, f0, t_bound, max_step, rtol, atol, p, args):
+    """SciPy's initial step (common.select_initial_step, order 7) for the model p, args.  Plain
+    numpy around the one right-hand side it evaluates: it runs once per integration segment on
+    6 or 12 numbers, and compiled it cost ~1.5 s of the first run's compilation."""
     scale = atol + np.abs(y0) * rtol
     d0 = _rms(y0 / scale)
     d1 = _rms(f0 / scale)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, abs(t_bound - t0))
     y1 = y0 + h0 * f0
-    return h0, y1, d1
-
-
-@nb.njit(cache=True)
-def _initial_step_h1(t0, y0, f0, f1, h0, d1, t_bound, max_step, rtol, atol):
-    """The step from f1 = rhs(t0 + h0, y1)."""
-    scale = atol + np.abs(y0) * rtol
+    f1 = np.empty(y0.size)
+    rhs_nb(t0 + h0, y1, p, args, f1)
     d2 = _rms((f1 - f0) / scale) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
         h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
     return min(100.0 * h0, h1, abs(t_bound - t0), max_step)
-
-
-def _initial_step(t0, y0, f0, t_bound, max_step, rtol, atol, p, args):
-    """SciPy's initial step (select_initial_step, order 7) for the model p, args."""
-    h0, y1, d1 = _initial_step_h0(t0, y0, f0, t_bound, rtol, atol)
-    f1 = np.empty(y0.size)
-    rhs_nb(t0 + h0, y1, p, args, f1)
-    return _initial_step_h1(t0, y0, f0, f1, h0, d1, t_bound, max_step, rtol, atol)
 
 
 @nb.njit(inline="always")   # inlined into dop853_core_nb's IR: no separate version per model to compile and link

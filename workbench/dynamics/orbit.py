@@ -28,7 +28,7 @@ from workbench.environment.density_table import table_eval_nb
 from workbench.numerics.kernel_types import F8, RO1, RO2, RW1, param_dtype, record_type, kernel
 from workbench.dynamics.frames import OMEGA_E_RAD_S
 from workbench.environment.geodesy import WGS84_A_M, WGS84_B_M, geodetic_height_m
-from workbench.environment.geopotential import accel_tables_nb, accel_xyz_nb, potential_nb
+from workbench.environment.geopotential import accel_tables_nb, potential_nb
 from workbench.environment.sun import sun_ra_dec_nb
 from workbench.environment.timescales import gast_rad, parse_utc
 
@@ -137,15 +137,15 @@ ORBITS = {"I": ORBIT_I, "II": ORBIT_II}
 
 @kernel(nt.void(F8, RO1, ORBIT_PARAMS_T, RO2, RO2, RO2, RW1))
 def orbit_rhs_nb(t, y, p, a1, a2, a3, out):
-    """d(r, v)/dt.  a1 = C_nm, a2 = S_nm (fully normalised), a3[0] = packed GOST column; or
-    a1 = ``geopotential.gravity_tables`` of the model (not square; a2 unused): the
-    precomputed factors, the path ``trajectory.propagate`` takes."""
+    """d(r, v)/dt.  a1 = ``geopotential.gravity_tables`` of the model (the recursion's factors,
+    precomputed), a2 unused (S_nm, the args' layout), a3[0] = packed GOST column.  Only the
+    tables' path is compiled: the square C_nm path of the recursion (``accel_xyz_nb``, equal to
+    2e-14, tests/test_fast_paths.py) cost ~1.5 s of the first run's compilation for no run."""
     r = y[0:3]
     vx, vy, vz = y[3], y[4], y[5]
-    if a1.shape[0] != a1.shape[1]:
-        gx, gy, gz = accel_tables_nb(y[0], y[1], y[2], p.mu_m3_s2, p.radius_m, a1, int(p.n_max))
-    else:
-        gx, gy, gz = accel_xyz_nb(y[0], y[1], y[2], p.mu_m3_s2, p.radius_m, a1, a2, int(p.n_max))
+    if a1.shape[0] == a1.shape[1]:
+        raise ValueError("orbit_rhs_nb takes geopotential.gravity_tables(model) as a1, not C_nm")
+    gx, gy, gz = accel_tables_nb(y[0], y[1], y[2], p.mu_m3_s2, p.radius_m, a1, int(p.n_max))
     w = p.omega_E_rad_s
     # Coriolis −2 ω×v and centrifugal −ω×(ω×r) with ω = w ŷ3
     ax = gx + 2.0 * w * vy + w * w * y[0]
