@@ -4,10 +4,10 @@ numba compiles a kernel the first time it is called and keeps the machine code i
 (each subpackage's ``__pycache__``, or ``NUMBA_CACHE_DIR``).  ``announce`` looks at the cache on
 disk *before* anything is imported; if it is cold it says so in one line and starts a helper
 process that compiles Rodas5P's step loop (``attitude_stiff.rosenbrock_nb``, the largest kernel
-with the attitude's right-hand side and Jacobian inside) and the output assembly from the types
-of their calls (nothing runs) into the same cache, while this process goes on with its imports.
-``finish`` compiles the orbit's kernels and DOP853's attitude loop here meanwhile, waits for the
-helper, then makes a tiny run of each mode, which loads the helper's kernels from the cache and
+with the attitude's right-hand side and Jacobian inside) from the types of its calls (nothing
+runs) into the same cache, while this process goes on with its imports.  ``finish`` compiles the
+orbit's kernels, the output assembly and DOP853's attitude loop here meanwhile, waits for the
+helper, then makes a tiny run of each mode, which loads the helper's kernel from the cache and
 compiles the few small ones left.  With a warm cache it does nothing.  If the helper fails, the
 solar run compiles what is missing here (the same code, later).
 """
@@ -59,20 +59,20 @@ HELPER_CODE = "from workbench import warmup; warmup.compile_helper_kernels()"
 
 def compile_helper_kernels() -> None:
     """What the helper process does (also callable in-process): compile Rodas5P's loop for the
-    attitude runs' argument types (attitude_stiff.example_signature) and the output assembly
-    (its declared signature) into the cache."""
-    from workbench.dynamics import attitude, attitude_stiff
+    attitude runs' argument types (attitude_stiff.example_signature) into the cache."""
+    from workbench.dynamics import attitude_stiff
     attitude_stiff.rosenbrock_nb.compile(attitude_stiff.example_signature())
-    attitude.assemble_nb.compile(())
 
 
 def _compile_here() -> None:
     """What this process compiles while the helper runs: the orbit's kernels (a short
-    propagation) and DOP853's attitude loop (for the runs' argument types:
-    integrator.example_signatures).  Measured in one process (load ~1, 18 December 2026): this
-    ~15 s of CPU, the helper's part ~14 s."""
+    propagation), the output assembly and DOP853's attitude loop (for the runs' argument types:
+    integrator.example_signatures).  Measured alone in one process each (load ~3, 18 December
+    2026): this ~17 s of CPU, the helper's ~20 s (it compiles the attitude's right-hand side
+    too, which this process compiles for DOP853: the price of compiling in parallel)."""
     from workbench.dynamics import attitude, integrator, trajectory
     trajectory.propagate("II", 600.0, 60.0)
+    attitude.assemble_nb.compile(())   # its declared signature
     rhs, core = integrator.example_signatures(*attitude.example_inputs())
     integrator.rhs_nb.compile(rhs)
     integrator.dop853_core_nb.compile(core)
