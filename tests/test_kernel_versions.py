@@ -116,6 +116,7 @@ def test_cold_cache_compiles_each_kernel_once(tmp_path):
     assert not [n for n in everything if any(k in n for k in ERROR_TEXT)]
     seen = {n: s for n, s in everything.items() if n.startswith("workbench")}
     assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" not in seen   # loaded from the helper's cache
+    assert "workbench.dynamics.attitude.assemble_nb" not in seen
     assert len(seen["workbench.dynamics.integrator.dop853_core_nb"]) == 2    # the orbit's and the attitude's
     for name, sigs in seen.items():
         assert len(sigs) == len(set(sigs)), name

@@ -3,12 +3,13 @@
 numba compiles a kernel the first time it is called and keeps the machine code in its cache
 (each subpackage's ``__pycache__``, or ``NUMBA_CACHE_DIR``).  ``announce`` looks at the cache on
 disk *before* anything is imported; if it is cold it says so in one line and starts a helper
-process that compiles Rodas5P's step loop (``attitude_stiff.rosenbrock_nb``, the largest kernel
-with the attitude's right-hand side and Jacobian inside) from the types of its calls (nothing
-runs) into the same cache, while this process goes on with its imports.  ``finish`` compiles the
-orbit's kernels, the output assembly and DOP853's attitude loop here meanwhile, waits for the
-helper, then makes a tiny run of each mode, which loads the helper's kernel from the cache and
-compiles the few small ones left.  With a warm cache it does nothing.  If the helper fails, the
+process that compiles, from the types of their calls (nothing runs) into the same cache, the
+attitude's analytic Jacobian, Rodas5P's step loop (``attitude_stiff.rosenbrock_nb``, the largest
+kernel) and the output assembly, while this process goes on with its imports.  ``finish``
+compiles here meanwhile the attitude's right-hand side first (the helper's loop and assembly
+load it and its terms from the cache rather than compile them again), the orbit's kernels and
+DOP853's attitude loop; it waits for the helper, then makes a tiny run of each mode, which loads
+the helper's kernels from the cache and compiles the few small ones left.  With a warm cache it does nothing.  If the helper fails, the
 solar run compiles what is missing here (the same code, later).
 """
 from __future__ import annotations
@@ -39,40 +40,48 @@ def _index_files(module: str, name: str) -> list[str]:
     return glob.glob(str(PACKAGE / folder / "__pycache__" / pattern))
 
 
+def _cached(module: str, name: str) -> bool:
+    """Compiled code of the kernel in the cache, no older than its source."""
+    files = _index_files(module, name)
+    return bool(files) and max(os.path.getmtime(f) for f in files) >= (PACKAGE / f"{module}.py").stat().st_mtime
+
+
 def cold_kernels() -> list[str]:
     """Entry kernels with no compiled code in numba's on-disk cache, or only code older than
     their source (numba then recompiles); read from the file system, nothing is imported."""
-    cold = []
-    for module, name in ENTRY_KERNELS:
-        source = (PACKAGE / f"{module}.py").stat().st_mtime
-        files = _index_files(module, name)
-        if not files or max(os.path.getmtime(f) for f in files) < source:
-            cold.append(f"{module}.{name}")
-    return cold
+    return [f"{module}.{name}" for module, name in ENTRY_KERNELS if not _cached(module, name)]
 
 
 _started: list[float] = []   # the announcement's time, until finish() reports it
 _helper: list[subprocess.Popen] = []   # the helper process, until finish() has waited for it
 
-HELPER_CODE = "from workbench import warmup; warmup.compile_helper_kernels()"
+HELPER_CODE = "from workbench import warmup; warmup.compile_helper_kernels(wait_s=30.0)"
 
 
-def compile_helper_kernels() -> None:
+
+def compile_helper_kernels(wait_s: float = 0.0) -> None:
     """What the helper process does (also callable in-process): compile Rodas5P's loop for the
-    attitude runs' argument types (attitude_stiff.example_signature) into the cache."""
-    from workbench.dynamics import attitude_stiff
+    attitude runs' argument types (attitude_stiff.example_signature) and the output assembly
+    into the cache.  The Jacobian first, which needs nothing of the job's; then, once the job
+    has put the attitude's right-hand side into the cache (``_compile_here`` starts with it;
+    waited for up to ``wait_s``), the loop and the assembly, which load it and its terms instead
+    of compiling them a second time (measured alone: the helper's share 21.6 -> 12.4 s of CPU)."""
+    from workbench.dynamics import attitude, attitude_stiff
+    attitude_stiff.attitude_jacobian_from_terms_nb.compile(attitude_stiff.example_jacobian_signature())
+    deadline = time.perf_counter() + wait_s
+    while not _cached("dynamics/attitude", "attitude_rhs_nb") and time.perf_counter() < deadline:
+        time.sleep(0.05)
     attitude_stiff.rosenbrock_nb.compile(attitude_stiff.example_signature())
+    attitude.assemble_nb.compile(())   # its declared signature; the attitude's terms from the cache
 
 
 def _compile_here() -> None:
-    """What this process compiles while the helper runs: the orbit's kernels (a short
-    propagation), the output assembly and DOP853's attitude loop (for the runs' argument types:
-    integrator.example_signatures).  Measured alone in one process each (load ~3, 18 December
-    2026): this ~17 s of CPU, the helper's ~20 s (it compiles the attitude's right-hand side
-    too, which this process compiles for DOP853: the price of compiling in parallel)."""
+    """What this process compiles while the helper runs: the attitude's right-hand side, the
+    orbit's kernels (a short propagation) and DOP853's attitude loop (for the runs' argument
+    types: integrator.example_signatures)."""
     from workbench.dynamics import attitude, integrator, trajectory
+    attitude.attitude_rhs_nb.compile(())   # first: the helper's loop waits for it in the cache
     trajectory.propagate("II", 600.0, 60.0)
-    attitude.assemble_nb.compile(())   # its declared signature
     rhs, core = integrator.example_signatures(*attitude.example_inputs())
     integrator.rhs_nb.compile(rhs)
     integrator.dop853_core_nb.compile(core)

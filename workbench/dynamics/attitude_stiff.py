@@ -606,6 +606,16 @@ def example_signature():
                                                       0.0, t_out, p, arrays, 1, 0.0, 1.0, True))
 
 
+def example_jacobian_signature():
+    """numba types of ``attitude_jacobian_from_terms_nb``'s arguments as ``rosenbrock_nb`` calls
+    it (y, p, the work area's record, J, S): warmup.py's helper compiles it before the loop."""
+    import numba
+    p, arrays = att.example_inputs()
+    work = integrator.kernel_args(arrays)[3]
+    return tuple(numba.typeof(a) for a in (np.zeros(12), p, work[0], np.zeros((12, 12)),
+                                           np.zeros((8, 3, 9))))
+
+
 def attitude_tolerances(rtol, I1_kg_m2, strict=False):
     """(rtol, atol vector) of this method for the simulation's ``rtol`` (Params.rtol).
 
