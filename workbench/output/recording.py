@@ -35,6 +35,7 @@ import dataclasses
 import functools
 import io
 import json
+import threading
 import math
 import os
 from importlib import metadata
@@ -222,6 +223,21 @@ def entity_values(run) -> dict[str, np.ndarray]:
 # made faster than the file writer encodes them pile up in memory (a 30-day run's 264 000 rows:
 # +80 MB without the flushes; with them +47 MB at 32 768 rows a chunk, +9 MB at 8 192).
 SERIES_CHUNK_ROWS = 8192
+# How long one chunk's flush may take (a chunk is ~1 MB; written in milliseconds).  Rerun's
+# default wait is forever, and a file writer that has stopped (a full disk) never answers: the
+# run's `--out` then hung instead of failing.  Past this the flush raises, and the CLI says so
+# in one line (cli._writing; tests/test_robustness.py on a full tmpfs).
+FLUSH_TIMEOUT_S = 20.0
+# No chunk flush below this much free space on the recording's disk (see write_recording).
+FLUSH_MIN_FREE_BYTES = 256 * 2**20
+
+
+def _free_bytes(folder) -> int:
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return 0
+    return st.f_bavail * st.f_frsize
 
 
 def _run_column(run, name):
@@ -337,10 +353,10 @@ def parameters_document(run, transient: float | None = None) -> str:
 
 # --- logging -----------------------------------------------------------------------------------
 def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: float | None = None,
-            hodograph_half: float | None = None, release=None) -> str:
+            hodograph_half: float | None = None, release=None, flush=None) -> str:
     """Log one finished run under ``prefix`` (default ``run_prefix(run)``); returns the prefix.
     ``hodograph_half``: the half side of the hodograph's cube (µm/s²; default its own);
-    ``release``: called after the series (``write_recording``)."""
+    ``release``: called after the series, ``flush``: after each chunk of it (``write_recording``)."""
     prefix = prefix or run_prefix(run)
     transient = transient_s(run) if transient is None else transient
     series = series_of(run.params.mode)
@@ -353,7 +369,8 @@ def log_run(rec: rr.RecordingStream, run, prefix: str | None = None, transient: 
             d = min(c + SERIES_CHUNK_ROWS, b)
             rec.send_columns(path, indexes=[_t_col(t_s[c:d]), rr.TimeColumn("utc", timestamp=utc[c:d])],
                              columns=rr.Scalars.columns(scalars=v[c - a:d - a]))
-            rec.flush()                     # written before the next is made (SERIES_CHUNK_ROWS)
+            if flush is not None:
+                flush()                     # written before the next is made (SERIES_CHUNK_ROWS)
     if release is not None:
         release()
     slow = _every(run.t_s, SLOW_STEP_S)
@@ -1113,7 +1130,7 @@ def log_keys(rec, runs, transients=None):
                                                   media_type=rr.MediaType.MARKDOWN), static=True)
 
 
-def log_runs(rec, runs, transients, release=None):
+def log_runs(rec, runs, transients, release=None, flush=None):
     """Every run (``log_run``, hodograph cubes one size per mode), the atmosphere variants' ratios
     to the paper's run, and the colour keys."""
     runs = list(runs)
@@ -1122,7 +1139,7 @@ def log_runs(rec, runs, transients, release=None):
         lo, hi = hodograph_box(r)
         half[r.params.mode] = max(half.get(r.params.mode, 0.0), float((hi - lo).max()) / 2)
     for run, tr in zip(runs, transients):
-        log_run(rec, run, transient=tr, hodograph_half=half[run.params.mode], release=release)
+        log_run(rec, run, transient=tr, hodograph_half=half[run.params.mode], release=release, flush=flush)
     for b, others in variant_groups(runs):
         for j in others:
             t, v = ratio_values(runs[j], runs[b])
@@ -1143,9 +1160,28 @@ def write_recording(path, runs, recording_id: str, *, title: str = "", release=N
     with atomic_target(path) as tmp:
         blueprint = blueprint_for(runs, title, transients)
         release()
-        with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
-            rec.save(str(tmp), default_blueprint=blueprint)
-            log_runs(rec, runs, transients, release=release)
+        rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        rec.save(str(tmp), default_blueprint=blueprint)
+        folder = Path(tmp).parent
+
+        def flush(always=False):
+            # A write that fails while a flush waits (a full disk) leaves Rerun 0.41's file writer
+            # answering neither that flush nor the stream's closing, where without the flush the
+            # failure surfaces at the end as an error: no chunk flush once the disk is nearly full.
+            if not always and _free_bytes(folder) <= FLUSH_MIN_FREE_BYTES:
+                return
+            try:
+                rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+            except Exception as exc:   # noqa: BLE001 — whatever Rerun raises: its writer stopped
+                # Not rerun's context manager: its exit flushes with no time limit; closing the
+                # stream waits for a stopped writer too, so it is closed on a daemon thread that
+                # holds it (the process may end meanwhile); atomic_target removes the temporary.
+                threading.Thread(target=rec.disconnect, daemon=True, name="rerun-close").start()
+                raise RuntimeError(f"Rerun's file writer stopped ({exc})") from None
+        log_runs(rec, runs, transients, release=release, flush=flush)
+        flush(always=True)
+        with rec:   # its exit: the flush (nothing left) and the file sink's finalisation
+            pass
     return Path(path)
 
 
