@@ -35,9 +35,9 @@ import dataclasses
 import functools
 import io
 import json
-import threading
 import math
 import os
+import threading
 from importlib import metadata
 from pathlib import Path
 
