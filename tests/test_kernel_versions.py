@@ -6,6 +6,8 @@ one, or a record built another way, makes numba compile a second specialisation 
 first run, compile it twice); a helper that compiled other argument types than the runs pass
 would leave the runs to compile the kernel again.
 """
+import os
+
 import numpy as np
 import pytest
 from numba import types as nt
@@ -111,13 +113,16 @@ def _cold_compilations(tmp_path, *args):
 def test_cold_cache_compiles_each_kernel_once(tmp_path):
     """A first run (empty cache, warmup.py with its helper process) compiles every kernel of the
     package once, or once per model for the step loops that take either (their parameter record
-    differs); the helper's kernel is not compiled here at all."""
+    differs); the helper's kernels (Rodas5P's loop and its Jacobian, the orbit's right-hand side
+    and DOP853's orbit loop) are not compiled here at all: the job waits for them."""
     everything = _cold_compilations(tmp_path)
     assert not [n for n in everything if any(k in n for k in ERROR_TEXT)]
     seen = {n: s for n, s in everything.items() if n.startswith("workbench")}
-    assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" not in seen   # loaded from the helper's cache
-    assert "workbench.dynamics.attitude.assemble_nb" not in seen
-    assert len(seen["workbench.dynamics.integrator.dop853_core_nb"]) == 2    # the orbit's and the attitude's
+    for name in ("attitude_stiff.rosenbrock_nb", "attitude_stiff.attitude_jacobian_from_terms_nb",
+                 "orbit.orbit_rhs_nb"):
+        assert f"workbench.dynamics.{name}" not in seen   # loaded from the helper's cache
+    assert "workbench.dynamics.attitude.assemble_nb" in seen
+    assert len(seen["workbench.dynamics.integrator.dop853_core_nb"]) == 1    # the attitude's; the orbit's from the helper
     for name, sigs in seen.items():
         assert len(sigs) == len(set(sigs)), name
         # the model: the first record's first field (orbit, attitude, Rodas5P's linear test problem)
@@ -165,3 +170,31 @@ def test_declared_kernel_first_called_from_two_threads():
         t.join()
     assert not errors and results == [6.0, 6.0]
     assert len(total.signatures) == 1
+
+
+@pytest.mark.parametrize("child", ["helper", "figures"])
+def test_child_processes_import_this_tree_from_another_checkouts_folder(child, tmp_path, monkeypatch):
+    """The compile helper and the figure processes run this tree's workbench even when the job
+    is started from the folder of another checkout (a ``workbench`` package in the working
+    directory): without ``-P`` the helper compiled the other tree's kernels into the other
+    tree's cache, and the first run took 35-40 s instead of 17 s."""
+    import subprocess
+    from pathlib import Path
+
+    import workbench
+    from workbench import warmup
+    from workbench.output import figure_worker
+
+    decoy = tmp_path / "workbench"
+    decoy.mkdir()
+    (decoy / "__init__.py").write_text("raise ImportError('the decoy checkout')\n")
+    monkeypatch.chdir(tmp_path)
+    if child == "helper":
+        argv, env = warmup.helper_command()
+    else:
+        argv, env = figure_worker.worker_argv([]), dict(os.environ, PYTHONPATH=str(warmup.PACKAGE.parent))
+    i = argv.index("-c") if "-c" in argv else argv.index("-m")
+    probe = [*argv[:i], "-c", "import workbench; print(workbench.__file__)"]
+    out = subprocess.run(probe, env=env, capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-500:]
+    assert Path(out.stdout.strip()) == Path(workbench.__file__)

@@ -3,14 +3,16 @@
 numba compiles a kernel the first time it is called and keeps the machine code in its cache
 (each subpackage's ``__pycache__``, or ``NUMBA_CACHE_DIR``).  ``announce`` looks at the cache on
 disk *before* anything is imported; if it is cold it says so in one line and starts a helper
-process that compiles, from the types of their calls (nothing runs) into the same cache, the
-attitude's analytic Jacobian, Rodas5P's step loop (``attitude_stiff.rosenbrock_nb``, the largest
-kernel) and the output assembly, while this process goes on with its imports.  ``finish``
-compiles here meanwhile the attitude's right-hand side first (the helper's loop and assembly
-load it and its terms from the cache rather than compile them again), the orbit's kernels and
-DOP853's attitude loop; it waits for the helper, then makes a tiny run of each mode, which loads
-the helper's kernels from the cache and compiles the few small ones left.  With a warm cache it does nothing.  If the helper fails, the
-solar run compiles what is missing here (the same code, later).
+process that compiles into the same cache, while this process goes on with its imports, the
+attitude's analytic Jacobian, the orbit's kernels (a short propagation) and Rodas5P's step loop
+(``attitude_stiff.rosenbrock_nb``, the largest kernel; from the types of its calls, nothing
+runs).  ``finish`` compiles here meanwhile the attitude's right-hand side first (the helper's
+loop loads it and its terms from the cache rather than compile them again), DOP853's attitude
+loop and the output assembly; then a tiny run of the orbital mode (the orbit's kernels from the
+helper's cache), while the helper is still on its loop; then, the helper done, a tiny run of the
+solar mode, which loads the loop.  The tiny runs compile the few small kernels left.  With a
+warm cache it does nothing.  If the helper fails, the runs compile what is missing here (the
+same code, later).
 """
 from __future__ import annotations
 
@@ -30,10 +32,11 @@ ENTRY_KERNELS = (("dynamics/integrator", "dop853_core_nb"), ("dynamics/integrato
 HELPER_KERNEL = "dynamics/attitude_stiff.rosenbrock_nb"   # compiled by the helper process
 
 
-def _index_files(module: str, name: str) -> list[str]:
-    """numba's index files of kernel ``name`` of ``module`` ("layer/file", without .py)."""
+def _cache_files(module: str, name: str, suffix: str) -> list[str]:
+    """numba's cache files (``suffix`` "nbi": the index, "nbc": compiled code) of kernel ``name``
+    of ``module`` ("layer/file", without .py)."""
     folder, _, stem = module.rpartition("/")
-    pattern = f"{stem}.{name}-*.nbi"
+    pattern = f"{stem}.{name}-*.{suffix}"
     user = os.environ.get("NUMBA_CACHE_DIR")
     if user:
         return glob.glob(os.path.join(user, "**", pattern), recursive=True)
@@ -41,9 +44,12 @@ def _index_files(module: str, name: str) -> list[str]:
 
 
 def _cached(module: str, name: str) -> bool:
-    """Compiled code of the kernel in the cache, no older than its source."""
-    files = _index_files(module, name)
-    return bool(files) and max(os.path.getmtime(f) for f in files) >= (PACKAGE / f"{module}.py").stat().st_mtime
+    """Compiled code of the kernel in the cache, no older than its source.  The code file is
+    checked as well as the index: numba writes the index first, and a process that loads in
+    between finds no code and compiles the kernel again (seen as a first run of 35-40 s)."""
+    source_mtime = (PACKAGE / f"{module}.py").stat().st_mtime
+    return all(files and max(os.path.getmtime(f) for f in files) >= source_mtime
+               for files in (_cache_files(module, name, "nbi"), _cache_files(module, name, "nbc")))
 
 
 def cold_kernels() -> list[str]:
@@ -55,46 +61,61 @@ def cold_kernels() -> list[str]:
 _started: list[float] = []   # the announcement's time, until finish() reports it
 _helper: list[subprocess.Popen] = []   # the helper process, until finish() has waited for it
 
-HELPER_CODE = "from workbench import warmup; warmup.compile_helper_kernels(wait_s=30.0)"
+HELPER_CODE = "from workbench import warmup; warmup.compile_helper_kernels(wait_s=30.0, say=print)"
+
+
+def helper_command() -> tuple[list[str], dict]:
+    """(argv, environment) of the helper process.  ``-P``: the working directory is not put
+    first on sys.path, so that the helper imports this tree's workbench, as PYTHONPATH says,
+    even when started from the folder of another checkout (its kernels went to that tree's
+    cache, and this run compiled everything a second time: 35-40 s instead of 17 s)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(PACKAGE.parent)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    return [sys.executable, "-P", "-c", HELPER_CODE], env
 
 
 
-def compile_helper_kernels(wait_s: float = 0.0) -> None:
-    """What the helper process does (also callable in-process): compile Rodas5P's loop for the
-    attitude runs' argument types (attitude_stiff.example_signature) and the output assembly
-    into the cache.  The Jacobian first, which needs nothing of the job's; then, once the job
-    has put the attitude's right-hand side into the cache (``_compile_here`` starts with it;
-    waited for up to ``wait_s``), the loop and the assembly, which load it and its terms instead
-    of compiling them a second time (measured alone: the helper's share 21.6 -> 12.4 s of CPU)."""
-    from workbench.dynamics import attitude, attitude_stiff
+ORBIT_DONE = "orbit"   # the helper's line once the orbit's kernels are in the cache
+
+
+def compile_helper_kernels(wait_s: float = 0.0, say=None) -> None:
+    """What the helper process does (also callable in-process): compile into the cache the
+    attitude's Jacobian and the orbit's kernels, which need nothing of the job's, then say
+    ``ORBIT_DONE`` (``say``: the helper prints it for the job, which then makes its orbital tiny
+    run); then, once the job has put the attitude's right-hand side into the cache
+    (``_compile_here`` starts with it; waited for up to ``wait_s``), Rodas5P's loop for the
+    attitude runs' argument types (attitude_stiff.example_signature), which loads it and its
+    terms instead of compiling them a second time.  The orbit fills what was the helper's wait."""
+    from workbench.dynamics import attitude_stiff, trajectory
     attitude_stiff.attitude_jacobian_from_terms_nb.compile(attitude_stiff.example_jacobian_signature())
+    trajectory.propagate("II", 600.0, 60.0)
+    if say is not None:
+        say(ORBIT_DONE, flush=True)
     deadline = time.perf_counter() + wait_s
     while not _cached("dynamics/attitude", "attitude_rhs_nb") and time.perf_counter() < deadline:
         time.sleep(0.05)
     attitude_stiff.rosenbrock_nb.compile(attitude_stiff.example_signature())
-    attitude.assemble_nb.compile(())   # its declared signature; the attitude's terms from the cache
 
 
 def _compile_here() -> None:
-    """What this process compiles while the helper runs: the attitude's right-hand side, the
-    orbit's kernels (a short propagation) and DOP853's attitude loop (for the runs' argument
-    types: integrator.example_signatures)."""
-    from workbench.dynamics import attitude, integrator, trajectory
+    """What this process compiles while the helper runs: the attitude's right-hand side,
+    DOP853's attitude loop (for the runs' argument types: integrator.example_signatures) and
+    the output assembly (its declared signature; the attitude's terms are compiled by then)."""
+    from workbench.dynamics import attitude, integrator
     attitude.attitude_rhs_nb.compile(())   # first: the helper's loop waits for it in the cache
-    trajectory.propagate("II", 600.0, 60.0)
     rhs, core = integrator.example_signatures(*attitude.example_inputs())
     integrator.rhs_nb.compile(rhs)
     integrator.dop853_core_nb.compile(core)
+    attitude.assemble_nb.compile(())
 
 
 def _start_helper() -> None:
     """Start the helper process (its output discarded; a failure only means that the solar run
     compiles the kernel itself)."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(PACKAGE.parent)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    argv, env = helper_command()
     try:
-        proc = subprocess.Popen([sys.executable, "-c", HELPER_CODE], env=env, stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL, text=True)
     except OSError:
         return
     _helper.append(proc)
@@ -112,11 +133,24 @@ def _stop_helper() -> None:
                 proc.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 proc.kill()
+                proc.wait()
+        proc.stdout.close()
+
+
+def _wait_helper_orbit() -> None:
+    """Until the helper has said ``ORBIT_DONE`` (its orbit's kernels in the cache) or ended."""
+    for proc in _helper:
+        for line in proc.stdout:
+            if line.strip() == ORBIT_DONE:
+                break
 
 
 def _wait_helper() -> None:
     while _helper:
-        _helper.pop().wait()
+        proc = _helper.pop()
+        proc.stdout.read()   # its end of the pipe, so that it never blocks on a full one
+        proc.wait()
+        proc.stdout.close()
 
 
 def announce(say=print, helper=True) -> bool:
@@ -144,8 +178,10 @@ def finish(say=print) -> float | None:
     from workbench.study.simulate import preset, simulate
     if _helper:
         _compile_here()
-        _wait_helper()
+        _wait_helper_orbit()
     for orbit, mode in (("II", "orbital"), ("I", "solar")):
+        if mode == "solar":
+            _wait_helper()     # Rodas5P's loop in the cache
         run = simulate(preset(orbit, mode, duration_s=600.0, step_first_rev_s=10.0))
         claims.metrics(run, reference=run)
         run.b_at([[0.0, 0.0, 0.0], [1.0, 0.5, 0.5]])

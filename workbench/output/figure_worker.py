@@ -83,6 +83,13 @@ class _Channel:
                 pass
 
 
+def worker_argv(args) -> list[str]:
+    """The figure process's command line.  ``-P``: the working directory is not put first on
+    sys.path, so that it draws with this tree's workbench (first on its PYTHONPATH) even when
+    started from the folder of another checkout."""
+    return [sys.executable, "-P", "-m", "workbench.output.figure_worker", *args]
+
+
 class FigurePool:
     """Processes drawing the PNGs, each its share of every run's panels (one of the tall а/в
     and one of the short б/г), so the figures go on on whichever core is free.
@@ -109,7 +116,7 @@ class FigurePool:
             [package_root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
         ends = [fd for (r_in, _), (_, w_out) in pipes for fd in (r_in, w_out)]
         try:
-            self._proc = subprocess.Popen([sys.executable, "-m", "workbench.output.figure_worker", *argv], env=env,
+            self._proc = subprocess.Popen(worker_argv(argv), env=env,
                                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
                                           pass_fds=ends)
         finally:
