@@ -46,6 +46,8 @@ def test_panels_have_the_papers_axes_and_symbols(run, panel, n_axes, labels):
     title = fig._suptitle.get_text()
     assert title.startswith(f"Fig. 2, panel {panel} — orbit II, solar orientation")
     assert ("transient (first revolution)" in title) == (panel in "аб")
+    later = f"the following {(run.t_s[-1] - run.rev_s) / 60:.3g} min (after the first revolution)"   # ~41 min
+    assert (later in title) == (panel in "вг") and "two days" not in title, title
     xlabel = fig.axes[-1].get_xlabel()
     assert xlabel == ("t (min)" if panel in "аб" else "t (h)")
     ylabels = " ".join(ax.get_ylabel() for ax in fig.axes)

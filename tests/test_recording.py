@@ -179,12 +179,12 @@ def test_every_view_title_carries_a_unit(views):
 
 def test_blueprint_has_the_papers_windows_and_a_comparison(runs, views):
     tabs = {v["tab"] for v in views}
-    assert {"а: first revolution", "б: first revolution", "в: two days after", "г: two days after",
-            "transient"} <= tabs
+    later = sorted(t for t in tabs if t[:3] in ("в: ", "г: "))        # named by the window: its own test
+    assert len(later) == 2 and later[0][3:] == later[1][3:], later
+    assert {"а: first revolution", "б: first revolution", "transient"} <= tabs
     for r in runs:
         series = f"{recording.run_prefix(r)}/series"
-        for tab in ("а: first revolution", "б: first revolution", "в: two days after", "г: two days after",
-                    "transient"):
+        for tab in ("а: first revolution", "б: first revolution", *later, "transient"):
             assert any(v["origin"] == series for v in _series_views(views) if v["tab"] == tab), (r, tab)
             head = [v for v in views if v["tab"] == tab and v["class"] == "StateTimeline"
                     and v["origin"].startswith(recording.run_prefix(r))]
@@ -199,6 +199,48 @@ def test_blueprint_has_the_papers_windows_and_a_comparison(runs, views):
         m[b_norm] for m in v["visible"].values() if len(m) == len(COLUMNS))]
     assert len(b_first) == 2 and all("off scale" in v["name"] and "µg" in v["name"] for v in b_first)
     assert {v["class"] for v in views} >= {"TimeSeries", "3D", "TextDocument", "StateTimeline"}
+
+
+UNIT_S = {"s": 1.0, "min": 60.0, "h": 3600.0, "day": 86400.0, "days": 86400.0}
+
+
+def _tab_names(runs):
+    return [c.name for c in recording.blueprint_for(runs).root_container.contents]
+
+
+def _named_lengths_s(name):
+    """The window lengths a tab name states ("в: next 2–29.9 days" -> (2 d, 29.9 d)), s."""
+    m = re.fullmatch(r"[вг]: next ([0-9.]+) ?(s|min|h|days?)?(?:–([0-9.]+))? (s|min|h|days?)", name)
+    assert m, name
+    hi = float(m[3] or m[1]) * UNIT_S[m[4]]
+    return float(m[1]) * UNIT_S[m[2] or m[4]], hi
+
+
+def test_later_tabs_name_the_window_they_show(runs):
+    """в, г show t from one revolution to the end (``_window``): their tabs say how long that is,
+    to the 3 digits printed, for the paper's run (one revolution + 2 days: the paper's "following
+    two days"), a 30-day run, both in one recording, and the 2.5-h runs of this module."""
+    paper = simulate(preset("I", "solar"))
+    month = simulate(preset("II", "solar", duration_s=30 * 86400.0, step_after_s=600.0))   # cheap: 600 s
+
+    def later(name_list):
+        return [n for n in name_list if n[:3] in ("в: ", "г: ")]
+
+    assert later(_tab_names([paper])) == ["в: next 2 days", "г: next 2 days"]
+    for group in ([month], [paper, month], runs, [runs[0], paper]):
+        names = later(_tab_names(group))
+        assert [n[0] for n in names] == ["в", "г"] and names[0][3:] == names[1][3:], names
+        lengths = [float(r.t_s[-1]) - r.rev_s for r in group]       # what the views of в, г span
+        lo, hi = _named_lengths_s(names[0])
+        assert math.isclose(lo, min(lengths), rel_tol=5e-3) and math.isclose(hi, max(lengths), rel_tol=5e-3), \
+            (names, lengths)
+    assert later(_tab_names([month]))[0] == "в: next 29.9 days"        # 30 d − 5520 s
+    assert later(_tab_names([paper, month]))[0] == "в: next 2–29.9 days"
+    assert later(_tab_names([runs[0], paper]))[0] == "в: next 58 min–2 days"
+    from workbench.output import figures, style
+    for lengths in ([0.0], [59.94, 3599.0], [3599.0, 86399.0 * 29.9], [59.9, 1e8], [-1.0, 2e5]):  # the longest
+        text = f"в: next {figures.window_length_text(lengths)}"
+        assert len(text) <= style.TAB_CHARS and "e+" not in text, text
 
 
 def test_phases_on_the_timeline(runs, rrd, transients):

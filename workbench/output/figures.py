@@ -5,8 +5,9 @@ Each run has four panels:
 * "а" — angles γ, δ′ (δ in orbital mode), β, ϑ; ω_i; b_i and |b| over the first revolution
   (the transient), time in minutes;
 * "б" — H_i and |H|; Ḣ_i and |Ḣ| over the first revolution, time in minutes;
-* "в", "г" — the same as "а", "б" over the rest of the run (the following two days, t from one
-  revolution to the end), time in hours since the run's epoch.
+* "в", "г" — the same as "а", "б" over the rest of the run (t from one revolution to the end:
+  the paper's "following two days" in its runs, ``window_length_text`` in general), time in
+  hours since the run's epoch.
 
 The Latin letters "a", "b", "c", "d" (in the paper's order) are accepted for the panels and are
 used in file names: ``fig1a.png`` … ``fig1d.png`` are Fig. 1а–г.  ("v", "g", the transliterations
@@ -32,7 +33,7 @@ by the same rule.  An angle series that wraps at ±180° (δ in orbital mode sit
 in the 0…360° representation when that removes the jump.
 
 Decimation.  The first-revolution panels are drawn at the run's full output resolution (1 s).
-The two-day panels are min/max-decimated to at most ``MAX_POINTS`` (5000) points per line: the
+The panels в, г (two days in the paper's runs) are min/max-decimated to at most ``MAX_POINTS`` (5000) points per line: the
 samples are cut into equal consecutive buckets and each bucket contributes its minimum and its
 maximum sample, in time order (plus the first and last samples), so the envelope and every
 extreme of an oscillating curve survive — plain striding would alias the 2ω₀ oscillations.
@@ -95,10 +96,33 @@ def transient_s(run, reference=None) -> float:
         pass
     return value
 
-MAX_POINTS = 5000   # per line on the two-day panels
+MAX_POINTS = 5000   # per line on the panels в, г (the rest of the run)
 DPI = 120
 PNG_COMPRESS_LEVEL = 2   # zlib level: ~10 % larger files than the default 6, encoded in half the time
 MODE_TEXT = {"solar": "solar orientation", "orbital": "orbital orientation"}
+
+
+def window_length_text(lengths_s) -> str:
+    """How long panels в, г run for runs whose rest after the first revolution lasts
+    ``lengths_s`` (t_end − one revolution, s), 3 digits in the largest unit each fills: "2 days"
+    (the paper's runs, its "following two days of flight", §2, §3), "29.9 days", "58 min"; runs
+    of different lengths in one view give the range, "2–29.9 days", "58 min–2 days".  At most
+    18 characters (each number at most 4): a tab name "в: next …" fits the tab bar
+    (``style.TAB_CHARS``)."""
+    lengths = sorted(max(float(x), 0.0) for x in lengths_s) or [0.0]
+
+    def text(x):
+        unit_s, unit = next((u for u in ((86400.0, "days"), (3600.0, "h"), (60.0, "min")) if x >= u[0]), (1.0, "s"))
+        v = x / unit_s
+        number = f"{v:.3g}" if v < 1000 else f"{v:.0f}"            # no "1e+03"
+        return number, "day" if (number, unit) == ("1", "days") else unit
+
+    (lo, lo_unit), (hi, hi_unit) = text(lengths[0]), text(lengths[-1])
+    if (lo, lo_unit) == (hi, hi_unit):
+        return f"{hi} {hi_unit}"
+    if lo_unit == hi_unit or (lo_unit, hi_unit) == ("day", "days"):
+        return f"{lo}–{hi} {hi_unit}"
+    return f"{lo} {lo_unit}–{hi} {hi_unit}"
 
 
 def _panel(panel) -> str:
@@ -193,7 +217,7 @@ def _title(data: PanelData, panel: str) -> str:
     # "Fig. 1, panel б": run together, "1б" reads as "16" in the default font
     head = f"Fig. {num}, panel {panel}" if num else f"Panel {panel} (no figure in the paper)"
     what = ("transient (first revolution)" if panel in "аб"
-            else "the following two days (after the first revolution)")
+            else f"the following {window_length_text([data.t_s[-1] - data.rev_s])} (after the first revolution)")
     subject = ("attitude, angular velocity and micro-acceleration b at P (µm/s²)" if panel in "ав"
                else "angular momentum of the gyro system")
     return f"{head} — orbit {orbit}, {MODE_TEXT.get(mode, mode)}: {what}\n{subject}"

@@ -17,15 +17,15 @@ viewer shows them side by side.
 
 Blueprint.  A default blueprint in the paper's layout is embedded: the whole run with every
 quantity of the runs of one mode overlaid (coloured by run) and the phases; the panels а/в
-(angles, ω, b) and б/г (H, Ḣ) over the first revolution (а, б) and the following two days
-(в, г) for the runs side by side; the transient on its own; the 3D scenes and hodographs; the
-parameters.  Every time-series view of the whole run and of the а–г
-windows has an explicit y range from its data after the transient (``transient_s``) with a
-margin, widened to two to four numbered ticks, and one scale for the runs of one mode (the
-same range, or the same extent where their levels lie apart), so orbits I and II read on one
-scale and the start-up spike does not set it (a title says when the spike goes off scale); the
-transient view keeps the viewer's automatic range.  Series whose spans differ by more than
-``SPLIT_RATIO`` get separate strips.  Files are written to a temporary name and renamed into
+(angles, ω, b) and б/г (H, Ḣ) over the first revolution (а, б) and the rest of the run (в, г: the
+paper's "following two days"; their tabs name the runs' own length) for the runs side by side; the
+transient on its own; the 3D scenes and hodographs; the parameters.  Every time-series view of the
+whole run and of the а–г windows has an explicit y range from its data after the transient
+(``transient_s``) with a margin, widened to two to four numbered ticks, and one scale for the runs
+of one mode (the same range, or the same extent where their levels lie apart), so orbits I and II
+read on one scale and the start-up spike does not set it (a title says when the spike goes off
+scale); the transient view keeps the viewer's automatic range.  Series whose spans differ by more
+than ``SPLIT_RATIO`` get separate strips.  Files are written to a temporary name and renamed into
 place, so an interrupted write leaves the previous recording intact.
 """
 from __future__ import annotations
@@ -69,7 +69,7 @@ import rerun.blueprint as rrb
 
 from workbench.atomic import atomic_target
 from workbench.output import style
-from workbench.output.figures import finite_bounds, finite_span, group_by_scale, transient_s, unwrap_deg   # shared with the PNG figures (no Rerun there)
+from workbench.output.figures import finite_bounds, finite_span, group_by_scale, transient_s, unwrap_deg, window_length_text   # shared with the PNG figures (no Rerun there)
 
 APP_ID = "microaccel_workbench"
 UM_S2_PER_M_S2 = 1e6        # b and its hodograph are logged in µm/s²
@@ -746,7 +746,7 @@ class _Layout:
 
 
 PANEL_QUANTITIES = {"ав": ("gamma", "delta", "beta", "theta", "omega", "b"), "бг": ("H", "Hdot")}
-WINDOW_TEXT = {"whole": "whole run", "first": "first revolution", "after": "the following two days"}
+WINDOW_TEXT = {"whole": "whole run", "first": "first revolution", "after": "the rest of the run"}
 ANGLES = ("gamma", "delta", "beta", "theta")
 
 
@@ -1074,8 +1074,9 @@ def blueprint_for(runs, title="", transients=None, width_px=style.WINDOW_PX) -> 
 
         def tab(panel, window, name):
             return rrb.Horizontal(*[_column(lay, i, panel, window, cell) for i in n], name=name)
+        after = window_length_text(float(r.t_s[-1]) - r.rev_s for r in lay.runs)   # what window_rows("after") holds
         tabs += [tab("ав", "first", "а: first revolution"), tab("бг", "first", "б: first revolution"),
-                 tab("ав", "after", "в: two days after"), tab("бг", "after", "г: two days after")]
+                 tab("ав", "after", f"в: next {after}"), tab("бг", "after", f"г: next {after}")]
         tabs.append(rrb.Horizontal(*[_transient_column(lay, i, cell) for i in n], name="transient"))
     else:                                    # too many for side by side: a tab per run, а б в г across
         cell = lay.width / 4
