@@ -116,14 +116,15 @@ def _chord_departures(G, b_drag, n0, n1):
 
 
 @nb.njit(cache=True)
-def _row_values(G, b_drag, n, x, y, z, e0, e1, e2, across, out):
-    # out[k] = |b_n(d_k)|², or |b_n(d_k) × ê_k|² when ``across``
+def _row_values(G, b_drag, n, x, y, z, e0, e1, e2, across, count, out):
+    # out[k] = |b_n(d_k)|², or |b_n(d_k) × ê_k|² when ``across``, for the first ``count`` points
+    # (all of them here; merit's grid kernel: the points not yet decided)
     g00, g01, g02 = G[n, 0, 0], G[n, 0, 1], G[n, 0, 2]
     g10, g11, g12 = G[n, 1, 0], G[n, 1, 1], G[n, 1, 2]
     g20, g21, g22 = G[n, 2, 0], G[n, 2, 1], G[n, 2, 2]
     d0, d1, d2 = b_drag[n, 0], b_drag[n, 1], b_drag[n, 2]
     if across:
-        for k in range(x.size):
+        for k in range(count):
             b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
             b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
             b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
@@ -132,7 +133,7 @@ def _row_values(G, b_drag, n, x, y, z, e0, e1, e2, across, out):
             c2 = b0 * e1[k] - b1 * e0[k]
             out[k] = c0 * c0 + c1 * c1 + c2 * c2
     else:
-        for k in range(x.size):
+        for k in range(count):
             b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
             b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
             b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
@@ -163,13 +164,13 @@ def _max_rows(G, b_drag, x, y, z, e0, e1, e2, across, first, block, out):
     v0 = np.empty(P)
     v1 = np.empty(P)
     for n in ends:                               # pass 1: the block ends
-        _row_values(G, b_drag, n, x, y, z, e0, e1, e2, across, v0)
+        _row_values(G, b_drag, n, x, y, z, e0, e1, e2, across, P, v0)
         for k in range(P):
             out[k] = v0[k] if v0[k] > out[k] else out[k]
-    _row_values(G, b_drag, ends[0], x, y, z, e0, e1, e2, across, v0)
+    _row_values(G, b_drag, ends[0], x, y, z, e0, e1, e2, across, P, v0)
     for i in range(ends.size - 1):               # pass 2: the rows that could exceed it
         n0, n1 = ends[i], ends[i + 1]
-        _row_values(G, b_drag, n1, x, y, z, e0, e1, e2, across, v1)
+        _row_values(G, b_drag, n1, x, y, z, e0, e1, e2, across, P, v1)
         if n1 - n0 >= 2:
             dg, dc = _chord_departures(G, b_drag, n0, n1)
             for k in range(P):

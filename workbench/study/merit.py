@@ -558,30 +558,6 @@ def _level(best2, thr, thr2):
     return np.inf
 
 
-@nb.njit(cache=True, inline="always")
-def _active_row_values(G, b, n, x, y, z, e0, e1, e2, across, na, out):
-    # microaccel._row_values on the first na points (the same arithmetic)
-    g00, g01, g02 = G[n, 0, 0], G[n, 0, 1], G[n, 0, 2]
-    g10, g11, g12 = G[n, 1, 0], G[n, 1, 1], G[n, 1, 2]
-    g20, g21, g22 = G[n, 2, 0], G[n, 2, 1], G[n, 2, 2]
-    d0, d1, d2 = b[n, 0], b[n, 1], b[n, 2]
-    if across:
-        for k in range(na):
-            b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
-            b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
-            b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
-            c0 = b1 * e2[k] - b2 * e1[k]
-            c1 = b2 * e0[k] - b0 * e2[k]
-            c2 = b0 * e1[k] - b1 * e0[k]
-            out[k] = c0 * c0 + c1 * c1 + c2 * c2
-    else:
-        for k in range(na):
-            b0 = g00 * x[k] + g01 * y[k] + g02 * z[k] + d0
-            b1 = g10 * x[k] + g11 * y[k] + g12 * z[k] + d1
-            b2 = g20 * x[k] + g21 * y[k] + g22 * z[k] + d2
-            out[k] = b0 * b0 + b1 * b1 + b2 * b2
-
-
 @nb.njit(cache=True)
 def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, thr, out):
     # out[p] = max over the windows k (rows off[k]..off[k+1]-1) and their rows n of |b_n(d_p)|²,
@@ -624,7 +600,7 @@ def _grid_max2(G, b, off, E, valid, across, x, y, z, coarse, fine, thr, out):
             ea0[j], ea1[j], ea2[j] = E[k, 0, act[j]], E[k, 1, act[j]], E[k, 2, act[j]]
         ends = np.append(np.arange(off[k], off[k + 1] - 1, coarse), off[k + 1] - 1)
         for n in ends:
-            _active_row_values(G, b, n, xa, ya, za, ea0, ea1, ea2, across, na, v0)
+            microaccel._row_values(G, b, n, xa, ya, za, ea0, ea1, ea2, across, na, v0)
             Sr = S[row]
             if na == P:                              # none dropped yet: no indirection
                 for p in range(P):
