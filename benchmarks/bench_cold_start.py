@@ -63,7 +63,8 @@ def run(cache_dir, out_dir, extra, tree=ROOT):
     if p.returncode != 0:
         sys.exit(f"reproduce failed:\n{p.stderr[-3000:]}")
     res = json.loads(p.stdout.strip().splitlines()[-1])
-    said = re.search(r"compiling the numerical kernels once[^\n]*? (\d+) s", p.stdout)
+    # the line's last "N s" (the announcement itself says "about 15 s on 2 cores")
+    said = re.search(r"compiling the numerical kernels once[^\n]* (\d+) s\s*$", p.stdout, re.M)
     res.update(wall_s=wall, cpu_s=(after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
                announced="compiling the numerical kernels once" in p.stdout,
                announced_s=float(said.group(1)) if said else float("nan"))

@@ -85,12 +85,19 @@ with ev.install_recorder("numba:compile") as rec:
     else:
         warmup.announce(say=lambda *a, **k: None)
         warmup.finish(say=lambda *a, **k: None)
+after = []
+if sys.argv[1:] == ["after"]:   # the paper's runs once warmup is done: all loaded, none compiled
+    from workbench.study.simulate import preset, simulate
+    with ev.install_recorder("numba:compile") as rec_after:
+        for orbit, mode in (("I", "solar"), ("II", "orbital")):
+            simulate(preset(orbit, mode, duration_s=3600.0))
+    after = [e.data["dispatcher"].py_func.__qualname__ for _, e in rec_after.buffer if e.is_start]
 seen = {}
 for _, e in rec.buffer:
     if e.is_start:
         d = e.data["dispatcher"]
         seen.setdefault(f"{d.py_func.__module__}.{d.py_func.__qualname__}", []).append(str(e.data["args"]))
-print(json.dumps(seen))
+print(json.dumps([seen, after]))
 """
 
 # numba's text of a shape-mismatch error (an array assigned to a slice or row) and the string
@@ -106,7 +113,8 @@ def _cold_compilations(tmp_path, *args):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     out = subprocess.run([sys.executable, "-c", COLD, *args], env=env, capture_output=True, text=True,
                          check=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    seen, after = json.loads(out.stdout.strip().splitlines()[-1])
+    return (seen, after) if args == ("after",) else seen
 
 
 @pytest.mark.slow
@@ -115,7 +123,8 @@ def test_cold_cache_compiles_each_kernel_once(tmp_path):
     package once, or once per model for the step loops that take either (their parameter record
     differs); the helper's kernels (Rodas5P's loop and its Jacobian, the orbit's right-hand side
     and DOP853's orbit loop) are not compiled here at all: the job waits for them."""
-    everything = _cold_compilations(tmp_path)
+    everything, after = _cold_compilations(tmp_path, "after")
+    assert after == []    # warmup left nothing for the runs to compile (nor the helper's loop)
     assert not [n for n in everything if any(k in n for k in ERROR_TEXT)]
     seen = {n: s for n, s in everything.items() if n.startswith("workbench")}
     for name in ("attitude_stiff.rosenbrock_nb", "attitude_stiff.attitude_jacobian_from_terms_nb",

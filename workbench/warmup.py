@@ -100,13 +100,15 @@ def compile_helper_kernels(wait_s: float = 0.0, say=None) -> None:
 def _compile_here() -> None:
     """What this process compiles while the helper runs: the attitude's right-hand side,
     DOP853's attitude loop (for the runs' argument types: integrator.example_signatures) and
-    the output assembly (its declared signature; the attitude's terms are compiled by then)."""
-    from workbench.dynamics import attitude, integrator
+    the output assembly (its declared signature; the attitude's terms are compiled by then), and
+    the continuous extension's kernels of Rodas5P's runs."""
+    from workbench.dynamics import attitude, attitude_stiff, integrator
     attitude.attitude_rhs_nb.compile(())   # first: the helper's loop waits for it in the cache
     rhs, core = integrator.example_signatures(*attitude.example_inputs())
     integrator.rhs_nb.compile(rhs)
     integrator.dop853_core_nb.compile(core)
     attitude.assemble_nb.compile(())
+    attitude_stiff.compile_dense_kernels()
 
 
 def _start_helper() -> None:
@@ -145,12 +147,25 @@ def _wait_helper_orbit() -> None:
                 break
 
 
-def _wait_helper() -> None:
+def _wait_helper() -> bool:
+    """Wait for the helper to end; whether it did its work (exit status 0)."""
+    ok = True
     while _helper:
         proc = _helper.pop()
         proc.stdout.read()   # its end of the pipe, so that it never blocks on a full one
-        proc.wait()
+        ok = proc.wait() == 0 and ok
         proc.stdout.close()
+    return ok
+
+
+def tiny_run(orbit: str, mode: str) -> None:
+    """A 600-s run of the mode with its figures of merit and b at two points: loads from the
+    cache or compiles every kernel a run of the mode calls."""
+    from workbench.study import claims
+    from workbench.study.simulate import preset, simulate
+    run = simulate(preset(orbit, mode, duration_s=600.0, step_first_rev_s=10.0))
+    claims.metrics(run, reference=run)
+    run.b_at([[0.0, 0.0, 0.0], [1.0, 0.5, 0.5]])
 
 
 def announce(say=print, helper=True) -> bool:
@@ -161,7 +176,7 @@ def announce(say=print, helper=True) -> bool:
     cold = cold_kernels()
     if not cold:
         return False
-    say("compiling the numerical kernels once (first run only, about 20 s on 2 cores) …",
+    say("compiling the numerical kernels once (first run only, about 15 s on 2 cores) …",
         end="", flush=True)
     _started.append(time.perf_counter())
     if helper and HELPER_KERNEL in cold:
@@ -170,21 +185,22 @@ def announce(say=print, helper=True) -> bool:
 
 
 def finish(say=print) -> float | None:
-    """After ``announce``: compile what a run needs (a tiny run of each mode, the solar one after
-    the helper is done) and report the time; does nothing when nothing was announced."""
+    """After ``announce``: compile what a run needs and report the time; does nothing when
+    nothing was announced.  With the helper: this process's share, an orbital tiny run once the
+    helper has the orbit in the cache, then the wait for its Rodas5P loop (the solar runs load
+    it; nothing else is left to compile).  Without it, or if it failed: a tiny run of each mode
+    (of the solar one only if the orbital one was made)."""
     if not _started:
         return None
-    from workbench.study import claims
-    from workbench.study.simulate import preset, simulate
+    modes = [("II", "orbital"), ("I", "solar")]
     if _helper:
         _compile_here()
         _wait_helper_orbit()
-    for orbit, mode in (("II", "orbital"), ("I", "solar")):
-        if mode == "solar":
-            _wait_helper()     # Rodas5P's loop in the cache
-        run = simulate(preset(orbit, mode, duration_s=600.0, step_first_rev_s=10.0))
-        claims.metrics(run, reference=run)
-        run.b_at([[0.0, 0.0, 0.0], [1.0, 0.5, 0.5]])
+        tiny_run("II", "orbital")     # the orbit's kernels from the helper, which goes on with its loop
+        from workbench.output import recording   # noqa: F401 — the job's next import, while the helper ends
+        modes = [] if _wait_helper() else [("I", "solar")]
+    for orbit, mode in modes:
+        tiny_run(orbit, mode)
     dt = time.perf_counter() - _started.pop()
     say(f" {dt:.0f} s", flush=True)
     return dt

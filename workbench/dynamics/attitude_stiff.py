@@ -606,6 +606,16 @@ def example_signature():
                                                       0.0, t_out, p, arrays, 1, 0.0, 1.0, True))
 
 
+def compile_dense_kernels():
+    """Compile the continuous extension's kernels for the types a run's ``RosenbrockDense``
+    calls them with (C-contiguous float64 rows, times and output; the rows a copy of the step
+    rows, writable): what warmup.py compiles while the helper still works on the loop."""
+    from workbench.numerics import dense
+    rows, t, out = np.zeros((1, 2 + 5 * 12)), np.zeros(1), np.zeros((1, 12))
+    dense.rodas_many_nb.compile(tuple(nb.typeof(a) for a in (rows, 12, t, out)))
+    _orthonormalise_rows.compile((nb.typeof(out),))
+
+
 def example_jacobian_signature():
     """numba types of ``attitude_jacobian_from_terms_nb``'s arguments as ``rosenbrock_nb`` calls
     it (y, p, the work area's record, J, S): warmup.py's helper compiles it before the loop."""
