@@ -83,10 +83,12 @@ with ev.install_recorder("numba:compile") as rec:
     if sys.argv[1:] == ["helper"]:
         warmup.compile_helper_kernels()
     else:
+        if sys.argv[1:] == ["failed-helper"]:   # a helper that dies at once
+            warmup.HELPER_CODE = "import sys; sys.exit(3)"
         warmup.announce(say=lambda *a, **k: None)
         warmup.finish(say=lambda *a, **k: None)
 after = []
-if sys.argv[1:] == ["after"]:   # the paper's runs once warmup is done: all loaded, none compiled
+if sys.argv[1:] in (["after"], ["failed-helper"]):   # the paper's runs once warmup is done: all loaded, none compiled
     from workbench.study.simulate import preset, simulate
     with ev.install_recorder("numba:compile") as rec_after:
         for orbit, mode in (("I", "solar"), ("II", "orbital")):
@@ -114,7 +116,7 @@ def _cold_compilations(tmp_path, *args):
     out = subprocess.run([sys.executable, "-c", COLD, *args], env=env, capture_output=True, text=True,
                          check=True)
     seen, after = json.loads(out.stdout.strip().splitlines()[-1])
-    return (seen, after) if args == ("after",) else seen
+    return (seen, after) if args in (("after",), ("failed-helper",)) else seen
 
 
 @pytest.mark.slow
@@ -207,3 +209,13 @@ def test_child_processes_import_this_tree_from_another_checkouts_folder(child, t
     out = subprocess.run(probe, env=env, capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-500:]
     assert Path(out.stdout.strip()) == Path(workbench.__file__)
+
+
+@pytest.mark.slow
+def test_a_failed_helper_leaves_nothing_to_compile(tmp_path):
+    """If the helper process dies, warmup.finish compiles its share here (a solar tiny run after
+    the orbital one): the runs after it still compile nothing, and the helper's loop was compiled
+    in this process."""
+    everything, after = _cold_compilations(tmp_path, "failed-helper")
+    assert after == []
+    assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" in everything

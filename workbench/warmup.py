@@ -8,11 +8,11 @@ attitude's analytic Jacobian, the orbit's kernels (a short propagation) and Roda
 (``attitude_stiff.rosenbrock_nb``, the largest kernel; from the types of its calls, nothing
 runs).  ``finish`` compiles here meanwhile the attitude's right-hand side first (the helper's
 loop loads it and its terms from the cache rather than compile them again), DOP853's attitude
-loop and the output assembly; then a tiny run of the orbital mode (the orbit's kernels from the
-helper's cache), while the helper is still on its loop; then, the helper done, a tiny run of the
-solar mode, which loads the loop.  The tiny runs compile the few small kernels left.  With a
-warm cache it does nothing.  If the helper fails, the runs compile what is missing here (the
-same code, later).
+loop, the output assembly and Rodas5P's continuous extension; then a tiny run of the orbital
+mode (the orbit's kernels from the helper's cache, the few small kernels left compiled here)
+while the helper is still on its loop.  Once the helper is done nothing is left to compile: the
+solar runs load its loop from the cache.  With a warm cache it does nothing.  If the helper
+fails, a solar tiny run compiles what is missing here (the same code, later).
 """
 from __future__ import annotations
 
@@ -45,8 +45,8 @@ def _cache_files(module: str, name: str, suffix: str) -> list[str]:
 
 def _cached(module: str, name: str) -> bool:
     """Compiled code of the kernel in the cache, no older than its source.  The code file is
-    checked as well as the index: numba writes the index first, and a process that loads in
-    between finds no code and compiles the kernel again (seen as a first run of 35-40 s)."""
+    checked as well as the index: numba writes the index first, and a process that loaded in
+    between would find no code and compile the kernel again."""
     source_mtime = (PACKAGE / f"{module}.py").stat().st_mtime
     return all(files and max(os.path.getmtime(f) for f in files) >= source_mtime
                for files in (_cache_files(module, name, "nbi"), _cache_files(module, name, "nbc")))
@@ -74,7 +74,6 @@ def helper_command() -> tuple[list[str], dict]:
     return [sys.executable, "-P", "-c", HELPER_CODE], env
 
 
-
 ORBIT_DONE = "orbit"   # the helper's line once the orbit's kernels are in the cache
 
 
@@ -99,9 +98,9 @@ def compile_helper_kernels(wait_s: float = 0.0, say=None) -> None:
 
 def _compile_here() -> None:
     """What this process compiles while the helper runs: the attitude's right-hand side,
-    DOP853's attitude loop (for the runs' argument types: integrator.example_signatures) and
-    the output assembly (its declared signature; the attitude's terms are compiled by then), and
-    the continuous extension's kernels of Rodas5P's runs."""
+    DOP853's attitude loop (for the runs' argument types: integrator.example_signatures), the
+    output assembly (its declared signature; the attitude's terms are compiled by then) and the
+    kernels of Rodas5P's continuous extension."""
     from workbench.dynamics import attitude, attitude_stiff, integrator
     attitude.attitude_rhs_nb.compile(())   # first: the helper's loop waits for it in the cache
     rhs, core = integrator.example_signatures(*attitude.example_inputs())
@@ -112,8 +111,8 @@ def _compile_here() -> None:
 
 
 def _start_helper() -> None:
-    """Start the helper process (its output discarded; a failure only means that the solar run
-    compiles the kernel itself)."""
+    """Start the helper process (its output a pipe for its one line, ``ORBIT_DONE``; its errors
+    discarded: a failure only means that this process compiles the kernels itself)."""
     argv, env = helper_command()
     try:
         proc = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
