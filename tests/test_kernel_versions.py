@@ -6,8 +6,6 @@ one, or a record built another way, makes numba compile a second specialisation 
 first run, compile it twice); a helper that compiled other argument types than the runs pass
 would leave the runs to compile the kernel again.
 """
-import os
-
 import numpy as np
 import pytest
 from numba import types as nt
@@ -115,8 +113,7 @@ def _cold_compilations(tmp_path, *args):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     out = subprocess.run([sys.executable, "-c", COLD, *args], env=env, capture_output=True, text=True,
                          check=True)
-    seen, after = json.loads(out.stdout.strip().splitlines()[-1])
-    return (seen, after) if args in (("after",), ("failed-helper",)) else seen
+    return json.loads(out.stdout.strip().splitlines()[-1])   # (compiled by warmup, by the runs after it)
 
 
 @pytest.mark.slow
@@ -146,7 +143,7 @@ def test_helper_kernel_compiles_no_error_text(tmp_path):
     """What the first run's helper process compiles (Rodas5P's loop with the attitude model and
     its Jacobian) includes no string formatting: each array row or slice is copied element by
     element, so numba has no shape-mismatch message to compile."""
-    everything = _cold_compilations(tmp_path, "helper")
+    everything, _ = _cold_compilations(tmp_path, "helper")
     assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" in everything
     assert not [n for n in everything if any(k in n for k in ERROR_TEXT)]
 
@@ -203,7 +200,7 @@ def test_child_processes_import_this_tree_from_another_checkouts_folder(child, t
     if child == "helper":
         argv, env = warmup.helper_command()
     else:
-        argv, env = figure_worker.worker_argv([]), dict(os.environ, PYTHONPATH=str(warmup.PACKAGE.parent))
+        argv, env = figure_worker.worker_command([])
     i = argv.index("-c") if "-c" in argv else argv.index("-m")
     probe = [*argv[:i], "-c", "import workbench; print(workbench.__file__)"]
     out = subprocess.run(probe, env=env, capture_output=True, text=True, cwd=tmp_path)

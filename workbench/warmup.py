@@ -196,7 +196,7 @@ def finish(say=print) -> float | None:
         _compile_here()
         _wait_helper_orbit()
         tiny_run("II", "orbital")     # the orbit's kernels from the helper, which goes on with its loop
-        from workbench.output import recording   # noqa: F401 — the job's next import, while the helper ends
+        from workbench.output import recording   # noqa: F401 — what reproduce, run, momentum import next; the core is idle
         modes = [] if _wait_helper() else [("I", "solar")]
     for orbit, mode in modes:
         tiny_run(orbit, mode)

@@ -83,11 +83,14 @@ class _Channel:
                 pass
 
 
-def worker_argv(args) -> list[str]:
-    """The figure process's command line.  ``-P``: the working directory is not put first on
-    sys.path, so that it draws with this tree's workbench (first on its PYTHONPATH) even when
-    started from the folder of another checkout."""
-    return [sys.executable, "-P", "-m", "workbench.output.figure_worker", *args]
+def worker_command(args) -> tuple[list[str], dict]:
+    """(argv, environment) of the figure process.  This tree's workbench first on PYTHONPATH,
+    and ``-P``: the working directory is not put before it on sys.path, so that the process
+    draws with this tree's code even when started from the folder of another checkout."""
+    package_root = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ, WORKBENCH_FIGURE_PARENT=str(os.getpid()), PYTHONPATH=os.pathsep.join(
+        [package_root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+    return [sys.executable, "-P", "-m", "workbench.output.figure_worker", *args], env
 
 
 class FigurePool:
@@ -111,12 +114,10 @@ class FigurePool:
         self._stderr = tempfile.TemporaryFile()
         pipes = [(os.pipe(), os.pipe()) for _ in shares[1:]]    # (to a forked one, from it)
         argv = [str(fd) for (r_in, _), (_, w_out) in pipes for fd in (r_in, w_out)]
-        package_root = str(Path(__file__).resolve().parents[2])   # this tree's workbench, there too
-        env = dict(os.environ, WORKBENCH_FIGURE_PARENT=str(os.getpid()), PYTHONPATH=os.pathsep.join(
-            [package_root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+        command, env = worker_command(argv)
         ends = [fd for (r_in, _), (_, w_out) in pipes for fd in (r_in, w_out)]
         try:
-            self._proc = subprocess.Popen(worker_argv(argv), env=env,
+            self._proc = subprocess.Popen(command, env=env,
                                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
                                           pass_fds=ends)
         finally:
