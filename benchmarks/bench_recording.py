@@ -58,7 +58,7 @@ def main():
                 t, _ = best_of(lambda: mod.write_recording(path, rs, name, title=name), n=3)
                 out[label] = (t, path.stat().st_size)
             bp = Path(tmp) / f"{name}.rbl"
-            recording.blueprint_for(rs, name).save(recording.APP_ID, str(bp))
+            recording.blueprint_for(rs, name).save(recording.application_id(name), str(bp))
             rows.append((name, n, out, bp.stat().st_size))
     print(f"\nsamples = output times of the two runs in a file; best of 3 writes; rerun-sdk {rr.__version__}")
     print(f"the phases' transients (one first-revolution reference run each, cached per parameter set): "

@@ -73,7 +73,23 @@ def test_an_angle_near_180_is_drawn_without_its_jump():
 
 def test_one_recording_shared_by_both_orbits(rrd):
     recs = rr.chunk.RrdReader(str(rrd)).recordings()
-    assert [(r.application_id, r.recording_id) for r in recs] == [(recording.APP_ID, "solar_test")]
+    assert [(r.application_id, r.recording_id) for r in recs] == [(recording.application_id("solar_test"), "solar_test")]
+
+
+def test_each_kind_of_recording_has_its_own_application_id(rrd, three, tmp_path):
+    """The viewer keeps one blueprint per application id: two recordings opened together
+    (``rerun a.rrd b.rrd``) each show their own layout only if their application ids differ
+    (tools/viewer_check.py opens every kind together and checks the layouts in the viewer)."""
+    ids = [rr.chunk.RrdReader(str(p)).recordings()[0].application_id for p in (rrd, three[1])]
+    assert ids[0] != ids[1] and all(i.startswith(recording.APP_ID) for i in ids)
+    # a notebook's recording id comes from its title: Rerun keeps the id as given (it renames an id
+    # that is no entry name, such as one with "." or "ξ", and warns)
+    odd = recording.application_id("ξ sweep (orbit I), v1.2")
+    path = tmp_path / "odd.rrd"
+    with rr.RecordingStream(odd, recording_id="odd") as rec:
+        rec.save(str(path))
+        rec.log("/x", rr.Scalars(1.0))
+    assert rr.chunk.RrdReader(str(path)).recordings()[0].application_id == odd
 
 
 def _shown(view, runs):
@@ -469,7 +485,7 @@ def test_titles_fit_the_notebook_viewer_too(runs, three, tmp_path):
     from workbench.output import style
     for k, rs in enumerate((runs, three[0])):
         path = tmp_path / f"nb{k}.rrd"
-        with rr.RecordingStream(recording.APP_ID, recording_id=f"nb{k}") as rec:
+        with rr.RecordingStream(recording.application_id(f"nb{k}"), recording_id=f"nb{k}") as rec:
             rec.save(str(path), default_blueprint=recording.blueprint_for(rs, "notebook", width_px=1100))
         views = recording.blueprint_views(path, window_px=1100)
         assert len(views) > 30

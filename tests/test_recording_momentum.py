@@ -239,7 +239,7 @@ def test_titles_fit_the_notebook_viewer_too(made, tmp_path):
     mode, runs, _, _ = made
     path = tmp_path / "nb.rrd"
     values = [recording.momentum_values(r) for r in runs]
-    with rr.RecordingStream(recording.APP_ID, recording_id="nb") as rec:
+    with rr.RecordingStream(recording.application_id("nb"), recording_id="nb") as rec:
         rec.save(str(path), default_blueprint=recording.momentum_blueprint(runs, values, "notebook", width_px=1100))
     views = recording.blueprint_views(path, window_px=1100)
     assert len(_series(views)) == 24

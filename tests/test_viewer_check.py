@@ -1,7 +1,7 @@
 """The headless-viewer check of CI (tools/viewer_check.py) fails where it should: on a title with a
 glyph the viewer's font lacks (the viewer panics), on a blueprint it rejects (a view in two tabs),
-on a view whose query matches nothing, and on a view whose overrides hide every series; a sound
-recording passes.  Slow (the viewer starts three
+on a view whose query matches nothing, on a view whose overrides hide every series, and on
+recordings that show another file's layout when opened together; sound recordings pass.  Slow (the viewer starts three
 times, ~1 min): CI runs it, where .ci/run installs the software Vulkan driver; skipped with one
 line where the viewer cannot run."""
 import importlib.util
@@ -23,12 +23,12 @@ def _tool():
     return mod
 
 
-def _write(path, title, contents="+ $origin", visible=None):
+def _write(path, title, contents="+ $origin", visible=None, app="viewer_check_test"):
     bp = rrb.Blueprint(rrb.Tabs(rrb.TimeSeriesView(name=title, origin="/x", contents=[contents],
                                                    overrides=None if visible is None else {
                                                        "/x": rr.SeriesLines(visible_series=visible)}),
                                 name="tab"), collapse_panels=True)
-    with rr.RecordingStream("viewer_check_test", recording_id=path.stem) as rec:
+    with rr.RecordingStream(app, recording_id=path.stem) as rec:
         rec.save(str(path), default_blueprint=bp)
         rec.log("/x", rr.SeriesLines(names=["a", "b"], colors=[[255, 120, 0], [0, 200, 255]]), static=True)
         t = np.arange(100.0)
@@ -62,3 +62,21 @@ def test_the_viewer_check_tells_good_from_broken_recordings(tmp_path):
     assert any("matches no entity" in p for p in vc.empty_views(empty))
     assert any("hides every series" in p for p in vc.empty_views(hidden))
     assert vc.empty_views(good) == []
+
+
+def test_recordings_opened_together_each_show_their_own_layout(tmp_path):
+    """The viewer keeps one blueprint per application id: two files sharing one, opened together,
+    show one file's tabs for both, and the check says so; with their own ids each shows its own."""
+    vc = _tool()
+    try:
+        vc._probe(tmp_path)
+    except (vc.ViewerUnavailable, RuntimeError) as exc:
+        pytest.skip(f"the headless viewer cannot run here: {exc}")
+    one, two = tmp_path / "one.rrd", tmp_path / "two.rrd"
+    _write(one, "first kind")                   # (a Tabs of one view: the viewer names it by the view)
+    _write(two, "second kind")                  # the same application id as one.rrd
+    assert vc.check_file(one) == [] and vc.check_file(two) == []   # alone, each is sound
+    assert any("instead of its own" in p for p in vc.check_together([one, two]))
+    _write(two, "second kind", app="viewer_check_other")
+    assert vc.check_file(two) == []
+    assert vc.check_together([one, two]) == []

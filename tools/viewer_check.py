@@ -12,6 +12,12 @@ view reports an error, or the blueprint places a view twice (the viewer rejects 
 lane and 3D object of the project is drawn in colour; axes, grids and text are grey) or, for a
 text view, no text.  With ``--shots`` the PNGs of every tab are kept for a person to look at.
 
+Then all the files at once in one viewer (``rerun a.rrd b.rrd …``, as a user compares them): each
+recording, made the active one, must show its own layout (the tab names of its embedded
+blueprint) and draw data.  The viewer keeps one blueprint per application id, so recordings that
+shared one showed the last file's layout with empty views.  Files with the same recording id are
+one logical recording by design (the viewer merges them): the first of each is opened.
+
 Where the viewer cannot run at all (no Vulkan driver, no binary) the check says so in one line
 and exits 0: a trivial recording is opened first to tell "cannot run here" from "this file breaks
 the viewer".  Exit 1 when a file fails.
@@ -48,10 +54,12 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _coloured_pixels(png: bytes, text: bool = False) -> int:
+def _coloured_pixels(png: bytes, text: bool = False, below_px: int = 0) -> int:
+    """Coloured pixels of a screenshot (``below_px``: under that many rows only, e.g. without the
+    viewer's top bar, whose "software rasterizer" warning is orange)."""
     from PIL import Image
     import numpy as np
-    a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+    a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)[below_px:]
     if text:   # light pixels below the view's title bar
         return int(((a[30:] .min(axis=2)) > 150).sum())
     return int(((a.max(axis=2) - a.min(axis=2)) > SATURATED).sum())
@@ -160,6 +168,52 @@ def check_file(path, shots=None) -> list[str]:
     return sorted(set(problems)) + empty_views(path) + reused_views(path)
 
 
+OWN_TABS: dict[pathlib.Path, list] = {}   # a file's tab names as the viewer showed it alone (check_file)
+
+
+def _recording_id(path) -> str:
+    import rerun as rr
+    return rr.chunk.RrdReader(str(path)).recordings()[0].recording_id
+
+
+def check_together(files, shots=None) -> list[str]:
+    """Problems of the files opened together (empty: each recording shows its own layout, with data)."""
+    chosen = {}
+    for f in map(pathlib.Path, files):
+        chosen.setdefault(_recording_id(f), f)
+    logdir = pathlib.Path(shots) if shots else pathlib.Path(tempfile.mkdtemp(prefix="viewer_check_"))
+    logdir.mkdir(parents=True, exist_ok=True)
+    v = Viewer(list(chosen.values()), logdir / "together.viewer.log")
+    problems = []
+    try:
+        state = v.connect()
+        deadline = time.time() + 120
+        while len(state.recordings) < len(chosen) and time.time() < deadline:
+            time.sleep(1.0)
+            state = v.client.get_state()
+        shown = {r.store_id.rpartition(":")[2]: r for r in state.recordings}
+        for rid, path in chosen.items():
+            if rid not in shown:
+                problems.append(f"together: {path.name} (recording {rid!r}) is not among the viewer's recordings")
+                continue
+            v.client.set_location(shown[rid].location)
+            _pause(v, shown[rid])
+            png = v.settle()
+            tabs = _tabs(v.client.get_blueprint().blueprint)[2]
+            want = OWN_TABS.get(path.resolve())
+            if tabs != want:
+                problems.append(f"together: {path.name} shows the tabs {tabs[:3]}… instead of its own {want[:3]}…")
+            if shots and png:
+                (logdir / f"together_{path.stem}.png").write_bytes(png)
+            if png and _coloured_pixels(png, below_px=60) < MIN_PIXELS:
+                problems.append(f"together: {path.name} shows nothing in its first tab")
+    except Exception as exc:
+        problems.append(f"together: the viewer failed ({type(exc).__name__}: {exc}); {v.log_tail()}")
+    finally:
+        v.close()
+    return problems
+
+
 def reused_views(path) -> list[str]:
     """A view or container placed twice: the viewer rejects the blueprint and shows its automatic
     layout, logging it only at some verbosity, so this is read from the blueprint itself."""
@@ -185,17 +239,22 @@ def _log_problems(path, log_path) -> list[str]:
     return out
 
 
-def _walk_tabs(v, state, path, shots, logdir) -> list[str]:
-    """Show each top-level tab; the problems seen (viewer exit, errors, a blank tab)."""
-    problems = []
-    rec = state.recordings[0]
+def _pause(v, rec):
+    """The active recording's time cursor well into a run (the 3D scene, b's tip), paused."""
     tl = {t.name: t for t in rec.timelines}
-    if "t" in tl and tl["t"].end is not None:       # the cursor well into a run (the 3D scene, b's tip)
+    if "t" in tl and tl["t"].end is not None:
         v.client.set_time("t", duration=min(30000.0, tl["t"].end * 1e-9), play_state="paused")
     elif "epoch" in tl and tl["epoch"].end is not None:
         v.client.set_time("epoch", timestamp=tl["epoch"].end * 1e-9, play_state="paused")
+
+
+def _walk_tabs(v, state, path, shots, logdir) -> list[str]:
+    """Show each top-level tab; the problems seen (viewer exit, errors, a blank tab)."""
+    problems = []
+    _pause(v, state.recordings[0])
     bp = v.client.get_blueprint().blueprint
     key, tabs, names = _tabs(bp)
+    OWN_TABS[pathlib.Path(path).resolve()] = names
     seq = 0
     for i in range(max(1, len(tabs))):
         if tabs:
@@ -338,6 +397,14 @@ def main(argv=None) -> int:
         problems = check_file(f, args.shots)
         bad += problems
         print(f"viewer check: {f} {'ok' if not problems else 'FAILED'} ({time.perf_counter() - t1:.0f} s)", flush=True)
+        for p in problems:
+            print("   ", p, flush=True)
+    if len(files) > 1 and not bad:
+        t1 = time.perf_counter()
+        problems = check_together(files, args.shots)
+        bad += problems
+        print(f"viewer check: the {len(files)} files together {'ok' if not problems else 'FAILED'} "
+              f"({time.perf_counter() - t1:.0f} s)", flush=True)
         for p in problems:
             print("   ", p, flush=True)
     print(f"viewer check: {len(files)} recordings, {len(bad)} problems, {time.perf_counter() - t0:.0f} s")

@@ -71,7 +71,7 @@ from workbench.atomic import atomic_target
 from workbench.output import style
 from workbench.output.figures import finite_bounds, finite_span, group_by_scale, transient_s, unwrap_deg, window_length_text   # shared with the PNG figures (no Rerun there)
 
-APP_ID = "microaccel_workbench"
+APP_ID = "microaccel_workbench"   # the prefix of every recording's application id (application_id)
 UM_S2_PER_M_S2 = 1e6        # b and its hodograph are logged in µm/s²
 G0_M_S2 = 9.80665           # standard gravity (CGPM 1901): 1 µg = 9.80665e-6 m/s²
 UG_M_S2 = 9.80665e-6        # 1 µg in m/s² (the campaign table's figures of merit are divided by it)
@@ -92,6 +92,15 @@ KEY_IN_TITLE_MAX = 2   # more runs of one mode: their colours go to a key view, 
 GRID_CELL_PX = 450     # the whole-run grid: views this wide (four a row in the 1800-px window)
 FULL_RANGE = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.infinite(),
                                                   end=rr.TimeRangeBoundary.infinite()))
+
+
+def application_id(recording_id: str) -> str:
+    """The application id of the recording ``recording_id``: one per kind of recording.  The viewer
+    keeps one blueprint per application id, so recordings sharing one and opened together (``rerun
+    recordings/*.rrd``) all showed the last file's layout, the others' views empty.  Letters,
+    digits, ``_`` and ``-`` only (what Rerun accepts as an entry name; it renames others, with a
+    warning)."""
+    return f"{APP_ID}-" + "".join(c if (c.isascii() and c.isalnum()) or c in "_-" else "_" for c in recording_id)
 
 
 def _variants(run) -> list[tuple[str, str]]:
@@ -1161,7 +1170,7 @@ def write_recording(path, runs, recording_id: str, *, title: str = "", release=N
     with atomic_target(path) as tmp:
         blueprint = blueprint_for(runs, title, transients)
         release()
-        rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        rec = rr.RecordingStream(application_id(recording_id), recording_id=recording_id)
         rec.save(str(tmp), default_blueprint=blueprint)
         folder = Path(tmp).parent
 
@@ -1364,7 +1373,8 @@ def show(runs, title: str = "", width: int = 1100, height: int = 750, recording_
         return None
     runs = list(runs)
     transients = [transient_s(r) for r in runs]
-    rec = rr.RecordingStream(APP_ID, recording_id=recording_id or (title or "notebook").replace(" ", "_"))
+    recording_id = recording_id or (title or "notebook").replace(" ", "_")
+    rec = rr.RecordingStream(application_id(recording_id), recording_id=recording_id)
     if layout == "momentum":
         values = [momentum_values(r) for r in runs]
         blueprint = momentum_blueprint(runs, values, title, transients, width_px=width)
@@ -1478,7 +1488,7 @@ def write_campaign_recording(path, table, recording_id: str = "campaign") -> Pat
     bp = rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="epoch", state="expanded", play_state="paused"),
                        collapse_panels=True)
     with atomic_target(path) as tmp:
-        with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
+        with rr.RecordingStream(application_id(recording_id), recording_id=recording_id) as rec:
             rec.save(str(tmp), default_blueprint=bp)
             rec.log("campaign", rr.TextDocument(f"campaign {span}"), static=True)
             for label, (mode, g) in modes.items():
@@ -1715,7 +1725,7 @@ def write_momentum_recording(path, runs, recording_id: str, *, title: str = "") 
     transients = [transient_s(r) for r in runs]
     values = [momentum_values(r) for r in runs]
     with atomic_target(path) as tmp:
-        with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
+        with rr.RecordingStream(application_id(recording_id), recording_id=recording_id) as rec:
             rec.save(str(tmp), default_blueprint=momentum_blueprint(runs, values, title, transients))
             log_momentum(rec, runs, values, transients, title)
     return Path(path)
