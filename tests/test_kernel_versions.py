@@ -42,7 +42,7 @@ def test_shared_callees_at_most_one_version(both_modes):
 def test_step_loops_one_version_per_model(both_modes):
     # DOP853's loop: one version for the orbit, one for the attitude (other tests may add the
     # linear test problem of Rodas5P, never a second version of one model)
-    for k in (integrator.dop853_core_nb, integrator.rhs_nb, attitude_stiff.rosenbrock_nb):
+    for k in (integrator.dop853_core_nb, attitude_stiff.rosenbrock_nb):
         models = _models(k)
         assert len(models) == len(set(models)), (k.py_func.__name__, k.signatures)
 
@@ -54,9 +54,9 @@ def test_helper_compiles_what_the_solar_run_calls(both_modes):
     attitude_models = [s for s, m in zip(attitude_stiff.rosenbrock_nb.signatures, _models(attitude_stiff.rosenbrock_nb))
                        if m == attitude.ATTITUDE_PARAMS_T]
     assert attitude_models == [want]
-    rhs, core = integrator.example_signatures(*attitude.example_inputs())
-    for k, sig in ((integrator.rhs_nb, rhs), (integrator.dop853_core_nb, core)):
-        assert [s for s, m in zip(k.signatures, _models(k)) if m == attitude.ATTITUDE_PARAMS_T] == [sig]
+    core = integrator.dop853_core_nb
+    assert [s for s, m in zip(core.signatures, _models(core)) if m == attitude.ATTITUDE_PARAMS_T] == \
+        [integrator.example_signature(*attitude.example_inputs())]
 
 
 def test_solve_takes_any_array_flavour(both_modes):
@@ -216,3 +216,62 @@ def test_a_failed_helper_leaves_nothing_to_compile(tmp_path):
     everything, after = _cold_compilations(tmp_path, "failed-helper")
     assert after == []
     assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" in everything
+
+
+def test_kernels_compile_at_o2_unless_the_user_chose(tmp_path):
+    """workbench sets numba's LLVM level to 2 (the package's __init__), in this process and the
+    helper and figure processes it starts, but keeps a level the user set."""
+    import os
+    import subprocess
+    import sys
+    probe = ("import numba, workbench; from numba.core import config; config.reload_config(); "
+             "print(int(config.OPT))")
+    for env_opt, want in ((None, 2), ("3", 3)):
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_OPT"}
+        if env_opt is not None:
+            env["NUMBA_OPT"] = env_opt
+        out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True,
+                             cwd=tmp_path, check=True)
+        assert int(out.stdout.strip()) == want, (env_opt, out.stdout)
+
+
+DIGEST = r"""
+import hashlib, json
+import numpy as np
+from numba.core import config
+from workbench.study.simulate import preset, simulate
+config.reload_config()
+out = {"opt": int(config.OPT)}
+for o, m in (("I", "solar"), ("II", "orbital")):
+    run = simulate(preset(o, m, duration_s=3600.0, step_first_rev_s=10.0))
+    h = hashlib.sha256(run.dense.rows.tobytes())
+    for c in run.df.columns:   # column by column: the frame as one array is of objects (utc)
+        h.update(np.ascontiguousarray(run.df[c].to_numpy()).tobytes())
+    h.update(run.b_at([[1.0, 0.5, 0.5]]).tobytes())
+    out[f"{o} {m}"] = h.hexdigest()
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_optimisation_level_changes_no_bit_of_a_run(tmp_path):
+    """The same runs compiled from an empty cache at numba's default -O3 and at the package's
+    -O2 (two processes at once): every output column, dense row and b bit-identical.  Could
+    fail: fast-math, or a level that reassociates a sum, changes the last bits."""
+    import json
+    import os
+    import subprocess
+    import sys
+    procs = {}
+    for level in ("3", "2"):
+        (tmp_path / level).mkdir()
+        env = dict(os.environ, NUMBA_OPT=level, NUMBA_CACHE_DIR=str(tmp_path / level))
+        procs[level] = subprocess.Popen([sys.executable, "-c", DIGEST], env=env, stdout=subprocess.PIPE,
+                                        stderr=subprocess.PIPE, text=True)
+    res = {}
+    for level, p in procs.items():
+        out, err = p.communicate()
+        assert p.returncode == 0, err[-2000:]
+        res[level] = json.loads(out.strip().splitlines()[-1])
+    assert res["3"].pop("opt") == 3 and res["2"].pop("opt") == 2
+    assert res["3"] == res["2"]

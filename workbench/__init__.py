@@ -19,6 +19,15 @@ compilation before any kernel loads)::
 from __future__ import annotations
 
 import importlib
+import os
+
+# LLVM at -O2 instead of numba's default -O3, unless the user chose (NUMBA_OPT): a first run's
+# compilation takes 0.87x the CPU time, the kernels run as fast (0.97-1.02x) and every output is
+# bit-identical (no fast-math: IEEE semantics at either level); benchmarks/bench_opt_level.py
+# measures all three, a slow test of tests/test_kernel_versions.py holds the last.  Set before
+# numba is imported; if it already was, numba re-reads its environment at the next compilation.
+# numba's cache does not depend on the level: a cache made at either level stays valid.
+os.environ.setdefault("NUMBA_OPT", "2")
 
 # name -> the module that defines it (attributes) or the module itself (modules)
 _ATTRIBUTES = {

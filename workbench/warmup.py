@@ -26,7 +26,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
 # kernels whose compilation dominates (module, function): each compiles its callees too
-ENTRY_KERNELS = (("dynamics/integrator", "dop853_core_nb"), ("dynamics/integrator", "rhs_nb"),
+ENTRY_KERNELS = (("dynamics/integrator", "dop853_core_nb"),
                  ("dynamics/orbit", "orbit_rhs_nb"), ("dynamics/attitude", "attitude_rhs_nb"),
                  ("dynamics/attitude", "assemble_nb"), ("dynamics/attitude_stiff", "rosenbrock_nb"))
 HELPER_KERNEL = "dynamics/attitude_stiff.rosenbrock_nb"   # compiled by the helper process
@@ -98,14 +98,12 @@ def compile_helper_kernels(wait_s: float = 0.0, say=None) -> None:
 
 def _compile_here() -> None:
     """What this process compiles while the helper runs: the attitude's right-hand side,
-    DOP853's attitude loop (for the runs' argument types: integrator.example_signatures), the
+    DOP853's attitude loop (for the runs' argument types: integrator.example_signature), the
     output assembly (its declared signature; the attitude's terms are compiled by then) and the
     kernels of Rodas5P's continuous extension."""
     from workbench.dynamics import attitude, attitude_stiff, integrator
     attitude.attitude_rhs_nb.compile(())   # first: the helper's loop waits for it in the cache
-    rhs, core = integrator.example_signatures(*attitude.example_inputs())
-    integrator.rhs_nb.compile(rhs)
-    integrator.dop853_core_nb.compile(core)
+    integrator.dop853_core_nb.compile(integrator.example_signature(*attitude.example_inputs()))
     attitude.assemble_nb.compile(())
     attitude_stiff.compile_dense_kernels()
 

@@ -34,8 +34,8 @@ import numba as nb
 from numba.extending import overload
 import numpy as np
 
-from workbench.dynamics.attitude import ATTITUDE_PARAMS_T, attitude_rhs_nb
-from workbench.dynamics.orbit import ORBIT_PARAMS_T, orbit_rhs_nb
+from workbench.dynamics.attitude import ATTITUDE_PARAMS, ATTITUDE_PARAMS_T, attitude_rhs_nb
+from workbench.dynamics.orbit import ORBIT_PARAMS, ORBIT_PARAMS_T, orbit_rhs_nb
 from workbench.numerics.dense import N_POLY, DenseSolution, dense_eval_row_nb as _dense_eval
 from workbench.numerics.steps import (STATUS_FULL, STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK,  # noqa: F401
                                       STATUS_PAUSED, STATUS_STEP_TOO_SMALL, STATUS_TEXT, min_step_nb,
@@ -76,7 +76,7 @@ def _initial_step(t0, y0, f0, t_bound, max_step, rtol, atol, p, args):
     h0 = min(h0, abs(t_bound - t0))
     y1 = y0 + h0 * f0
     f1 = np.empty(y0.size)
-    rhs_nb(t0 + h0, y1, p, args, f1)
+    rhs(t0 + h0, y1, p, args, f1)
     d2 = _rms((f1 - f0) / scale) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
@@ -240,10 +240,17 @@ def dop853_core_nb(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_out, k_out, 
     return status, t, h_abs, k_out, n_rows, n_steps, nfev
 
 
-@nb.njit(cache=True)
-def rhs_nb(t, y, p, args, out):
-    """The model's right-hand side (for the driver's first evaluation of each segment)."""
-    _rhs(t, y, p, args, out)
+def rhs(t, y, p, args, out):
+    """The model's right-hand side from Python (the first evaluation of each segment, the
+    initial step): the model's own kernel, chosen by p's record as ``_rhs`` chooses it in the
+    loop.  Not a compiled wrapper: that was one more copy of each right-hand side to compile
+    (~1 s of a first run's compilation) for one call per segment."""
+    if p.dtype == ORBIT_PARAMS:
+        orbit_rhs_nb(t, y, p, args[0], args[1], args[2], out)
+    elif p.dtype == ATTITUDE_PARAMS:
+        attitude_rhs_nb(t, y, p, args[0], args[1], args[2], args[3], out)
+    else:
+        raise TypeError(f"p: a record of orbit.ORBIT_PARAMS or attitude.ATTITUDE_PARAMS, not {p.dtype}")
 
 
 def _writable(a):
@@ -275,18 +282,16 @@ def _core_call(t, y, f, h_abs, t_bound, rtol, atol_v, max_step, t_out, k_out, y_
             int(k_out), y_out, p, args, rows, int(n_rows), 1 if keep_dense else 0, int(todo))
 
 
-def example_signatures(p, arrays):
-    """numba types of (rhs_nb, dop853_core_nb)'s arguments in ``solve`` of the model ``p``
-    with ``arrays`` (stand-ins of the same types will do): what warmup.py compiles ahead."""
+def example_signature(p, arrays):
+    """numba types of dop853_core_nb's arguments in ``solve`` of the model ``p`` with
+    ``arrays`` (stand-ins of the same types will do): what warmup.py compiles ahead."""
     import numba
     n = 1   # the types do not depend on the sizes
     args = kernel_args(arrays)
     y, f, atol_v, t_out = np.zeros(n), np.zeros(n), np.ones(n), np.zeros(1)
     rows, y_out = np.empty((1, 2 + n + N_POLY * n)), np.full((1, n), np.nan)
-    rhs = tuple(numba.typeof(a) for a in (0.0, y, p, args, f))
-    core = tuple(numba.typeof(a) for a in _core_call(0.0, y, f, 1.0, 1.0, 1e-9, atol_v, np.inf, t_out, 0,
+    return tuple(numba.typeof(a) for a in _core_call(0.0, y, f, 1.0, 1.0, 1e-9, atol_v, np.inf, t_out, 0,
                                                      y_out, p, args, rows, 0, True, 1))
-    return rhs, core
 
 
 PROGRESS_EVERY_S = 0.3  # wall time between progress calls
@@ -320,7 +325,7 @@ def solve(y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1e-9,
     rows = np.empty((1024 if keep_dense else 1, width))
     y_out = np.full((t_out.size, n), np.nan)
     f = np.empty(n)
-    rhs_nb(t0, y, ps[0], args, f)
+    rhs(t0, y, ps[0], args, f)
     nfev = 1
     t, k_out, n_rows, steps_done = t0, 0, 0, 0
     status = STATUS_OK
@@ -342,7 +347,7 @@ def solve(y0, t_out, p, arrays, *, t0=0.0, t_end=None, rtol=1e-12, atol=1e-9,
             break
         pj = ps[j]
         if j > 0:
-            rhs_nb(t, y, pj, args, f)
+            rhs(t, y, pj, args, f)
             nfev += 1
             if not np.all(np.isfinite(f)):
                 status = STATUS_NONFINITE
