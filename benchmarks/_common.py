@@ -3,6 +3,7 @@
 import contextlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -32,12 +33,40 @@ def best_of(fn, n=5):
     return best, out
 
 
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_base_trees(root):
+    """Remove the baseline worktrees of benchmarks that were killed (SIGKILL, a machine shut
+    down: no ``finally`` ran), found by the process id in their folder's name, and git's entries
+    for them; those of running benchmarks are left alone."""
+    listing = subprocess.run(["git", "-C", root, "worktree", "list", "--porcelain"], capture_output=True,
+                             text=True).stdout
+    pattern = re.compile(re.escape(os.path.realpath(tempfile.gettempdir())) + r"/bench_base_(\d+)_[^/]+/tree$")
+    for line in listing.splitlines():
+        tree = os.path.realpath(line.removeprefix("worktree "))
+        m = pattern.match(tree)
+        if line.startswith("worktree ") and m and not _alive(int(m.group(1))):
+            subprocess.run(["git", "-C", root, "worktree", "remove", "--force", tree], capture_output=True)
+            shutil.rmtree(os.path.dirname(tree), ignore_errors=True)
+    subprocess.run(["git", "-C", root, "worktree", "prune"], capture_output=True)
+
+
 @contextlib.contextmanager
 def base_tree(commit):
     """A temporary git worktree of ``commit`` (detached), removed afterwards: the baseline of a
-    benchmark measured in the same run as this tree."""
+    benchmark measured in the same run as this tree.  Those left by killed benchmarks are
+    removed first (the folder names the benchmark's process)."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    tmp = tempfile.mkdtemp(prefix="bench_base_")
+    remove_stale_base_trees(root)
+    tmp = tempfile.mkdtemp(prefix=f"bench_base_{os.getpid()}_")
     tree = os.path.join(tmp, "tree")
     subprocess.run(["git", "-C", root, "worktree", "add", "--detach", tree, commit], check=True,
                    capture_output=True)
