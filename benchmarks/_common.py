@@ -38,8 +38,8 @@ def _alive(pid):
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:
-        return True
+    except PermissionError:   # another user's process
+        pass
     return True
 
 
@@ -50,10 +50,11 @@ def remove_stale_base_trees(root):
     listing = subprocess.run(["git", "-C", root, "worktree", "list", "--porcelain"], capture_output=True,
                              text=True).stdout
     pattern = re.compile(re.escape(os.path.realpath(tempfile.gettempdir())) + r"/bench_base_(\d+)_[^/]+/tree$")
-    for line in listing.splitlines():
-        tree = os.path.realpath(line.removeprefix("worktree "))
+    trees = [os.path.realpath(line.removeprefix("worktree ")) for line in listing.splitlines()
+             if line.startswith("worktree ")]
+    for tree in trees:
         m = pattern.match(tree)
-        if line.startswith("worktree ") and m and not _alive(int(m.group(1))):
+        if m and not _alive(int(m.group(1))):
             subprocess.run(["git", "-C", root, "worktree", "remove", "--force", tree], capture_output=True)
             shutil.rmtree(os.path.dirname(tree), ignore_errors=True)
     subprocess.run(["git", "-C", root, "worktree", "prune"], capture_output=True)

@@ -1,6 +1,7 @@
 """The benchmarks' baseline worktrees (benchmarks/_common.py): one left by a killed benchmark is
 removed by the next, one of a benchmark still running is not."""
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -35,4 +36,4 @@ def test_a_killed_benchmarks_base_tree_is_removed_a_running_ones_kept():
     finally:
         for tree in made.values():
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", tree], capture_output=True)
-            subprocess.run(["rm", "-rf", os.path.dirname(tree)])
+            shutil.rmtree(os.path.dirname(tree), ignore_errors=True)
