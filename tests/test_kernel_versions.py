@@ -6,6 +6,8 @@ one, or a record built another way, makes numba compile a second specialisation 
 first run, compile it twice); a helper that compiled other argument types than the runs pass
 would leave the runs to compile the kernel again.
 """
+import re
+
 import numpy as np
 import pytest
 from numba import types as nt
@@ -80,6 +82,9 @@ from workbench import warmup
 with ev.install_recorder("numba:compile") as rec:
     if sys.argv[1:] == ["helper"]:
         warmup.compile_helper_kernels()
+    elif sys.argv[1] == "reproduce":   # the job itself (a first reproduce) into folder argv[2]
+        from workbench import cli
+        assert cli.main(["reproduce", "--out", sys.argv[2], "--no-figures", "--no-sweep"]) == 0
     else:
         if sys.argv[1:] == ["failed-helper"]:   # a helper that dies at once
             warmup.HELPER_CODE = "import sys; sys.exit(3)"
@@ -113,7 +118,8 @@ def _cold_compilations(tmp_path, *args):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     out = subprocess.run([sys.executable, "-c", COLD, *args], env=env, capture_output=True, text=True,
                          check=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])   # (compiled by warmup, by the runs after it)
+    # (compiled by warmup, by the runs after it) and what the job printed
+    return (*json.loads(out.stdout.strip().splitlines()[-1]), out.stdout)
 
 
 @pytest.mark.slow
@@ -122,7 +128,7 @@ def test_cold_cache_compiles_each_kernel_once(tmp_path):
     package once, or once per model for the step loops that take either (their parameter record
     differs); the helper's kernels (Rodas5P's loop and its Jacobian, the orbit's right-hand side
     and DOP853's orbit loop) are not compiled here at all: the job waits for them."""
-    everything, after = _cold_compilations(tmp_path, "after")
+    everything, after, _ = _cold_compilations(tmp_path, "after")
     assert after == []    # warmup left nothing for the runs to compile (nor the helper's loop)
     assert not [n for n in everything if any(k in n for k in ERROR_TEXT)]
     seen = {n: s for n, s in everything.items() if n.startswith("workbench")}
@@ -139,11 +145,31 @@ def test_cold_cache_compiles_each_kernel_once(tmp_path):
 
 
 @pytest.mark.slow
+def test_cold_reproduce_runs_the_solar_runs_after_the_helper(tmp_path):
+    """A first ``reproduce`` (empty cache) starts its orbital runs while the helper process still
+    compiles Rodas5P's loop (warmup.finish_here, then finish): the solar runs wait for its last
+    line, so this process compiles neither that loop nor the helper's other kernels, compiles
+    each kernel once, and the announced compilation ends before the first progress line."""
+    seen, _, text = _cold_compilations(tmp_path / "cache", "reproduce", str(tmp_path / "out"))
+    for name in ("attitude_stiff.rosenbrock_nb", "attitude_stiff.attitude_jacobian_from_terms_nb",
+                 "orbit.orbit_rhs_nb"):
+        assert f"workbench.dynamics.{name}" not in seen   # the helper's, loaded from its cache
+    for name, sigs in seen.items():
+        if name.startswith("workbench"):
+            assert len(sigs) == len(set(sigs)), name
+    said = text.index("compiling the numerical kernels once")
+    first_step = text.index("[1/")
+    assert said < first_step
+    assert re.search(r" \d+ s\n", text[said:first_step]), text[said:first_step]   # its time, then the steps
+    assert (tmp_path / "out" / "summary.md").exists()
+
+
+@pytest.mark.slow
 def test_helper_kernel_compiles_no_error_text(tmp_path):
     """What the first run's helper process compiles (Rodas5P's loop with the attitude model and
     its Jacobian) includes no string formatting: each array row or slice is copied element by
     element, so numba has no shape-mismatch message to compile."""
-    everything, _ = _cold_compilations(tmp_path, "helper")
+    everything, _, _ = _cold_compilations(tmp_path, "helper")
     assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" in everything
     assert not [n for n in everything if any(k in n for k in ERROR_TEXT)]
 
@@ -213,26 +239,25 @@ def test_a_failed_helper_leaves_nothing_to_compile(tmp_path):
     """If the helper process dies, warmup.finish compiles its share here (a solar tiny run after
     the orbital one): the runs after it still compile nothing, and the helper's loop was compiled
     in this process."""
-    everything, after = _cold_compilations(tmp_path, "failed-helper")
+    everything, after, _ = _cold_compilations(tmp_path, "failed-helper")
     assert after == []
     assert "workbench.dynamics.attitude_stiff.rosenbrock_nb" in everything
 
 
 def test_kernels_compile_at_o2_unless_the_user_chose(tmp_path):
-    """workbench sets numba's LLVM level to 2 (the package's __init__), in this process and the
-    helper and figure processes it starts, but keeps a level the user set."""
+    """workbench sets numba's LLVM level to 2 and turns its loop vectoriser off (the package's
+    __init__), in this process and the helper and figure processes it starts, but keeps what
+    the user set."""
     import os
     import subprocess
     import sys
     probe = ("import numba, workbench; from numba.core import config; config.reload_config(); "
-             "print(int(config.OPT))")
-    for env_opt, want in ((None, 2), ("3", 3)):
-        env = {k: v for k, v in os.environ.items() if k != "NUMBA_OPT"}
-        if env_opt is not None:
-            env["NUMBA_OPT"] = env_opt
-        out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True,
-                             cwd=tmp_path, check=True)
-        assert int(out.stdout.strip()) == want, (env_opt, out.stdout)
+             "print(int(config.OPT), int(config.LOOP_VECTORIZE))")
+    for env_set, want in (({}, "2 0"), ({"NUMBA_OPT": "3", "NUMBA_LOOP_VECTORIZE": "1"}, "3 1")):
+        env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_OPT", "NUMBA_LOOP_VECTORIZE")}
+        out = subprocess.run([sys.executable, "-c", probe], env={**env, **env_set}, capture_output=True,
+                             text=True, cwd=tmp_path, check=True)
+        assert out.stdout.strip() == want, (env_set, out.stdout)
 
 
 DIGEST = r"""
@@ -275,3 +300,35 @@ def test_optimisation_level_changes_no_bit_of_a_run(tmp_path):
         res[level] = json.loads(out.strip().splitlines()[-1])
     assert res["3"].pop("opt") == 3 and res["2"].pop("opt") == 2
     assert res["3"] == res["2"]
+
+
+def test_cache_of_a_rewritten_unchanged_source_counts_as_warm(tmp_path):
+    """warmup's cache check agrees with numba's: numba stamps its cache with the source's
+    SHA-256, so a source a checkout rewrote unchanged (a newer time) keeps its compiled code, and
+    only a changed source needs compiling.  (The check compared times: after such a checkout the
+    job announced a compilation that did not happen and the helper waited 30 s.)"""
+    import os
+    import subprocess
+    import sys
+    from workbench import warmup
+    layer = tmp_path / "layer"
+    layer.mkdir()
+    source = layer / "model.py"
+    source.write_text("import numba\n\n@numba.njit(cache=True)\ndef f_nb(x):\n    return x + 1.0\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}   # the in-tree cache
+    call = [sys.executable, "-c", "import sys; sys.path.insert(0, sys.argv[1]); import model; "
+            "model.f_nb(1.0); print(sum(model.f_nb.stats.cache_hits.values()))", str(layer)]
+
+    def hits():
+        return int(subprocess.run(call, env=env, capture_output=True, text=True, check=True).stdout)
+
+    assert not warmup._cached("layer/model", "f_nb", tmp_path)
+    assert hits() == 0                                    # compiled and saved
+    assert warmup._cached("layer/model", "f_nb", tmp_path)
+    later = os.path.getmtime(source) + 3600.0
+    os.utime(source, (later, later))                      # rewritten, unchanged
+    assert warmup._cached("layer/model", "f_nb", tmp_path)
+    assert hits() == 1                                    # numba loads it: nothing to compile
+    source.write_text(source.read_text() + "# changed\n")
+    assert not warmup._cached("layer/model", "f_nb", tmp_path)
+    assert hits() == 0                                    # numba compiles it again

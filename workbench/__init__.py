@@ -28,6 +28,11 @@ import os
 # numba is imported; if it already was, numba re-reads its environment at the next compilation.
 # numba's cache does not depend on the level: a cache made at either level stays valid.
 os.environ.setdefault("NUMBA_OPT", "2")
+# No loop vectoriser either (numba's default runs it; its SLP vectoriser is off already): the
+# compilation takes 0.97x the CPU, the kernels run as fast and every output is bit-identical (no
+# fast-math, so it could only vectorise loops without floating-point reductions; the kernels'
+# loops run over 3, 6 or 12 components); benchmarks/bench_speed.py and bench_identity.py.
+os.environ.setdefault("NUMBA_LOOP_VECTORIZE", "0")
 
 # name -> the module that defines it (attributes) or the module itself (modules)
 _ATTRIBUTES = {

@@ -279,21 +279,34 @@ def reproduce(args, figure_pool=None) -> int:
         figure_pool = FigurePool()
     work = ThreadPoolExecutor(max_workers=2)
     try:
-        compiled_s = warmup.finish()
-        t0 = time.perf_counter()
-        steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
-        step = _Progress(steps)
-        jobs = {key: work.submit(_simulate, preset(*key), f"orbit {key[0]}, {key[1]} orientation")
-                for key in PAPER_RUNS}
+        # A first run: this process's share of the compilation; then the orbital runs and their
+        # sweep start while the helper process still compiles Rodas5P's loop, which only the
+        # solar runs call (warmup.finish waits for it).  Warm: both do nothing.
+        warmup.finish_here()
+
+        def submit_runs(mode):
+            return {key: work.submit(_simulate, preset(*key), f"orbit {key[0]}, {key[1]} orientation")
+                    for key in PAPER_RUNS if key[1] == mode}
+
+        jobs = submit_runs("orbital")
         with _loading():              # while the runs go on: the claims' modules and Rerun
             from workbench.study import claims
             from workbench.output import recording
-        bases = {"solar": (preset("I", "solar"), claims.SOLAR_XI_SWEEP, 0.2),
-                 "orbital": (preset("II", "orbital"), claims.ORBITAL_XI_SWEEP, 0.005)}
-        # the sweeps' runs queued at once behind them: both cores stay busy meanwhile
-        point_jobs = {} if args.no_sweep else {
-            m: {xi: work.submit(claims._sweep_point, b, xi) for xi in x if xi != known}
-            for m, (b, x, known) in bases.items()}
+        bases = {"orbital": (preset("II", "orbital"), claims.ORBITAL_XI_SWEEP, 0.005),
+                 "solar": (preset("I", "solar"), claims.SOLAR_XI_SWEEP, 0.2)}
+
+        def submit_points(mode):   # a sweep's runs, queued behind the paper runs: both cores stay busy
+            b, x, known = bases[mode]
+            return {xi: work.submit(claims._sweep_point, b, xi) for xi in x if xi != known}
+
+        point_jobs = {} if args.no_sweep else {"orbital": submit_points("orbital")}
+        compiled_s = warmup.finish()
+        t0 = time.perf_counter()
+        jobs.update(submit_runs("solar"))
+        if not args.no_sweep:
+            point_jobs["solar"] = submit_points("solar")
+        steps = 4 + 2 + (0 if args.no_figures else 1) + 1 + (0 if args.no_sweep else 2)
+        step = _Progress(steps)
         runs, references = {}, {}
 
         def finish(key):

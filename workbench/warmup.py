@@ -12,12 +12,15 @@ loop, the output assembly and Rodas5P's continuous extension; then a tiny run of
 mode (the orbit's kernels from the helper's cache, the few small kernels left compiled here)
 while the helper is still on its loop.  Once the helper is done nothing is left to compile: the
 solar runs load its loop from the cache.  With a warm cache it does nothing.  If the helper
-fails, a solar tiny run compiles what is missing here (the same code, later).
+fails, a solar tiny run compiles what is missing here (the same code, later).  A job with work
+that needs nothing of the helper's (``reproduce``: the orbital runs) calls ``finish_here``,
+starts that work, and then ``finish``, which waits only for the helper's last line.
 """
 from __future__ import annotations
 
 import atexit
 import glob
+import hashlib
 import os
 import subprocess
 import sys
@@ -32,34 +35,45 @@ ENTRY_KERNELS = (("dynamics/integrator", "dop853_core_nb"),
 HELPER_KERNEL = "dynamics/attitude_stiff.rosenbrock_nb"   # compiled by the helper process
 
 
-def _cache_files(module: str, name: str, suffix: str) -> list[str]:
+def _cache_files(module: str, name: str, suffix: str, package: Path = PACKAGE) -> list[str]:
     """numba's cache files (``suffix`` "nbi": the index, "nbc": compiled code) of kernel ``name``
-    of ``module`` ("layer/file", without .py)."""
+    of ``module`` ("layer/file", without .py) of ``package``."""
     folder, _, stem = module.rpartition("/")
     pattern = f"{stem}.{name}-*.{suffix}"
     user = os.environ.get("NUMBA_CACHE_DIR")
     if user:
         return glob.glob(os.path.join(user, "**", pattern), recursive=True)
-    return glob.glob(str(PACKAGE / folder / "__pycache__" / pattern))
+    return glob.glob(str(package / folder / "__pycache__" / pattern))
 
 
-def _cached(module: str, name: str) -> bool:
-    """Compiled code of the kernel in the cache, no older than its source.  The code file is
-    checked as well as the index: numba writes the index first, and a process that loaded in
-    between would find no code and compile the kernel again."""
-    source_mtime = (PACKAGE / f"{module}.py").stat().st_mtime
-    return all(files and max(os.path.getmtime(f) for f in files) >= source_mtime
-               for files in (_cache_files(module, name, "nbi"), _cache_files(module, name, "nbc")))
+def _cached(module: str, name: str, package: Path = PACKAGE) -> bool:
+    """Compiled code of the kernel in the cache, made from its source as it is now: numba stamps
+    an index with the SHA-256 of the source file (numba.core.caching._hash_source_file; the
+    digest's 32 bytes are in the index as they are, so it is found without unpickling it, and
+    without importing numba), not with its time, so a source that a checkout rewrote unchanged
+    keeps its cache.  (Its time, compared here before, made such a cache look cold: the job
+    announced a compilation that did not happen and the helper waited 30 s for a file numba had
+    no reason to write.)  The code file must be no older than the index: numba writes the index
+    first, and a process that loaded in between would find no code and compile again."""
+    digest = hashlib.sha256((package / f"{module}.py").read_bytes()).digest()
+    code = [os.path.getmtime(f) for f in _cache_files(module, name, "nbc", package)]
+    for index in _cache_files(module, name, "nbi", package):
+        with open(index, "rb") as f:
+            if digest in f.read() and code and max(code) >= os.path.getmtime(index):
+                return True
+    return False
 
 
 def cold_kernels() -> list[str]:
-    """Entry kernels with no compiled code in numba's on-disk cache, or only code older than
-    their source (numba then recompiles); read from the file system, nothing is imported."""
+    """Entry kernels with no compiled code in numba's on-disk cache, or only code of another
+    version of their source (numba then recompiles); read from the file system, nothing is
+    imported."""
     return [f"{module}.{name}" for module, name in ENTRY_KERNELS if not _cached(module, name)]
 
 
 _started: list[float] = []   # the announcement's time, until finish() reports it
-_helper: list[subprocess.Popen] = []   # the helper process, until finish() has waited for it
+_helper: list[subprocess.Popen] = []   # the helper process, until finish() has its last line
+_ending: list[subprocess.Popen] = []   # a helper that has said it and is ending (reaped at exit)
 
 HELPER_CODE = "from workbench import warmup; warmup.compile_helper_kernels(wait_s=30.0, say=print)"
 
@@ -75,6 +89,7 @@ def helper_command() -> tuple[list[str], dict]:
 
 
 ORBIT_DONE = "orbit"   # the helper's line once the orbit's kernels are in the cache
+HELPER_DONE = "done"   # its last line: Rodas5P's loop is in the cache (its process still ends)
 
 
 def compile_helper_kernels(wait_s: float = 0.0, say=None) -> None:
@@ -84,7 +99,8 @@ def compile_helper_kernels(wait_s: float = 0.0, say=None) -> None:
     run); then, once the job has put the attitude's right-hand side into the cache
     (``_compile_here`` starts with it; waited for up to ``wait_s``), Rodas5P's loop for the
     attitude runs' argument types (attitude_stiff.example_signature), which loads it and its
-    terms instead of compiling them a second time.  The orbit fills what was the helper's wait."""
+    terms instead of compiling them a second time.  The orbit fills what was the helper's wait.
+    Then ``HELPER_DONE``: the job goes on without waiting for this process to end (0.2-0.3 s)."""
     from workbench.dynamics import attitude_stiff, trajectory
     attitude_stiff.attitude_jacobian_from_terms_nb.compile(attitude_stiff.example_jacobian_signature())
     trajectory.propagate("II", 600.0, 60.0)
@@ -94,6 +110,8 @@ def compile_helper_kernels(wait_s: float = 0.0, say=None) -> None:
     while not _cached("dynamics/attitude", "attitude_rhs_nb") and time.perf_counter() < deadline:
         time.sleep(0.05)
     attitude_stiff.rosenbrock_nb.compile(attitude_stiff.example_signature())
+    if say is not None:
+        say(HELPER_DONE, flush=True)
 
 
 def _compile_here() -> None:
@@ -109,8 +127,9 @@ def _compile_here() -> None:
 
 
 def _start_helper() -> None:
-    """Start the helper process (its output a pipe for its one line, ``ORBIT_DONE``; its errors
-    discarded: a failure only means that this process compiles the kernels itself)."""
+    """Start the helper process (its output a pipe for its two lines, ``ORBIT_DONE`` and
+    ``HELPER_DONE``; its errors discarded: a failure only means that this process compiles the
+    kernels itself)."""
     argv, env = helper_command()
     try:
         proc = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
@@ -122,10 +141,10 @@ def _start_helper() -> None:
 
 
 def _stop_helper() -> None:
-    """End the helper if it still runs (an interrupted first run); numba writes its cache files
-    atomically, so nothing half-written is left."""
-    while _helper:
-        proc = _helper.pop()
+    """End the helper if it still runs (an interrupted first run; numba writes its cache files
+    atomically, so nothing half-written is left) and reap one that has ended."""
+    while _helper or _ending:
+        proc = (_helper or _ending).pop()
         if proc.poll() is None:
             proc.terminate()
             try:
@@ -136,23 +155,9 @@ def _stop_helper() -> None:
         proc.stdout.close()
 
 
-def _wait_helper_orbit() -> None:
-    """Until the helper has said ``ORBIT_DONE`` (its orbit's kernels in the cache) or ended."""
-    for proc in _helper:
-        for line in proc.stdout:
-            if line.strip() == ORBIT_DONE:
-                break
-
-
-def _wait_helper() -> bool:
-    """Wait for the helper to end; whether it did its work (exit status 0)."""
-    ok = True
-    while _helper:
-        proc = _helper.pop()
-        proc.stdout.read()   # its end of the pipe, so that it never blocks on a full one
-        ok = proc.wait() == 0 and ok
-        proc.stdout.close()
-    return ok
+def _helper_says(word: str) -> bool:
+    """Wait until the helper has said ``word`` (True) or ended without saying it (False)."""
+    return any(line.strip() == word for proc in _helper for line in proc.stdout)
 
 
 def tiny_run(orbit: str, mode: str) -> None:
@@ -181,21 +186,38 @@ def announce(say=print, helper=True) -> bool:
     return True
 
 
+_here_done: list[bool] = []   # finish_here() has done this process's share
+
+
+def finish_here() -> None:
+    """After ``announce`` with the helper: this process's share of the compilation, then an
+    orbital tiny run once the helper has the orbit in the cache (the helper goes on with
+    Rodas5P's loop, which only the solar runs call).  Does nothing when warm or without the
+    helper; ``finish`` does it if it was not called."""
+    if not (_started and _helper) or _here_done:
+        return
+    _here_done.append(True)
+    _compile_here()
+    _helper_says(ORBIT_DONE)
+    tiny_run("II", "orbital")     # the orbit's kernels from the helper's cache
+    from workbench.output import recording   # noqa: F401 — what reproduce, run, momentum import next; the core is idle
+
+
 def finish(say=print) -> float | None:
     """After ``announce``: compile what a run needs and report the time; does nothing when
-    nothing was announced.  With the helper: this process's share, an orbital tiny run once the
-    helper has the orbit in the cache, then the wait for its Rodas5P loop (the solar runs load
-    it; nothing else is left to compile).  Without it, or if it failed: a tiny run of each mode
-    (of the solar one only if the orbital one was made)."""
+    nothing was announced.  With the helper: ``finish_here``, then the wait for the helper's
+    last line (its Rodas5P loop in the cache: the solar runs load it; nothing else is left to
+    compile).  Without it, or if it failed: a tiny run of each mode (of the solar one only if
+    the orbital one was made)."""
     if not _started:
         return None
     modes = [("II", "orbital"), ("I", "solar")]
     if _helper:
-        _compile_here()
-        _wait_helper_orbit()
-        tiny_run("II", "orbital")     # the orbit's kernels from the helper, which goes on with its loop
-        from workbench.output import recording   # noqa: F401 — what reproduce, run, momentum import next; the core is idle
-        modes = [] if _wait_helper() else [("I", "solar")]
+        finish_here()
+        modes = [] if _helper_says(HELPER_DONE) else [("I", "solar")]
+        _ending.extend(_helper)
+        _helper.clear()
+        _here_done.clear()
     for orbit, mode in modes:
         tiny_run(orbit, mode)
     dt = time.perf_counter() - _started.pop()

@@ -39,7 +39,7 @@ import math
 from dataclasses import dataclass
 
 import numba as nb
-from numba.extending import overload
+from numba.extending import intrinsic
 import numpy as np
 
 from workbench.dynamics import attitude as att
@@ -47,7 +47,7 @@ from workbench.dynamics import integrator
 from workbench.dynamics.attitude import (ATTITUDE_PARAMS, ATTITUDE_PARAMS_T, MODE_SOLAR, attitude_atol,
                                          attitude_rhs_nb, attitude_terms_nb)
 from workbench.numerics.dense import RodasDense, rodas_eval_row_nb
-from workbench.numerics.kernel_types import make, param_dtype, record_type
+from workbench.numerics.kernel_types import call_parts, call_unpacked, make, param_dtype, record_type
 from workbench.numerics.steps import (STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK, STATUS_SINGULAR,  # noqa: F401
                                       STATUS_STEP_TOO_SMALL, STATUS_TEXT, err_norm_nb, finite_nb,
                                       lu_block_nb, lu_block_solve_nb, min_step_nb, step_end_nb)
@@ -91,17 +91,13 @@ def _linear_rhs(t, y, p, A, G, out):
         out[i] = acc
 
 
-def _rhs(t, y, p, args, out):
-    """The model's right-hand side (compiled by type: see the overload below)."""
-    raise NotImplementedError("called from compiled code only")
-
-
-@overload(_rhs, jit_options=dict(cache=True))
-def _rhs_typed(t, y, p, args, out):
+@intrinsic
+def _rhs(typingctx, t, y, p, args, out):
+    """The model's right-hand side, chosen by the type of p (kernel_types.call_unpacked)."""
     if p == ATTITUDE_PARAMS_T:
-        return lambda t, y, p, args, out: attitude_rhs_nb(t, y, p, args[0], args[1], args[2], args[3], out)
+        return call_unpacked(typingctx, attitude_rhs_nb, t, y, p, args, out)
     if p == LINEAR_PARAMS_T:
-        return lambda t, y, p, args, out: _linear_rhs(t, y, p, args[0], args[1], out)
+        return call_unpacked(typingctx, _linear_rhs, t, y, p, args, out)
     return None
 
 
@@ -140,23 +136,15 @@ def _linear_jacobian(A, J):
             J[i, j] = A[i, j]
 
 
-def _jacobian(jac_kind, t, y, f0, p, args, J, ytmp, ftmp, S):
-    """J = ∂f/∂y of the model (compiled by type: see the overload below)."""
-    raise NotImplementedError("called from compiled code only")
-
-
-@overload(_jacobian, jit_options=dict(cache=True))
-def _jacobian_typed(jac_kind, t, y, f0, p, args, J, ytmp, ftmp, S):
+@intrinsic
+def _exact_jacobian(typingctx, y, p, args, J, S):
+    """J = ∂f/∂y of the model, chosen by the type of p (kernel_types.call_parts): the linear
+    test problem's matrix args[0]; the attitude's analytic Jacobian from args[3][0], the work
+    record of ``attitude_terms_nb(t, y)`` (the caller's last right-hand side was f(t, y))."""
     if p == LINEAR_PARAMS_T:
-        return lambda jac_kind, t, y, f0, p, args, J, ytmp, ftmp, S: _linear_jacobian(args[0], J)
+        return call_parts(typingctx, _linear_jacobian, (y, p, args, J, S), ((2, 0), 3))
     if p == ATTITUDE_PARAMS_T:
-        def impl(jac_kind, t, y, f0, p, args, J, ytmp, ftmp, S):
-            if jac_kind == JAC_ANALYTIC:
-                # args[3][0] holds attitude_terms_nb(t, y): the caller's last right-hand side was f(t, y)
-                attitude_jacobian_from_terms_nb(y, p, args[3][0], J, S)
-            else:
-                _jac_fd(t, y, f0, p, args, J, ytmp, ftmp)
-        return impl
+        return call_parts(typingctx, attitude_jacobian_from_terms_nb, (y, p, args, J, S), (0, 1, (2, 3, 0), 3, 4))
     return None
 
 
@@ -425,9 +413,11 @@ def rosenbrock_nb(jac_kind, gamma, A, C, CT, D, H, order, t0, y0, t_bound, rtol,
             status = STATUS_MAX_STEPS
             break
         # Jacobian and ∂f/∂t at the start of the step (kept through rejections)
-        _jacobian(jac_kind, t, y, f, p, args, J, ftmp, ftmp2, S)
-        if attitude and jac_kind == JAC_FD:
+        if attitude and jac_kind == JAC_FD:   # (the linear test problem's is always exact)
+            _jac_fd(t, y, f, p, args, J, ftmp, ftmp2)
             nfev += n
+        else:
+            _exact_jacobian(y, p, args, J, S)
         _dfdt(t, y, p, args, ft, ftmp, ftmp2, t_lo, t_hi)
         nfev += 2
         njev += 1

@@ -19,8 +19,9 @@ chunks for progress reports, grows the row buffer (once, to the size the run ext
 and trims it in place at the end, and restarts it at known discontinuities of the right-hand
 side (``segments``: GOST's day of the year changes at 0 h UTC).
 
-Right-hand sides are selected by the type of the parameters ``p`` (numba cannot cache a
-compiled function that takes another compiled function as an argument): a record of
+Right-hand sides are selected at typing by the type of the parameters ``p`` (``_rhs``, an
+intrinsic that calls the model's kernel directly: kernel_types.call_unpacked; numba cannot cache
+a compiled function that takes another compiled function as an argument): a record of
 ``orbit.ORBIT_PARAMS`` with ``args`` = (gravity tables, S, GOST column), of
 ``attitude.ATTITUDE_PARAMS`` with (orbit rows, density, Sun table, work area); the step loop is
 compiled once for each.
@@ -31,12 +32,13 @@ import math
 import time
 
 import numba as nb
-from numba.extending import overload
+from numba.extending import intrinsic
 import numpy as np
 
 from workbench.dynamics.attitude import ATTITUDE_PARAMS, ATTITUDE_PARAMS_T, attitude_rhs_nb
 from workbench.dynamics.orbit import ORBIT_PARAMS, ORBIT_PARAMS_T, orbit_rhs_nb
 from workbench.numerics.dense import N_POLY, DenseSolution, dense_eval_row_nb as _dense_eval
+from workbench.numerics.kernel_types import call_unpacked
 from workbench.numerics.steps import (STATUS_FULL, STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK,  # noqa: F401
                                       STATUS_PAUSED, STATUS_STEP_TOO_SMALL, STATUS_TEXT, min_step_nb,
                                       step_end_nb)
@@ -44,17 +46,14 @@ from workbench.numerics.tableaux import (A, B, C, D, E3, E5, ERROR_EXPONENT, MAX
                                          N_EXT, N_STAGES, SAFETY)
 
 
-def _rhs(t, y, p, args, out):
-    """The model's right-hand side (compiled by the type of p: see the overload below)."""
-    raise NotImplementedError("called from compiled code only")
-
-
-@overload(_rhs, jit_options=dict(cache=True))
-def _rhs_typed(t, y, p, args, out):
+@intrinsic
+def _rhs(typingctx, t, y, p, args, out):
+    """The model's right-hand side, chosen by the type of p, called directly with args unpacked
+    (kernel_types.call_unpacked: no compiled wrapper between the loop and the model)."""
     if p == ORBIT_PARAMS_T:
-        return lambda t, y, p, args, out: orbit_rhs_nb(t, y, p, args[0], args[1], args[2], out)
+        return call_unpacked(typingctx, orbit_rhs_nb, t, y, p, args, out)
     if p == ATTITUDE_PARAMS_T:
-        return lambda t, y, p, args, out: attitude_rhs_nb(t, y, p, args[0], args[1], args[2], args[3], out)
+        return call_unpacked(typingctx, attitude_rhs_nb, t, y, p, args, out)
     return None
 
 

@@ -15,6 +15,8 @@ the attitude right-hand side).  Parameters: one ``np.record`` of float64 fields 
 ``replaced``: the kernels only read it); work areas: a one-dimensional array of records that
 the kernel writes (``record_array`` for the signature).
 """
+import operator
+
 import numba as nb
 import numpy as np
 from numba import types as nt
@@ -92,3 +94,55 @@ def kernel(signature, **options):
         dispatcher.compile = compile_declared
         return dispatcher
     return decorate
+
+
+
+def call_parts(typingctx, target, arg_types, parts):
+    """(signature, codegen) of an ``@intrinsic`` over arguments of ``arg_types`` that calls the
+    kernel ``target`` directly, with the arguments ``parts`` names: ``i`` (argument i), ``(i, k)``
+    (element k of the tuple argument i) or ``(i, k, 0)`` (the first record of that element, an
+    array of records).  The step loops call a model's right-hand side and Jacobian this way,
+    picked at typing by the model's parameter record.  An ``@overload`` did it before, through
+    compiled wrappers (a lambda unpacking the tuple; the Jacobian's choice) that linked,
+    optimised and emitted the whole model once more for every loop: the whole compilation in one
+    process takes 0.97x the CPU without them (19.9 against 20.6 s, five pairs), the runs are as
+    fast and bit-identical (benchmarks/bench_speed.py, bench_identity.py)."""
+    fnty = typingctx.resolve_value_type(target)
+    row_sigs = {}
+
+    def part_type(part):
+        if isinstance(part, int):
+            return arg_types[part]
+        elem = arg_types[part[0]].types[part[1]]
+        if len(part) == 2:
+            return elem
+        row_sigs[part] = typingctx.resolve_function_type(operator.getitem, (elem, nt.intp), {})
+        return row_sigs[part].return_type
+
+    given = tuple(part_type(part) for part in parts)
+    inner = typingctx.resolve_function_type(fnty, given, {})
+    if inner is None:
+        return None
+
+    def codegen(context, builder, sig, llargs):
+        values = []
+        for part in parts:
+            if isinstance(part, int):
+                values.append(llargs[part])
+                continue
+            v = builder.extract_value(llargs[part[0]], part[1])
+            if len(part) == 3:
+                v = context.get_function(operator.getitem, row_sigs[part])(
+                    builder, [v, context.get_constant(nt.intp, 0)])
+            values.append(v)
+        cast = [context.cast(builder, v, a, b) for v, a, b in zip(values, given, inner.args)]
+        context.get_function(fnty, inner)(builder, cast)
+        return context.get_dummy_value()
+
+    return nt.void(*arg_types), codegen
+
+
+def call_unpacked(typingctx, target, t, y, p, args, out):
+    """``call_parts`` for ``target(t, y, p, *args, out)``: a model's right-hand side."""
+    parts = (0, 1, 2, *((3, k) for k in range(len(args.types))), 4)
+    return call_parts(typingctx, target, (t, y, p, args, out), parts)
