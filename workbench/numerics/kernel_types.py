@@ -96,12 +96,11 @@ def kernel(signature, **options):
     return decorate
 
 
-
 def call_parts(typingctx, target, arg_types, parts):
     """(signature, codegen) of an ``@intrinsic`` over arguments of ``arg_types`` that calls the
     kernel ``target`` directly, with the arguments ``parts`` names: ``i`` (argument i), ``(i, k)``
-    (element k of the tuple argument i) or ``(i, k, 0)`` (the first record of that element, an
-    array of records).  The step loops call a model's right-hand side and Jacobian this way,
+    (element k of the tuple argument i) or ``(i, k, r)`` (record r of that element, an array of
+    records).  The step loops call a model's right-hand side and Jacobian this way,
     picked at typing by the model's parameter record.  An ``@overload`` did it before, through
     compiled wrappers (a lambda unpacking the tuple; the Jacobian's choice) that linked,
     optimised and emitted the whole model once more for every loop: the whole compilation in one
@@ -133,7 +132,7 @@ def call_parts(typingctx, target, arg_types, parts):
             v = builder.extract_value(llargs[part[0]], part[1])
             if len(part) == 3:
                 v = context.get_function(operator.getitem, row_sigs[part])(
-                    builder, [v, context.get_constant(nt.intp, 0)])
+                    builder, [v, context.get_constant(nt.intp, part[2])])
             values.append(v)
         cast = [context.cast(builder, v, a, b) for v, a, b in zip(values, given, inner.args)]
         context.get_function(fnty, inner)(builder, cast)
